@@ -1,0 +1,849 @@
+"""B-Rep layer: STEP in/out, canonical face ids, per-face samples, face adjacency.
+
+This is the only module of the kit (with ``synth/`` and the Woo-style baseline, which
+build or split solids) that touches Open CASCADE objects. Everything downstream receives
+a :class:`Model`: a frozen bundle of NumPy arrays indexed by canonical face id.
+
+Canonical face ids
+------------------
+Face ``i`` is the ``i``-th face met by ``TopExp_Explorer(shape, TopAbs_FACE)``, keeping
+the first occurrence and dropping later faces that are ``IsSame`` as an earlier one.
+This is the order of ``TopTools_IndexedMapOfShape`` filled by ``TopExp.MapShapes_s``
+and of occwl's ``EntityMapper``, which the MidSurf annotation tool and data loader use.
+Writing a shape to STEP and reading it back preserves the order (tested).
+
+Orientation
+-----------
+Normals are *outward*: the surface normal is flipped when the face is ``REVERSED`` in
+the solid. Triangles of the tessellation are wound counter-clockwise seen from outside.
+
+Convexity of an edge shared by faces ``f1`` and ``f2`` (see :func:`edge_convexity`):
+with ``t`` the edge tangent oriented as the edge is used in ``f1`` (material on the
+left of the boundary when looking along the outward normal), ``s = (n1 x n2) . t``;
+the edge is *smooth* when the angle between the two outward normals is below
+``AdjacencyConfig.smooth_angle_deg`` (default 1 degree), else *convex* when ``s > 0``
+and *concave* otherwise. The dihedral angle stored is the angle between the outward
+normals (0 for smooth, pi/2 for a box edge).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import re
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+
+from midsurf_lib.errors import MidSurfError
+
+# OCP imports are grouped here so the rest of the module reads as plain Python.
+from OCP.Bnd import Bnd_Box
+from OCP.BRep import BRep_Tool
+from OCP.BRepAdaptor import BRepAdaptor_Curve, BRepAdaptor_Curve2d, BRepAdaptor_Surface
+from OCP.BRepBndLib import BRepBndLib
+from OCP.BRepCheck import BRepCheck_Analyzer
+from OCP.BRepGProp import BRepGProp
+from OCP.BRepLProp import BRepLProp_SLProps
+from OCP.BRepMesh import BRepMesh_IncrementalMesh
+from OCP.BRepTools import BRepTools
+from OCP.BRepTopAdaptor import BRepTopAdaptor_FClass2d
+from OCP.GProp import GProp_GProps
+from OCP.gp import gp_Pnt2d
+from OCP.IFSelect import IFSelect_RetDone
+from OCP.Interface import Interface_Static
+from OCP.ShapeAnalysis import ShapeAnalysis_FreeBounds
+from OCP.STEPControl import STEPControl_AsIs, STEPControl_Reader, STEPControl_Writer
+from OCP.TopAbs import (
+    TopAbs_EDGE,
+    TopAbs_FACE,
+    TopAbs_IN,
+    TopAbs_ON,
+    TopAbs_REVERSED,
+    TopAbs_SHELL,
+    TopAbs_SOLID,
+    TopAbs_WIRE,
+)
+from OCP.TopExp import TopExp, TopExp_Explorer
+from OCP.TopLoc import TopLoc_Location
+from OCP.TopoDS import TopoDS, TopoDS_Shape
+from OCP.TopTools import (
+    TopTools_IndexedDataMapOfShapeListOfShape,
+    TopTools_IndexedMapOfShape,
+)
+
+__all__ = [
+    "SURFACE_TYPES",
+    "CURVE_TYPES",
+    "CONVEXITY",
+    "SampleConfig",
+    "Model",
+    "load_step",
+    "iter_step_solids",
+    "model_from_shape",
+    "save_step",
+    "read_step_shape",
+    "face_map",
+    "file_hash",
+]
+
+#: Surface-type names, indexed by ``Model.surface_type`` (GeomAbs_SurfaceType order).
+SURFACE_TYPES = (
+    "plane",
+    "cylinder",
+    "cone",
+    "sphere",
+    "torus",
+    "bezier",
+    "bspline",
+    "revolution",
+    "extrusion",
+    "offset",
+    "other",
+)
+#: Curve-type names, indexed by ``Model.outer_edge_types`` columns (GeomAbs_CurveType order).
+CURVE_TYPES = (
+    "line",
+    "circle",
+    "ellipse",
+    "hyperbola",
+    "parabola",
+    "bezier",
+    "bspline",
+    "offset",
+    "other",
+)
+#: Edge convexity codes used in ``Model.adj_convexity``.
+CONVEXITY = {"concave": -1, "smooth": 0, "convex": 1}
+
+
+@dataclass(frozen=True)
+class SampleConfig:
+    """How a model is sampled and tessellated.
+
+    Attributes
+    ----------
+    uv_grid : int
+        Points per parameter direction of the UV grid (UV-Net uses 10).
+    n_surface_samples : int
+        Area-weighted surface samples per face (drawn on the tessellation).
+    linear_deflection : float
+        Tessellation chordal tolerance as a fraction of the bounding-box diagonal ``L``.
+    max_linear_deflection : float
+        Absolute cap on the chordal tolerance, in model units (mm). Thin walls need the
+        tessellation finer than their thickness for distances and rays to be meaningful.
+    angular_deflection : float
+        Tessellation angular tolerance in radians.
+    smooth_angle_deg : float
+        Edges whose outward normals differ by less than this are *smooth*.
+    min_face_area : float
+        Faces with area below ``min_face_area * L**2`` are degenerate (an error).
+    seed : int
+        Seed of the area-weighted sampler (results are deterministic).
+    """
+
+    uv_grid: int = 10
+    n_surface_samples: int = 64
+    linear_deflection: float = 1e-3
+    max_linear_deflection: float = 0.05
+    angular_deflection: float = 0.2
+    smooth_angle_deg: float = 1.0
+    min_face_area: float = 1e-12
+    seed: int = 0
+
+
+def _ro(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class Model:
+    """An immutable thin-walled B-Rep model, as arrays indexed by canonical face id.
+
+    Shapes use ``N`` faces, ``G`` UV-grid points per direction, ``S`` surface samples per
+    face, ``V`` tessellation vertices, ``T`` triangles and ``E`` adjacency edges.
+
+    Attributes
+    ----------
+    name, source : str
+        Model name and the file it came from (``""`` for in-memory shapes).
+    content_hash : str
+        SHA-256 of the STEP file's bytes (or of the exported STEP for in-memory shapes).
+    surface_type : int array [N]
+        Index into :data:`SURFACE_TYPES`.
+    area : float array [N]
+    centroid : float array [N, 3]
+    bbox : float array [N, 2, 3]
+        Per-face axis-aligned box, ``[min, max]``.
+    uv_points, uv_normals : float arrays [N, G, G, 3]
+        UV-grid sample over the face's parameter bounds; normals outward and unit.
+    uv_mask : bool array [N, G, G]
+        True where the grid point lies inside the trimmed face.
+    uv_gauss, uv_mean : float arrays [N, G, G]
+        Gaussian and mean curvature at the grid points (0 where undefined); the mean
+        curvature sign follows the outward normal.
+    sample_points, sample_normals : float arrays [N, S, 3]
+        Area-weighted samples on the face's triangles with outward unit normals.
+    tri_vertices : float array [V, 3]
+    tri_faces : int array [T, 3]
+        Outward-wound triangles.
+    tri_face_id : int array [T]
+        Face id of each triangle.
+    outer_edge_types : int array [N, len(CURVE_TYPES)]
+        Counts of edge curve types on the outer wire.
+    n_outer_edges, n_inner_loops, n_inner_edges : int arrays [N]
+    outer_length, inner_length : float arrays [N]
+        Total edge length of the outer wire and of all inner wires.
+    adj_edges : int array [E, 2]
+        Face-adjacency graph: one row ``(i, j)``, ``i < j``, per pair of distinct faces
+        sharing at least one B-Rep edge.
+    adj_convexity : int array [E]
+        :data:`CONVEXITY` code of the pair (majority over the shared edges, by length).
+    adj_dihedral : float array [E]
+        Angle between outward normals at the shared edges, radians (length-weighted mean).
+    adj_length : float array [E]
+        Total length of the shared edges.
+    self_adjacent : bool array [N]
+        Faces that share an edge with themselves (seam edges of closed surfaces).
+    diag : float
+        Bounding-box diagonal ``L`` of the solid.
+    volume, total_area : float
+    bounds : float array [2, 3]
+    config : SampleConfig
+    shape : TopoDS_Shape
+        The solid itself, for B-Rep-level code only (builders, splitters). Everything
+        past the B-Rep layer uses the arrays.
+    """
+
+    name: str
+    source: str
+    content_hash: str
+    surface_type: np.ndarray
+    area: np.ndarray
+    centroid: np.ndarray
+    bbox: np.ndarray
+    uv_points: np.ndarray
+    uv_normals: np.ndarray
+    uv_mask: np.ndarray
+    uv_gauss: np.ndarray
+    uv_mean: np.ndarray
+    sample_points: np.ndarray
+    sample_normals: np.ndarray
+    tri_vertices: np.ndarray
+    tri_faces: np.ndarray
+    tri_face_id: np.ndarray
+    outer_edge_types: np.ndarray
+    n_outer_edges: np.ndarray
+    n_inner_loops: np.ndarray
+    n_inner_edges: np.ndarray
+    outer_length: np.ndarray
+    inner_length: np.ndarray
+    adj_edges: np.ndarray
+    adj_convexity: np.ndarray
+    adj_dihedral: np.ndarray
+    adj_length: np.ndarray
+    self_adjacent: np.ndarray
+    diag: float
+    volume: float
+    total_area: float
+    bounds: np.ndarray
+    config: SampleConfig
+    shape: Any = field(repr=False, compare=False)
+
+    @property
+    def n_faces(self) -> int:
+        """Number of faces ``N``."""
+        return int(self.area.shape[0])
+
+    @property
+    def n_pairs(self) -> int:
+        """Number of unordered face pairs ``N (N - 1) / 2``."""
+        n = self.n_faces
+        return n * (n - 1) // 2
+
+    def face_mesh(self, face_id: int) -> tuple[np.ndarray, np.ndarray]:
+        """Vertices and triangles of one face (triangles index the returned vertices)."""
+        self.check_face_id(face_id)
+        tris = self.tri_faces[self.tri_face_id == face_id]
+        used, inverse = np.unique(tris, return_inverse=True)
+        return self.tri_vertices[used], inverse.reshape(-1, 3)
+
+    def check_face_id(self, face_id: int) -> None:
+        """Raise :class:`MidSurfError` when ``face_id`` is not a face of this model."""
+        if not (0 <= int(face_id) < self.n_faces):
+            raise MidSurfError(
+                f"{self.name}: face id {face_id} out of range (model has {self.n_faces} faces, ids 0..{self.n_faces - 1})"
+            )
+
+    def describe(self) -> str:
+        """A few lines summarising the model (used by ``midsurf info`` and the demo)."""
+        types = np.bincount(self.surface_type, minlength=len(SURFACE_TYPES))
+        type_txt = ", ".join(f"{SURFACE_TYPES[k]} {c}" for k, c in enumerate(types) if c)
+        conv = {v: k for k, v in CONVEXITY.items()}
+        cc = np.bincount(self.adj_convexity + 1, minlength=3)
+        conv_txt = ", ".join(f"{conv[k - 1]} {c}" for k, c in enumerate(cc))
+        lo, hi = self.bounds
+        return "\n".join(
+            [
+                f"model {self.name}: {self.n_faces} faces, {self.n_pairs} unordered pairs",
+                f"  size {hi[0] - lo[0]:.2f} x {hi[1] - lo[1]:.2f} x {hi[2] - lo[2]:.2f}, diagonal L = {self.diag:.2f}",
+                f"  volume {self.volume:.2f}, area {self.total_area:.2f}",
+                f"  surfaces: {type_txt}",
+                f"  adjacency: {len(self.adj_edges)} face pairs ({conv_txt})",
+                f"  tessellation: {len(self.tri_vertices)} vertices, {len(self.tri_faces)} triangles",
+            ]
+        )
+
+
+# --------------------------------------------------------------------------- STEP I/O
+
+
+def file_hash(path: str | os.PathLike) -> str:
+    """SHA-256 hex digest of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _check_step_file(path: Path) -> None:
+    if not path.exists():
+        raise MidSurfError(f"{path}: file not found")
+    if path.is_dir():
+        raise MidSurfError(f"{path}: is a directory, expected a STEP file")
+    if path.stat().st_size == 0:
+        raise MidSurfError(f"{path}: file is empty")
+    with open(path, "rb") as fh:
+        head = fh.read(4096)
+    if b"ISO-10303-21" not in head:
+        raise MidSurfError(f"{path}: not a STEP file (no ISO-10303-21 header)")
+
+
+def read_step_shape(path: str | os.PathLike) -> TopoDS_Shape:
+    """Read a STEP file into one OCP shape (a compound when the file holds several roots).
+
+    Raises
+    ------
+    MidSurfError
+        Missing, empty, non-STEP or corrupt file, or a file that transfers no shape.
+    """
+    path = Path(path)
+    _check_step_file(path)
+    reader = STEPControl_Reader()
+    try:
+        status = reader.ReadFile(str(path))
+    except Exception as exc:  # OCP raises Standard_Failure subclasses on broken files
+        raise MidSurfError(f"{path}: corrupt STEP file ({exc})") from None
+    if status != IFSelect_RetDone:
+        raise MidSurfError(f"{path}: corrupt STEP file (reader status {int(status)})")
+    try:
+        n_roots = reader.TransferRoots()
+        shape = reader.OneShape()
+    except Exception as exc:
+        raise MidSurfError(f"{path}: STEP entities could not be transferred ({exc})") from None
+    if n_roots == 0 or shape is None or shape.IsNull():
+        raise MidSurfError(f"{path}: the STEP file contains no shape (empty model)")
+    return shape
+
+
+def _solids(shape: TopoDS_Shape) -> list[TopoDS_Shape]:
+    m = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape, TopAbs_SOLID, m)
+    return [TopoDS.Solid_s(m.FindKey(i)) for i in range(1, m.Extent() + 1)]
+
+
+def _count(shape: TopoDS_Shape, kind) -> int:
+    m = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape, kind, m)
+    return m.Extent()
+
+
+def _select_solid(shape: TopoDS_Shape, where: str, solid_index: int | None) -> TopoDS_Shape:
+    solids = _solids(shape)
+    if not solids:
+        n_faces = _count(shape, TopAbs_FACE)
+        n_shells = _count(shape, TopAbs_SHELL)
+        if n_faces == 0:
+            raise MidSurfError(f"{where}: empty model (no solid and no faces)")
+        what = f"{n_shells} shell(s)" if n_shells else f"{n_faces} loose face(s)"
+        raise MidSurfError(
+            f"{where}: no solid in the model, only {what} (a surface model, not a thin-walled solid)"
+        )
+    if solid_index is None:
+        if len(solids) > 1:
+            raise MidSurfError(
+                f"{where}: {len(solids)} solids found (an assembly or multi-body part); "
+                "pass solid_index=K to pick one or use iter_step_solids()"
+            )
+        return solids[0]
+    if not (0 <= solid_index < len(solids)):
+        raise MidSurfError(f"{where}: solid_index {solid_index} out of range ({len(solids)} solids)")
+    return solids[solid_index]
+
+
+def save_step(shape: Any, path: str | os.PathLike, deterministic: bool = True) -> Path:
+    """Write a shape (OCP shape or cadquery object) to a STEP file, atomically.
+
+    Parameters
+    ----------
+    shape
+        A ``TopoDS_Shape``, a cadquery ``Shape`` (``.wrapped``) or ``Workplane``
+        (its first solid is taken: exporting a Workplane can produce a surface model).
+    path
+        Destination; written to a temporary file in the same folder, then renamed.
+    deterministic
+        Replace the time stamp in the STEP header by a fixed one, so the same shape
+        gives byte-identical files.
+    """
+    shape = _as_topods(shape)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = STEPControl_Writer()
+    Interface_Static.SetCVal_s("write.step.unit", "MM")
+    Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
+    writer.Transfer(shape, STEPControl_AsIs)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        if writer.Write(tmp) != IFSelect_RetDone:
+            raise MidSurfError(f"{path}: STEP writer failed")
+        if deterministic:
+            text = Path(tmp).read_text(encoding="latin-1")
+            text = re.sub(r"(FILE_NAME\('[^']*',')[^']*(')", r"\g<1>1970-01-01T00:00:00\g<2>", text, count=1)
+            Path(tmp).write_text(text, encoding="latin-1")
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def _as_topods(shape: Any) -> TopoDS_Shape:
+    if isinstance(shape, TopoDS_Shape):
+        return shape
+    if hasattr(shape, "solids") and hasattr(shape, "vals"):  # cadquery Workplane
+        solids = shape.solids().vals()
+        if not solids:
+            raise MidSurfError("cadquery Workplane holds no solid")
+        shape = solids[0] if len(solids) == 1 else shape.val()
+    if hasattr(shape, "wrapped"):
+        return shape.wrapped
+    raise MidSurfError(f"cannot convert {type(shape).__name__} to an OCP shape")
+
+
+def load_step(
+    path: str | os.PathLike,
+    solid_index: int | None = None,
+    config: SampleConfig = SampleConfig(),
+    name: str | None = None,
+) -> Model:
+    """Load one solid of a STEP file as a :class:`Model`.
+
+    Parameters
+    ----------
+    path
+        STEP file (``.step``/``.stp``), in millimetres.
+    solid_index
+        Which solid to take when the file holds several; ``None`` requires exactly one.
+    config
+        Sampling and tessellation settings.
+    name
+        Model name; the file stem by default.
+
+    Raises
+    ------
+    MidSurfError
+        For a missing, empty, non-STEP or corrupt file, a file with no solid (surface
+        model), several solids without ``solid_index``, an open (non-closed) solid,
+        an empty model or degenerate faces. The message names the file and the problem.
+    """
+    path = Path(path)
+    shape = read_step_shape(path)
+    solid = _select_solid(shape, str(path), solid_index)
+    return model_from_shape(
+        solid, name=name or path.stem, source=str(path), content_hash=file_hash(path), config=config
+    )
+
+
+def iter_step_solids(path: str | os.PathLike, config: SampleConfig = SampleConfig()) -> Iterator[Model]:
+    """Yield one :class:`Model` per solid of a multi-body STEP file (``NAME#k``)."""
+    path = Path(path)
+    shape = read_step_shape(path)
+    solids = _solids(shape)
+    if not solids:
+        _select_solid(shape, str(path), None)  # raises the right message
+    digest = file_hash(path)
+    for k, solid in enumerate(solids):
+        yield model_from_shape(
+            solid, name=f"{path.stem}#{k}", source=str(path), content_hash=f"{digest}#{k}", config=config
+        )
+
+
+def face_map(shape: TopoDS_Shape) -> TopTools_IndexedMapOfShape:
+    """The canonical face map: ``FindKey(i + 1)`` is face ``i`` (see the module docstring)."""
+    m = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape, TopAbs_FACE, m)
+    return m
+
+
+# ----------------------------------------------------------------------- per-face data
+
+
+def _face_normal_props(props: BRepLProp_SLProps, reversed_: bool):
+    if not props.IsNormalDefined():
+        return None
+    n = props.Normal()
+    v = np.array([n.X(), n.Y(), n.Z()])
+    return -v if reversed_ else v
+
+
+def _uv_grid(face, surf: BRepAdaptor_Surface, g: int, reversed_: bool):
+    umin, umax, vmin, vmax = BRepTools.UVBounds_s(face)
+    us = np.linspace(umin, umax, g)
+    vs = np.linspace(vmin, vmax, g)
+    pts = np.zeros((g, g, 3))
+    nrm = np.zeros((g, g, 3))
+    mask = np.zeros((g, g), dtype=bool)
+    gauss = np.zeros((g, g))
+    mean = np.zeros((g, g))
+    classifier = BRepTopAdaptor_FClass2d(face, 1e-7)
+    props = BRepLProp_SLProps(surf, 2, 1e-9)
+    sign = -1.0 if reversed_ else 1.0
+    for a, u in enumerate(us):
+        for b, v in enumerate(vs):
+            props.SetParameters(u, v)
+            p = props.Value()
+            pts[a, b] = (p.X(), p.Y(), p.Z())
+            n = _face_normal_props(props, reversed_)
+            if n is not None:
+                nrm[a, b] = n
+            if props.IsCurvatureDefined():
+                gauss[a, b] = props.GaussianCurvature()
+                # OCCT's mean curvature is signed w.r.t. the surface normal; flip with it.
+                mean[a, b] = sign * props.MeanCurvature()
+            state = classifier.Perform(gp_Pnt2d(u, v))
+            mask[a, b] = state == TopAbs_IN or state == TopAbs_ON
+    return pts, nrm, mask, gauss, mean
+
+
+def _triangulate_face(face, reversed_: bool):
+    loc = TopLoc_Location()
+    tri = BRep_Tool.Triangulation_s(face, loc)
+    if tri is None:
+        return None, None
+    trsf = loc.Transformation()
+    nn = tri.NbNodes()
+    verts = np.empty((nn, 3))
+    for k in range(1, nn + 1):
+        p = tri.Node(k).Transformed(trsf)
+        verts[k - 1] = (p.X(), p.Y(), p.Z())
+    nt = tri.NbTriangles()
+    tris = np.empty((nt, 3), dtype=np.int64)
+    for k in range(1, nt + 1):
+        a, b, c = tri.Triangle(k).Get()
+        tris[k - 1] = (a - 1, c - 1, b - 1) if reversed_ else (a - 1, b - 1, c - 1)
+    return verts, tris
+
+
+def _wire_stats(face):
+    outer = BRepTools.OuterWire_s(face)
+    types = np.zeros(len(CURVE_TYPES), dtype=np.int64)
+    n_outer = 0
+    outer_len = 0.0
+    n_inner_loops = 0
+    n_inner_edges = 0
+    inner_len = 0.0
+    exp = TopExp_Explorer(face, TopAbs_WIRE)
+    while exp.More():
+        wire = TopoDS.Wire_s(exp.Current())
+        is_outer = (not outer.IsNull()) and wire.IsSame(outer)
+        if not is_outer:
+            n_inner_loops += 1
+        eexp = TopExp_Explorer(wire, TopAbs_EDGE)
+        while eexp.More():
+            edge = TopoDS.Edge_s(eexp.Current())
+            eexp.Next()
+            if BRep_Tool.Degenerated_s(edge):
+                continue
+            length = _edge_length(edge)
+            if is_outer:
+                n_outer += 1
+                outer_len += length
+                ctype = int(BRepAdaptor_Curve(edge).GetType())
+                types[min(ctype, len(CURVE_TYPES) - 1)] += 1
+            else:
+                n_inner_edges += 1
+                inner_len += length
+        exp.Next()
+    return types, n_outer, outer_len, n_inner_loops, n_inner_edges, inner_len
+
+
+def _edge_length(edge) -> float:
+    props = GProp_GProps()
+    BRepGProp.LinearProperties_s(edge, props)
+    return float(props.Mass())
+
+
+def _area_samples(verts, tris, n, rng):
+    a, b, c = verts[tris[:, 0]], verts[tris[:, 1]], verts[tris[:, 2]]
+    cross = np.cross(b - a, c - a)
+    dbl_area = np.linalg.norm(cross, axis=1)
+    if len(tris) == 0 or dbl_area.sum() <= 0:
+        return np.zeros((n, 3)), np.zeros((n, 3))
+    normals = cross / np.maximum(dbl_area[:, None], 1e-300)
+    k = rng.choice(len(tris), size=n, p=dbl_area / dbl_area.sum())
+    r1 = np.sqrt(rng.random(n))[:, None]
+    r2 = rng.random(n)[:, None]
+    pts = (1 - r1) * a[k] + r1 * (1 - r2) * b[k] + r1 * r2 * c[k]
+    return pts, normals[k]
+
+
+# --------------------------------------------------------------------------- adjacency
+
+
+def _normal_at_edge(edge, face, t: float):
+    """Outward normal of ``face`` at parameter ``t`` of ``edge`` (via the edge's pcurve)."""
+    try:
+        uv = BRepAdaptor_Curve2d(edge, face).Value(t)
+    except Exception:  # no pcurve on this face
+        return None
+    surf = BRepAdaptor_Surface(face)
+    props = BRepLProp_SLProps(surf, uv.X(), uv.Y(), 1, 1e-9)
+    return _face_normal_props(props, face.Orientation() == TopAbs_REVERSED)
+
+
+def edge_convexity(edge, f1, f2, smooth_angle_deg: float = 1.0) -> tuple[int, float]:
+    """Convexity code and dihedral angle (between outward normals) of an edge.
+
+    Evaluated at three points along the edge; the code is the majority vote and the
+    angle the mean (see the module docstring for the convention).
+    """
+    curve = BRepAdaptor_Curve(edge)
+    t0, t1 = curve.FirstParameter(), curve.LastParameter()
+    # orientation of this edge inside f1
+    sign = 1.0
+    exp = TopExp_Explorer(f1, TopAbs_EDGE)
+    while exp.More():
+        if exp.Current().IsSame(edge):
+            sign = -1.0 if exp.Current().Orientation() == TopAbs_REVERSED else 1.0
+            break
+        exp.Next()
+    votes, angles = [], []
+    for frac in (0.25, 0.5, 0.75):
+        t = t0 + frac * (t1 - t0)
+        n1 = _normal_at_edge(edge, f1, t)
+        n2 = _normal_at_edge(edge, f2, t)
+        if n1 is None or n2 is None:
+            continue
+        d = curve.DN(t, 1)
+        tan = sign * np.array([d.X(), d.Y(), d.Z()])
+        cosang = float(np.clip(np.dot(n1, n2), -1.0, 1.0))
+        ang = math.acos(cosang)
+        angles.append(ang)
+        if math.degrees(ang) < smooth_angle_deg:
+            votes.append(0)
+        else:
+            votes.append(1 if float(np.dot(np.cross(n1, n2), tan)) > 0 else -1)
+    if not votes:
+        return 0, 0.0
+    vals, counts = np.unique(votes, return_counts=True)
+    return int(vals[np.argmax(counts)]), float(np.mean(angles))
+
+
+def _adjacency(shape, fmap, smooth_angle_deg: float):
+    emap = TopTools_IndexedDataMapOfShapeListOfShape()
+    TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, emap)
+    n = fmap.Extent()
+    self_adj = np.zeros(n, dtype=bool)
+    acc: dict[tuple[int, int], list] = {}
+    for k in range(1, emap.Extent() + 1):
+        edge = TopoDS.Edge_s(emap.FindKey(k))
+        if BRep_Tool.Degenerated_s(edge):
+            continue
+        faces = list(emap.FindFromIndex(k))
+        ids = []
+        for f in faces:
+            i = fmap.FindIndex(f) - 1
+            if i >= 0:
+                ids.append((i, TopoDS.Face_s(f)))
+        distinct = {}
+        for i, f in ids:
+            distinct.setdefault(i, f)
+        if len(distinct) < len(ids) or (len(ids) == 1):
+            for i, _ in ids:
+                if len(ids) > 1 and sum(1 for j, _ in ids if j == i) > 1:
+                    self_adj[i] = True
+        keys = sorted(distinct)
+        if len(keys) < 2:
+            continue
+        length = _edge_length(edge)
+        for a in range(len(keys)):
+            for b in range(a + 1, len(keys)):
+                i, j = keys[a], keys[b]
+                code, ang = edge_convexity(edge, distinct[i], distinct[j], smooth_angle_deg)
+                acc.setdefault((i, j), []).append((code, ang, length))
+    pairs = sorted(acc)
+    edges = np.array(pairs, dtype=np.int64).reshape(-1, 2)
+    conv = np.zeros(len(pairs), dtype=np.int64)
+    dihedral = np.zeros(len(pairs))
+    lengths = np.zeros(len(pairs))
+    for r, key in enumerate(pairs):
+        recs = acc[key]
+        w = np.array([max(rec[2], 1e-12) for rec in recs])
+        codes = np.array([rec[0] for rec in recs])
+        score = {c: w[codes == c].sum() for c in (-1, 0, 1)}
+        conv[r] = max(score, key=lambda c: (score[c], c))
+        dihedral[r] = float(np.average([rec[1] for rec in recs], weights=w))
+        lengths[r] = float(w.sum())
+    return edges, conv, dihedral, lengths, self_adj
+
+
+# ------------------------------------------------------------------------------- model
+
+
+def _check_closed(solid, where: str) -> None:
+    fb = ShapeAnalysis_FreeBounds(solid, 1e-6, False, False)
+    closed = fb.GetClosedWires()
+    opened = fb.GetOpenWires()
+    n_free = _count(closed, TopAbs_EDGE) + _count(opened, TopAbs_EDGE)
+    if n_free:
+        raise MidSurfError(f"{where}: open shell: the solid has {n_free} free (unshared) edge(s), so it does not enclose a volume")
+
+
+def model_from_shape(
+    shape: Any,
+    name: str = "model",
+    source: str = "",
+    content_hash: str | None = None,
+    config: SampleConfig = SampleConfig(),
+) -> Model:
+    """Build a :class:`Model` from an in-memory solid (OCP or cadquery).
+
+    ``content_hash`` defaults to the hash of the deterministic STEP export of the shape.
+    """
+    shape = _as_topods(shape)
+    where = source or name
+    if shape.ShapeType() != TopAbs_SOLID:
+        shape = _select_solid(shape, where, None)
+    fmap = face_map(shape)
+    n = fmap.Extent()
+    if n == 0:
+        raise MidSurfError(f"{where}: empty model (the solid has no faces)")
+    if not BRepCheck_Analyzer(shape).IsValid():
+        # Invalid B-Reps are common in the wild; the checks below catch what matters.
+        pass
+    _check_closed(shape, where)
+
+    vprops = GProp_GProps()
+    BRepGProp.VolumeProperties_s(shape, vprops)
+    volume = abs(float(vprops.Mass()))
+    box = Bnd_Box()
+    BRepBndLib.Add_s(shape, box, True)
+    xmin, ymin, zmin, xmax, ymax, zmax = box.Get()
+    bounds = np.array([[xmin, ymin, zmin], [xmax, ymax, zmax]])
+    diag = float(np.linalg.norm(bounds[1] - bounds[0]))
+    if not np.isfinite(diag) or diag <= 0:
+        raise MidSurfError(f"{where}: empty model (zero-size bounding box)")
+    if volume <= 1e-12 * diag**3:
+        raise MidSurfError(f"{where}: the solid has no volume ({volume:g})")
+
+    defl = min(config.linear_deflection * diag, config.max_linear_deflection)
+    mesher = BRepMesh_IncrementalMesh(shape, defl, False, config.angular_deflection, True)
+    mesher.Perform()
+
+    g = config.uv_grid
+    s = config.n_surface_samples
+    rng = np.random.default_rng(config.seed)
+    surface_type = np.zeros(n, dtype=np.int64)
+    area = np.zeros(n)
+    centroid = np.zeros((n, 3))
+    fbox = np.zeros((n, 2, 3))
+    uv_p = np.zeros((n, g, g, 3))
+    uv_n = np.zeros((n, g, g, 3))
+    uv_m = np.zeros((n, g, g), dtype=bool)
+    uv_k = np.zeros((n, g, g))
+    uv_h = np.zeros((n, g, g))
+    smp_p = np.zeros((n, s, 3))
+    smp_n = np.zeros((n, s, 3))
+    edge_types = np.zeros((n, len(CURVE_TYPES)), dtype=np.int64)
+    n_outer = np.zeros(n, dtype=np.int64)
+    n_inner_loops = np.zeros(n, dtype=np.int64)
+    n_inner_edges = np.zeros(n, dtype=np.int64)
+    outer_len = np.zeros(n)
+    inner_len = np.zeros(n)
+    all_v, all_t, all_id = [], [], []
+    offset = 0
+    for i in range(n):
+        face = TopoDS.Face_s(fmap.FindKey(i + 1))
+        reversed_ = face.Orientation() == TopAbs_REVERSED
+        surf = BRepAdaptor_Surface(face)
+        surface_type[i] = min(int(surf.GetType()), len(SURFACE_TYPES) - 1)
+        props = GProp_GProps()
+        BRepGProp.SurfaceProperties_s(face, props)
+        area[i] = float(props.Mass())
+        if not np.isfinite(area[i]) or area[i] <= config.min_face_area * diag**2:
+            raise MidSurfError(f"{where}: degenerate face {i} (area {area[i]:g})")
+        c = props.CentreOfMass()
+        centroid[i] = (c.X(), c.Y(), c.Z())
+        fb = Bnd_Box()
+        BRepBndLib.Add_s(face, fb, True)
+        x0, y0, z0, x1, y1, z1 = fb.Get()
+        fbox[i] = [[x0, y0, z0], [x1, y1, z1]]
+        uv_p[i], uv_n[i], uv_m[i], uv_k[i], uv_h[i] = _uv_grid(face, surf, g, reversed_)
+        verts, tris = _triangulate_face(face, reversed_)
+        if verts is None or len(tris) == 0:
+            raise MidSurfError(f"{where}: degenerate face {i}: it could not be tessellated")
+        smp_p[i], smp_n[i] = _area_samples(verts, tris, s, rng)
+        all_v.append(verts)
+        all_t.append(tris + offset)
+        all_id.append(np.full(len(tris), i, dtype=np.int64))
+        offset += len(verts)
+        (edge_types[i], n_outer[i], outer_len[i], n_inner_loops[i], n_inner_edges[i], inner_len[i]) = _wire_stats(face)
+
+    adj, conv, dihedral, adj_len, self_adj = _adjacency(shape, fmap, config.smooth_angle_deg)
+    if content_hash is None:
+        with tempfile.TemporaryDirectory() as tmp:
+            content_hash = file_hash(save_step(shape, Path(tmp) / "m.step"))
+    return Model(
+        name=name,
+        source=source,
+        content_hash=content_hash,
+        surface_type=_ro(surface_type),
+        area=_ro(area),
+        centroid=_ro(centroid),
+        bbox=_ro(fbox),
+        uv_points=_ro(uv_p),
+        uv_normals=_ro(uv_n),
+        uv_mask=_ro(uv_m),
+        uv_gauss=_ro(uv_k),
+        uv_mean=_ro(uv_h),
+        sample_points=_ro(smp_p),
+        sample_normals=_ro(smp_n),
+        tri_vertices=_ro(np.concatenate(all_v)),
+        tri_faces=_ro(np.concatenate(all_t)),
+        tri_face_id=_ro(np.concatenate(all_id)),
+        outer_edge_types=_ro(edge_types),
+        n_outer_edges=_ro(n_outer),
+        n_inner_loops=_ro(n_inner_loops),
+        n_inner_edges=_ro(n_inner_edges),
+        outer_length=_ro(outer_len),
+        inner_length=_ro(inner_len),
+        adj_edges=_ro(adj),
+        adj_convexity=_ro(conv),
+        adj_dihedral=_ro(dihedral),
+        adj_length=_ro(adj_len),
+        self_adjacent=_ro(self_adj),
+        diag=diag,
+        volume=volume,
+        total_area=float(area.sum()),
+        bounds=_ro(bounds),
+        config=config,
+        shape=shape,
+    )

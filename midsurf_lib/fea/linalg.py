@@ -1,0 +1,193 @@
+"""Sparse shift-invert eigensolver for free-free modal analysis.
+
+The generalized problem ``K phi = lambda M phi`` (``lambda = omega^2``) of a free-free
+structure has six zero eigenvalues, so ``K`` itself is singular. With a negative shift
+``sigma`` the operator ``A = K - sigma M`` is symmetric positive definite; ARPACK's
+shift-invert mode (:func:`scipy.sparse.linalg.eigsh` with ``sigma``) needs
+``A^{-1} x`` many times, and the factorisation of ``A`` dominates the cost of a solid
+reference. :func:`factorize` hides the choice of factorisation behind one function:
+
+- ``"pardiso"``: Intel MKL PARDISO through the ``pypardiso`` package, used as a
+  symmetric positive definite solver (``mtype=2``, upper triangle only);
+- ``"superlu"``: :func:`scipy.sparse.linalg.splu`, always available, the fallback;
+- ``"auto"``: PARDISO when ``pypardiso`` imports and works, else SuperLU.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from midsurf_lib.errors import MidSurfError
+
+#: PARDISO matrix type for real symmetric positive definite matrices.
+_PARDISO_SPD = 2
+
+
+def pardiso_available() -> bool:
+    """Whether the ``pypardiso`` package (MKL PARDISO) can be imported and loaded.
+
+    Returns:
+        True when :func:`factorize` with ``"pardiso"`` can run on this machine.
+    """
+    try:
+        import pypardiso  # noqa: F401
+
+        pypardiso.PyPardisoSolver()  # loads libmkl_rt; fails if MKL is missing
+    except Exception:  # ImportError, OSError from ctypes
+        return False
+    return True
+
+
+def resolve_solver(name: str) -> str:
+    """Map a config's eigensolver name to the factorisation actually used.
+
+    Args:
+        name: ``"auto"``, ``"pardiso"`` or ``"superlu"``.
+
+    Returns:
+        ``"pardiso"`` or ``"superlu"``.
+
+    Raises:
+        MidSurfError: for an unknown name, or ``"pardiso"`` when pypardiso is missing.
+    """
+    if name == "auto":
+        return "pardiso" if pardiso_available() else "superlu"
+    if name == "pardiso":
+        if not pardiso_available():
+            raise MidSurfError("eigensolver 'pardiso' requested but pypardiso/MKL is not installed")
+        return name
+    if name == "superlu":
+        return name
+    raise MidSurfError(f"unknown eigensolver {name!r}; use 'auto', 'pardiso' or 'superlu'")
+
+
+def factorize(A: sp.spmatrix, solver: str = "auto") -> Callable[[np.ndarray], np.ndarray]:
+    """Factorise a sparse symmetric positive definite matrix once, return its solve.
+
+    Args:
+        A: sparse SPD matrix (any scipy format).
+        solver: ``"auto"``, ``"pardiso"`` or ``"superlu"`` (see module docstring).
+
+    Returns:
+        A function ``solve(b)`` returning ``A^{-1} b``.
+
+    Shapes:
+        A: [n, n]; b: [n] or [n, k] -> same shape.
+    """
+    name = resolve_solver(solver)
+    if name == "pardiso":
+        import pypardiso
+
+        upper = sp.triu(A, format="csr")
+        upper.sort_indices()
+        ps = pypardiso.PyPardisoSolver(mtype=_PARDISO_SPD)
+        ps.factorize(upper)
+
+        def solve(b: np.ndarray) -> np.ndarray:
+            return ps.solve(upper, np.asarray(b, dtype=float))
+
+        solve.solver = ps  # keep the factorisation alive with the closure
+        return solve
+    lu = spla.splu(sp.csc_matrix(A))
+    return lu.solve
+
+
+@dataclass(frozen=True)
+class Eigenpairs:
+    """All eigenpairs returned by one shift-invert solve, sorted by eigenvalue.
+
+    Args:
+        eigenvalues: ``omega^2`` [rad^2/s^2], ascending.
+        vectors: M-orthonormal eigenvectors, one per column.
+        solver: factorisation used (``"pardiso"`` or ``"superlu"``).
+        factor_time: seconds spent factorising ``K - sigma M``.
+        solve_time: seconds for the whole eigensolve (factorisation included).
+
+    Shapes:
+        eigenvalues: [k]; vectors: [n, k].
+    """
+
+    eigenvalues: np.ndarray
+    vectors: np.ndarray
+    solver: str
+    factor_time: float
+    solve_time: float
+
+    @property
+    def frequencies(self) -> np.ndarray:
+        """Signed frequencies ``sign(lambda) sqrt(|lambda|) / (2 pi)`` [Hz], shape [k]."""
+        lam = self.eigenvalues
+        return np.sign(lam) * np.sqrt(np.abs(lam)) / (2.0 * np.pi)
+
+
+def shift_invert_eigsh(
+    K: sp.spmatrix,
+    M: sp.spmatrix,
+    k: int,
+    shift_hz: float = 1.0,
+    solver: str = "auto",
+) -> Eigenpairs:
+    """Lowest ``k`` eigenpairs of ``K phi = omega^2 M phi`` by shift-invert Lanczos.
+
+    The shift is ``sigma = -(2 pi shift_hz)^2 < 0``, so ``K - sigma M`` is SPD even for
+    a free-free ``K``, and the eigenvalues nearest ``sigma`` are the lowest ones,
+    rigid-body modes first.
+
+    Args:
+        K: symmetric positive semi-definite stiffness matrix.
+        M: symmetric positive definite mass matrix.
+        k: number of eigenpairs.
+        shift_hz: magnitude of the (negative) shift, as a frequency [Hz].
+        solver: factorisation of ``K - sigma M`` (see :func:`factorize`).
+
+    Returns:
+        The eigenpairs, ascending, and the timings.
+
+    Shapes:
+        K, M: [n, n]; result vectors [n, k].
+    """
+    n = K.shape[0]
+    if k >= n - 1:
+        raise MidSurfError(f"eigensolve: {k} modes requested from a model with only {n} dofs")
+    sigma = -((2.0 * np.pi * shift_hz) ** 2)
+    name = resolve_solver(solver)
+    t0 = time.perf_counter()
+    A = (K - sigma * M).tocsc()
+    solve = factorize(A, name)
+    t1 = time.perf_counter()
+    op = spla.LinearOperator((n, n), matvec=solve, dtype=float)
+    v0 = np.random.default_rng(0).standard_normal(n)
+    lam, vec = spla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=op, v0=v0)
+    t2 = time.perf_counter()
+    order = np.argsort(lam)
+    return Eigenpairs(
+        eigenvalues=lam[order],
+        vectors=vec[:, order],
+        solver=name,
+        factor_time=t1 - t0,
+        solve_time=t2 - t0,
+    )
+
+
+def split_rigid(frequencies: np.ndarray, cutoff_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Boolean masks of rigid-body (``|f| < cutoff``) and flexible modes.
+
+    Args:
+        frequencies: signed frequencies [Hz].
+        cutoff_hz: rigid-body cut-off [Hz].
+
+    Returns:
+        ``(rigid, flexible)`` boolean masks.
+
+    Shapes:
+        frequencies: [k] -> two [k] masks.
+    """
+    f = np.asarray(frequencies, dtype=float)
+    rigid = np.abs(f) < cutoff_hz
+    return rigid, ~rigid
