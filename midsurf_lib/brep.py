@@ -408,6 +408,8 @@ def save_step(shape: Any, path: str | os.PathLike, deterministic: bool = True) -
     writer = STEPControl_Writer()
     Interface_Static.SetCVal_s("write.step.unit", "MM")
     Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
+    # OCCT numbers products per process ("... translator 7.9 N"): name it after the file.
+    Interface_Static.SetCVal_s("write.step.product.name", path.stem)
     writer.Transfer(shape, STEPControl_AsIs)
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     os.close(fd)
@@ -417,6 +419,11 @@ def save_step(shape: Any, path: str | os.PathLike, deterministic: bool = True) -
         if deterministic:
             text = Path(tmp).read_text(encoding="latin-1")
             text = re.sub(r"(FILE_NAME\('[^']*',')[^']*(')", r"\g<1>1970-01-01T00:00:00\g<2>", text, count=1)
+            # OCCT appends a per-process counter to product names ("part 1", "part 2").
+            stem = re.sub(r"[^A-Za-z0-9_.-]", "_", path.stem)
+            text = re.sub(
+                r"(= PRODUCT\(')[^']*(',\s*')[^']*(')", lambda m: f"{m.group(1)}{stem}{m.group(2)}{stem}{m.group(3)}", text
+            )
             Path(tmp).write_text(text, encoding="latin-1")
         os.replace(tmp, path)
     finally:

@@ -15,6 +15,7 @@ reference. :func:`factorize` hides the choice of factorisation behind one functi
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 from typing import Callable
@@ -29,6 +30,14 @@ from midsurf_lib.errors import MidSurfError
 _PARDISO_SPD = 2
 
 
+@functools.lru_cache(maxsize=1)
+def _mkl_runtime():
+    """The MKL runtime library as loaded by pypardiso (searched once, then cached)."""
+    import pypardiso
+
+    return pypardiso.PyPardisoSolver().libmkl
+
+
 def pardiso_available() -> bool:
     """Whether the ``pypardiso`` package (MKL PARDISO) can be imported and loaded.
 
@@ -36,9 +45,7 @@ def pardiso_available() -> bool:
         True when :func:`factorize` with ``"pardiso"`` can run on this machine.
     """
     try:
-        import pypardiso  # noqa: F401
-
-        pypardiso.PyPardisoSolver()  # loads libmkl_rt; fails if MKL is missing
+        _mkl_runtime()
     except Exception:  # ImportError, OSError from ctypes
         return False
     return True
@@ -67,6 +74,95 @@ def resolve_solver(name: str) -> str:
     raise MidSurfError(f"unknown eigensolver {name!r}; use 'auto', 'pardiso' or 'superlu'")
 
 
+class _PardisoCholesky:
+    """MKL PARDISO factorisation of a real SPD matrix, solved many times.
+
+    Calls ``pardiso`` from the MKL runtime that the ``pypardiso`` package loads
+    (``PyPardisoSolver().libmkl``), with 0-based CSR indices of the upper triangle
+    kept from the factorisation, so each solve (phase 33) costs only the triangular
+    solves; ``pypardiso.spsolve`` itself would re-check and re-index the matrix on
+    every call.
+    """
+
+    def __init__(self, A: sp.spmatrix):
+        import ctypes
+
+        lib = _mkl_runtime()
+        self._ct = ctypes
+        self._pardiso = lib.pardiso
+        self._pardiso.restype = None
+        self._pardiso.argtypes = [ctypes.POINTER(ctypes.c_int64)] + [ctypes.POINTER(ctypes.c_int32)] * 4 + [
+            ctypes.POINTER(ctypes.c_int32),
+            ctypes.c_void_p,
+            ctypes.POINTER(ctypes.c_int32),
+            ctypes.POINTER(ctypes.c_int32),
+            ctypes.POINTER(ctypes.c_int32),
+            ctypes.POINTER(ctypes.c_int32),
+            ctypes.POINTER(ctypes.c_int32),
+            ctypes.POINTER(ctypes.c_int32),
+            ctypes.c_void_p,
+            ctypes.c_void_p,
+            ctypes.POINTER(ctypes.c_int32),
+        ]
+        upper = sp.triu(A, format="csr")
+        upper.sum_duplicates()
+        upper.sort_indices()
+        self.n = upper.shape[0]
+        self.data = np.ascontiguousarray(upper.data, dtype=np.float64)
+        self.indptr = np.ascontiguousarray(upper.indptr, dtype=np.int32)
+        self.indices = np.ascontiguousarray(upper.indices, dtype=np.int32)
+        self.pt = np.zeros(64, dtype=np.int64)
+        self.iparm = np.zeros(64, dtype=np.int32)
+        self.iparm[0] = 1  # iparm(1): user-supplied values below
+        self.iparm[1] = 2  # iparm(2): METIS nested-dissection ordering
+        self.iparm[7] = 2  # iparm(8): up to two iterative-refinement steps
+        self.iparm[9] = 13  # iparm(10): pivot perturbation 1e-13
+        self.iparm[34] = 1  # iparm(35): zero-based indices
+        self._call(12, np.zeros(self.n))
+        self._alive = True
+
+    def _call(self, phase: int, b: np.ndarray) -> np.ndarray:
+        ct = self._ct
+        b = np.asfortranarray(b, dtype=np.float64)
+        x = np.zeros_like(b)
+        nrhs = 1 if b.ndim == 1 else b.shape[1]
+        err = ct.c_int32(0)
+        i32 = ct.POINTER(ct.c_int32)
+        self._pardiso(
+            self.pt.ctypes.data_as(ct.POINTER(ct.c_int64)),
+            ct.byref(ct.c_int32(1)),  # maxfct
+            ct.byref(ct.c_int32(1)),  # mnum
+            ct.byref(ct.c_int32(_PARDISO_SPD)),
+            ct.byref(ct.c_int32(phase)),
+            ct.byref(ct.c_int32(self.n)),
+            self.data.ctypes.data,
+            self.indptr.ctypes.data_as(i32),
+            self.indices.ctypes.data_as(i32),
+            None,  # perm
+            ct.byref(ct.c_int32(nrhs)),
+            self.iparm.ctypes.data_as(i32),
+            ct.byref(ct.c_int32(0)),  # msglvl
+            b.ctypes.data,
+            x.ctypes.data,
+            ct.byref(err),
+        )
+        if err.value != 0:
+            raise MidSurfError(f"PARDISO failed in phase {phase} with error {err.value}")
+        return np.ascontiguousarray(x)
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """``A^{-1} b`` for one or several right-hand sides."""
+        return self._call(33, b)
+
+    def __del__(self):  # release PARDISO's internal memory
+        if getattr(self, "_alive", False):
+            self._alive = False
+            try:
+                self._call(-1, np.zeros(self.n))
+            except Exception:
+                pass
+
+
 def factorize(A: sp.spmatrix, solver: str = "auto") -> Callable[[np.ndarray], np.ndarray]:
     """Factorise a sparse symmetric positive definite matrix once, return its solve.
 
@@ -82,18 +178,7 @@ def factorize(A: sp.spmatrix, solver: str = "auto") -> Callable[[np.ndarray], np
     """
     name = resolve_solver(solver)
     if name == "pardiso":
-        import pypardiso
-
-        upper = sp.triu(A, format="csr")
-        upper.sort_indices()
-        ps = pypardiso.PyPardisoSolver(mtype=_PARDISO_SPD)
-        ps.factorize(upper)
-
-        def solve(b: np.ndarray) -> np.ndarray:
-            return ps.solve(upper, np.asarray(b, dtype=float))
-
-        solve.solver = ps  # keep the factorisation alive with the closure
-        return solve
+        return _PardisoCholesky(A).solve
     lu = spla.splu(sp.csc_matrix(A))
     return lu.solve
 

@@ -243,7 +243,10 @@ def shell_element_energy(model: ShellModel, mode_shapes: np.ndarray) -> np.ndarr
     r = model.element_rows
     c = model.element_cols
     v = model.element_values
-    return 0.5 * np.einsum("ej,ejk,ejk->ek", v, phi[r], phi[c], optimize=True)
+    out = np.empty((v.shape[0], phi.shape[1]))
+    for k in range(phi.shape[1]):  # one mode at a time keeps the [m, 324] temporaries small
+        out[:, k] = 0.5 * np.sum(v * phi[r, k] * phi[c, k], axis=1)
+    return out
 
 
 def shell_modes(

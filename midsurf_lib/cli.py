@@ -1,0 +1,115 @@
+"""The ``midsurf`` command.
+
+Sub-commands are registered by the modules that implement them (each exposes
+``register(subparsers)``), so this file only wires the groups together::
+
+    midsurf info PART.step              describe a STEP solid (faces, adjacency, sizes)
+    midsurf data stats DIR              Table-1 statistics of a MidSurf-format folder
+    midsurf data generate / audit       synthetic benchmark (midsurf_lib.synth.cli)
+    midsurf features build DIR          pair-feature cache (midsurf_lib.features.cli)
+    midsurf demo                        the main job on the bundled sample
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import sys
+from pathlib import Path
+
+from midsurf_lib.errors import MidSurfError
+
+#: Modules that add to the ``midsurf data`` group.
+DATA_PLUGINS = ("midsurf_lib.synth.cli",)
+#: Modules that add top-level command groups.
+TOP_PLUGINS = ("midsurf_lib.features.cli", "midsurf_lib.pipeline_cli")
+
+SAMPLES_DIR = Path(__file__).resolve().parent.parent / "data" / "samples"
+
+
+def _plugins(names):
+    """Import the plugin modules that exist (a missing file is a capability not yet built)."""
+    for name in names:
+        if importlib.util.find_spec(name) is not None:
+            yield importlib.import_module(name)
+
+
+def cmd_info(args) -> int:
+    from midsurf_lib.brep import load_step
+
+    model = load_step(args.step, solid_index=args.solid)
+    print(model.describe())
+    return 0
+
+
+def cmd_data_stats(args) -> int:
+    from midsurf_lib.dataset import dataset_stats, format_stats_table
+
+    stats = dataset_stats(args.dir, n_faces_from_step=args.from_step)
+    print(format_stats_table(stats))
+    return 0
+
+
+def cmd_demo(args) -> int:
+    """Describe the bundled sample; later stages extend this with the full chain."""
+    from midsurf_lib.dataset import Dataset, dataset_stats, format_stats_table
+
+    root = Path(args.samples)
+    ds = Dataset(root)
+    print(f"MidSurf Kit demo on {root} ({len(ds)} models)\n")
+    print(format_stats_table(dataset_stats(root)))
+    print()
+    demo = importlib.util.find_spec("midsurf_lib.pipeline_cli")
+    if demo is not None:
+        return importlib.import_module("midsurf_lib.pipeline_cli").run_demo(ds, args)
+    for name in ds.names():
+        sample = ds.sample(name)
+        model = sample.load_model()
+        ref = sample.reference()
+        print(model.describe())
+        print(
+            f"  kind {sample.meta.kind}; {len(sample.relations)} support relations -> "
+            f"{len(ref.groups)} reference groups, {len(ref.lateral_faces(model.n_faces))} lateral faces\n"
+        )
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="midsurf", description="MidSurf Kit: learned face pairing and mid-surfaces")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("info", help="describe one STEP solid")
+    p.add_argument("step")
+    p.add_argument("--solid", type=int, default=None, help="solid index for multi-body files")
+    p.set_defaults(func=cmd_info)
+
+    p = sub.add_parser("demo", help="run the main job on the bundled sample")
+    p.add_argument("--samples", default=str(SAMPLES_DIR))
+    p.set_defaults(func=cmd_demo)
+
+    data = sub.add_parser("data", help="MidSurf-format datasets")
+    data_sub = data.add_subparsers(dest="data_command", required=True)
+    p = data_sub.add_parser("stats", help="print the Table-1 statistics of a dataset folder")
+    p.add_argument("dir")
+    p.add_argument("--from-step", action="store_true", help="count faces from the STEP files, not the metadata")
+    p.set_defaults(func=cmd_data_stats)
+    for mod in _plugins(DATA_PLUGINS):
+        mod.register(data_sub)
+    for mod in _plugins(TOP_PLUGINS):
+        mod.register(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except MidSurfError as exc:
+        print(f"midsurf: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
