@@ -92,6 +92,9 @@ class FEAConfig:
         rigid_cutoff_hz: modes with ``|f|`` below this are rigid-body modes [Hz].
         shift_hz: the shift-invert shift is ``sigma = -(2 pi shift_hz)^2``; negative,
             so ``K - sigma M`` is symmetric positive definite (free-free K is singular).
+            ``None`` (default) picks it per part, see :meth:`shift_for`: a shift far
+            below the first flexible frequency makes the factorisation nearly singular
+            and ARPACK then returns inaccurate flexible modes.
         eigensolver: factorisation of ``K - sigma M``: ``"auto"`` (PARDISO when
             pypardiso is installed, else SuperLU), ``"pardiso"`` or ``"superlu"``.
         strict_rigid: when True a model without exactly six rigid-body modes raises
@@ -104,7 +107,7 @@ class FEAConfig:
     element_order: int = 2
     n_modes: int = 10
     rigid_cutoff_hz: float = 1.0
-    shift_hz: float = 1.0
+    shift_hz: float | None = None
     eigensolver: str = "auto"
     strict_rigid: bool = True
 
@@ -117,6 +120,8 @@ class FEAConfig:
             raise MidSurfError("FEAConfig: n_modes must be >= 1")
         if self.mesh_size_mm is not None and not self.mesh_size_mm > 0:
             raise MidSurfError(f"FEAConfig: mesh_size_mm must be positive, got {self.mesh_size_mm}")
+        if self.shift_hz is not None and not self.shift_hz > 0:
+            raise MidSurfError(f"FEAConfig: shift_hz must be positive, got {self.shift_hz}")
         if self.eigensolver not in EIGENSOLVERS:
             raise MidSurfError(
                 f"FEAConfig: eigensolver must be one of {EIGENSOLVERS}, got {self.eigensolver!r}"
@@ -140,3 +145,26 @@ class FEAConfig:
         if self.mesh_size_mm is not None:
             h = min(h, float(self.mesh_size_mm))
         return h
+
+    def shift_for(self, thickness_mm: float, size_mm: float, material: Material) -> float:
+        """Shift-invert shift [Hz] for a part: ``shift_hz`` if set, else a bending estimate.
+
+        The estimate ``f_ref = t / D^2 * sqrt(E / rho) / (2 pi)`` (``t`` the thinnest
+        wall, ``D`` the bounding-box diagonal, both in metres) is the order of the
+        first plate-bending frequency, a few times below it for plates and brackets;
+        it is floored at ``10 * rigid_cutoff_hz``.
+
+        Args:
+            thickness_mm: thinnest wall [mm].
+            size_mm: bounding-box diagonal [mm].
+            material: the material.
+
+        Returns:
+            The shift as a frequency [Hz].
+        """
+        if self.shift_hz is not None:
+            return float(self.shift_hz)
+        t = mm_to_m(thickness_mm)
+        d = mm_to_m(size_mm)
+        f_ref = t / d**2 * np.sqrt(material.E / material.rho) / (2.0 * np.pi)
+        return float(max(f_ref, 10.0 * self.rigid_cutoff_hz))

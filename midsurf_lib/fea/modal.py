@@ -112,6 +112,7 @@ def modal_result(
     mesh_info: dict,
     model: Any = None,
     name: str = "model",
+    shift_hz: float | None = None,
 ) -> ModalResult:
     """Solve the free-free eigenproblem and split rigid-body from flexible modes.
 
@@ -123,6 +124,8 @@ def modal_result(
             timings are added).
         model: the assembled model to keep in the result.
         name: what was solved, for error messages.
+        shift_hz: shift of the shift-invert solve [Hz]; ``None`` uses
+            ``config.shift_hz`` (which must then be set).
 
     Returns:
         The modal result.
@@ -131,13 +134,17 @@ def modal_result(
         K, M: [n, n].
     """
     k = N_RIGID + config.n_modes
-    pairs = shift_invert_eigsh(K, M, k=k, shift_hz=config.shift_hz, solver=config.eigensolver)
+    shift = config.shift_hz if shift_hz is None else shift_hz
+    if shift is None:
+        raise MidSurfError(f"{name}: no shift given (set FEAConfig.shift_hz or pass shift_hz)")
+    pairs = shift_invert_eigsh(K, M, k=k, shift_hz=shift, solver=config.eigensolver)
     freqs = pairs.frequencies
     rigid, flexible = split_rigid(freqs, config.rigid_cutoff_hz)
     ok = check_rigid_body(freqs[rigid], name, config.strict_rigid)
     info = dict(mesh_info)
     info.update(
         solver=pairs.solver,
+        shift_hz=shift,
         factor_time_s=pairs.factor_time,
         eigensolve_time_s=pairs.solve_time,
         n_dof=K.shape[0],

@@ -283,4 +283,7 @@ def shell_modes(
         "mass_kg": material.rho * mm_to_m(1.0) ** 3 * mesh.volume_mm3(),
         "assemble_time_s": t_assemble,
     }
-    return modal_result(model.K, model.M, config, info, model=model, name=f"shell ({mesh.n_triangles} triangles)")
+    size = float(np.linalg.norm(np.ptp(mesh.nodes, axis=0)))
+    shift = config.shift_for(float(mesh.thickness.min()), size, material)
+    name = f"shell ({mesh.n_triangles} triangles)"
+    return modal_result(model.K, model.M, config, info, model=model, name=name, shift_hz=shift)

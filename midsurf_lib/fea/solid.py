@@ -301,7 +301,8 @@ def solid_modes(
         "assemble_time_s": t_assemble,
     }
     name = f"solid {os.path.basename(os.fspath(step_path))}"
-    return modal_result(model.K, model.M, config, info, model=model, name=name)
+    shift = config.shift_for(thickness_mm, diag, material)
+    return modal_result(model.K, model.M, config, info, model=model, name=name, shift_hz=shift)
 
 
 def _locate(mesh_m: np.ndarray, tets: np.ndarray, x: np.ndarray, tol: float = 1e-6, k: int = 32):
