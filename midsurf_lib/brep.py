@@ -46,7 +46,6 @@ from OCP.Bnd import Bnd_Box
 from OCP.BRep import BRep_Tool
 from OCP.BRepAdaptor import BRepAdaptor_Curve, BRepAdaptor_Curve2d, BRepAdaptor_Surface
 from OCP.BRepBndLib import BRepBndLib
-from OCP.BRepCheck import BRepCheck_Analyzer
 from OCP.BRepGProp import BRepGProp
 from OCP.BRepLProp import BRepLProp_SLProps
 from OCP.BRepMesh import BRepMesh_IncrementalMesh
@@ -54,6 +53,7 @@ from OCP.BRepTools import BRepTools
 from OCP.BRepTopAdaptor import BRepTopAdaptor_FClass2d
 from OCP.GProp import GProp_GProps
 from OCP.gp import gp_Pnt2d
+from OCP.GeomAbs import GeomAbs_Plane
 from OCP.IFSelect import IFSelect_RetDone
 from OCP.Interface import Interface_Static
 from OCP.ShapeAnalysis import ShapeAnalysis_FreeBounds
@@ -71,10 +71,7 @@ from OCP.TopAbs import (
 from OCP.TopExp import TopExp, TopExp_Explorer
 from OCP.TopLoc import TopLoc_Location
 from OCP.TopoDS import TopoDS, TopoDS_Shape
-from OCP.TopTools import (
-    TopTools_IndexedDataMapOfShapeListOfShape,
-    TopTools_IndexedMapOfShape,
-)
+from OCP.TopTools import TopTools_IndexedMapOfShape
 
 __all__ = [
     "SURFACE_TYPES",
@@ -511,16 +508,62 @@ def _face_normal_props(props: BRepLProp_SLProps, reversed_: bool):
     return -v if reversed_ else v
 
 
+def _uv_mask_from_triangulation(face, us, vs):
+    """Trimming mask of a UV grid from the face triangulation's UV nodes (vectorised).
+
+    A grid point is inside when it lies in some UV triangle (with a small tolerance), so
+    the mask follows the tessellated trimming boundary. ``None`` when the triangulation
+    carries no UV nodes.
+    """
+    loc = TopLoc_Location()
+    tri = BRep_Tool.Triangulation_s(face, loc)
+    if tri is None or not tri.HasUVNodes():
+        return None
+    uv = np.array([(tri.UVNode(k).X(), tri.UVNode(k).Y()) for k in range(1, tri.NbNodes() + 1)])
+    t = np.array([tri.Triangle(k).Get() for k in range(1, tri.NbTriangles() + 1)], dtype=np.int64) - 1
+    a, b, c = uv[t[:, 0]], uv[t[:, 1]], uv[t[:, 2]]
+    q = np.stack(np.meshgrid(us, vs, indexing="ij"), axis=-1).reshape(-1, 2)
+    v0, v1 = b - a, c - a
+    den = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
+    ok = np.abs(den) > 1e-300
+    a, v0, v1, den = a[ok], v0[ok], v1[ok], den[ok]
+    inside = np.zeros(len(q), dtype=bool)
+    scale = max(us[-1] - us[0], vs[-1] - vs[0], 1e-300)
+    tol = 1e-9 * scale
+    for start in range(0, len(a), 4096):
+        sl = slice(start, start + 4096)
+        d = q[:, None, :] - a[None, sl, :]
+        l1 = (d[..., 0] * v1[None, sl, 1] - d[..., 1] * v1[None, sl, 0]) / den[None, sl]
+        l2 = (v0[None, sl, 0] * d[..., 1] - v0[None, sl, 1] * d[..., 0]) / den[None, sl]
+        rel = tol / np.abs(den[None, sl]) ** 0.5
+        inside |= np.any((l1 >= -rel) & (l2 >= -rel) & (l1 + l2 <= 1 + rel), axis=1)
+    return inside.reshape(len(us), len(vs))
+
+
 def _uv_grid(face, surf: BRepAdaptor_Surface, g: int, reversed_: bool):
     umin, umax, vmin, vmax = BRepTools.UVBounds_s(face)
     us = np.linspace(umin, umax, g)
     vs = np.linspace(vmin, vmax, g)
-    pts = np.zeros((g, g, 3))
-    nrm = np.zeros((g, g, 3))
-    mask = np.zeros((g, g), dtype=bool)
     gauss = np.zeros((g, g))
     mean = np.zeros((g, g))
-    classifier = BRepTopAdaptor_FClass2d(face, 1e-7)
+    mask = _uv_mask_from_triangulation(face, us, vs)
+    if mask is None:
+        classifier = BRepTopAdaptor_FClass2d(face, 1e-7)
+        mask = np.zeros((g, g), dtype=bool)
+        for a, u in enumerate(us):
+            for b, v in enumerate(vs):
+                state = classifier.Perform(gp_Pnt2d(u, v))
+                mask[a, b] = state == TopAbs_IN or state == TopAbs_ON
+    if surf.GetType() == GeomAbs_Plane:
+        ax = surf.Plane().Position()
+        o, x, y = (np.array([d.X(), d.Y(), d.Z()]) for d in (ax.Location(), ax.XDirection(), ax.YDirection()))
+        uu, vv = np.meshgrid(us, vs, indexing="ij")
+        pts = o + uu[..., None] * x + vv[..., None] * y
+        n = np.cross(x, y)
+        n = -n if reversed_ else n
+        return pts, np.broadcast_to(n, (g, g, 3)).copy(), mask, gauss, mean
+    pts = np.zeros((g, g, 3))
+    nrm = np.zeros((g, g, 3))
     props = BRepLProp_SLProps(surf, 2, 1e-9)
     sign = -1.0 if reversed_ else 1.0
     for a, u in enumerate(us):
@@ -535,8 +578,6 @@ def _uv_grid(face, surf: BRepAdaptor_Surface, g: int, reversed_: bool):
                 gauss[a, b] = props.GaussianCurvature()
                 # OCCT's mean curvature is signed w.r.t. the surface normal; flip with it.
                 mean[a, b] = sign * props.MeanCurvature()
-            state = classifier.Perform(gp_Pnt2d(u, v))
-            mask[a, b] = state == TopAbs_IN or state == TopAbs_ON
     return pts, nrm, mask, gauss, mean
 
 
@@ -615,49 +656,64 @@ def _area_samples(verts, tris, n, rng):
 # --------------------------------------------------------------------------- adjacency
 
 
-def _normal_at_edge(edge, face, t: float):
-    """Outward normal of ``face`` at parameter ``t`` of ``edge`` (via the edge's pcurve)."""
-    try:
-        uv = BRepAdaptor_Curve2d(edge, face).Value(t)
-    except Exception:  # no pcurve on this face
-        return None
-    surf = BRepAdaptor_Surface(face)
-    props = BRepLProp_SLProps(surf, uv.X(), uv.Y(), 1, 1e-9)
-    return _face_normal_props(props, face.Orientation() == TopAbs_REVERSED)
+class _FaceCache:
+    """Per-face adaptors and per-edge data reused by the convexity evaluation."""
+
+    def __init__(self, fmap, emap):
+        self.faces = [TopoDS.Face_s(fmap.FindKey(i + 1)) for i in range(fmap.Extent())]
+        self.surfaces = [BRepAdaptor_Surface(f) for f in self.faces]
+        self.planar = [s.GetType() == GeomAbs_Plane for s in self.surfaces]
+        self.reversed = [f.Orientation() == TopAbs_REVERSED for f in self.faces]
+        # orientation of each edge inside each face (edge index from emap)
+        self.edge_sign: dict[tuple[int, int], float] = {}
+        #: edge index -> ids of the faces using it (a seam edge lists its face twice)
+        self.edge_faces: dict[int, list[int]] = {}
+        for i, f in enumerate(self.faces):
+            exp = TopExp_Explorer(f, TopAbs_EDGE)
+            while exp.More():
+                e = exp.Current()
+                k = emap.FindIndex(e)
+                self.edge_sign.setdefault((i, k), -1.0 if e.Orientation() == TopAbs_REVERSED else 1.0)
+                self.edge_faces.setdefault(k, []).append(i)
+                exp.Next()
+
+    def normal(self, i: int, edge, t: float):
+        """Outward normal of face ``i`` at parameter ``t`` of ``edge`` (via its pcurve)."""
+        try:
+            uv = BRepAdaptor_Curve2d(edge, self.faces[i]).Value(t)
+        except Exception:  # no pcurve on this face
+            return None
+        props = BRepLProp_SLProps(self.surfaces[i], uv.X(), uv.Y(), 1, 1e-9)
+        return _face_normal_props(props, self.reversed[i])
 
 
-def edge_convexity(edge, f1, f2, smooth_angle_deg: float = 1.0) -> tuple[int, float]:
-    """Convexity code and dihedral angle (between outward normals) of an edge.
+def edge_convexity(cache: _FaceCache, edge, k: int, i: int, j: int, smooth_angle_deg: float = 1.0) -> tuple[int, float]:
+    """Convexity code and dihedral angle (between outward normals) of edge ``k`` of faces i, j.
 
-    Evaluated at three points along the edge; the code is the majority vote and the
-    angle the mean (see the module docstring for the convention).
+    Evaluated at the middle of the edge, and also at its quarter points unless both faces
+    are planar; the code is the majority vote and the angle the mean (see the module
+    docstring for the convention).
     """
     curve = BRepAdaptor_Curve(edge)
     t0, t1 = curve.FirstParameter(), curve.LastParameter()
-    # orientation of this edge inside f1
-    sign = 1.0
-    exp = TopExp_Explorer(f1, TopAbs_EDGE)
-    while exp.More():
-        if exp.Current().IsSame(edge):
-            sign = -1.0 if exp.Current().Orientation() == TopAbs_REVERSED else 1.0
-            break
-        exp.Next()
+    sign = cache.edge_sign.get((i, k), 1.0)
+    fracs = (0.5,) if (cache.planar[i] and cache.planar[j]) else (0.25, 0.5, 0.75)
     votes, angles = [], []
-    for frac in (0.25, 0.5, 0.75):
+    for frac in fracs:
         t = t0 + frac * (t1 - t0)
-        n1 = _normal_at_edge(edge, f1, t)
-        n2 = _normal_at_edge(edge, f2, t)
+        n1 = cache.normal(i, edge, t)
+        n2 = cache.normal(j, edge, t)
         if n1 is None or n2 is None:
             continue
         d = curve.DN(t, 1)
         tan = sign * np.array([d.X(), d.Y(), d.Z()])
-        cosang = float(np.clip(np.dot(n1, n2), -1.0, 1.0))
-        ang = math.acos(cosang)
+        ang = math.acos(float(np.clip(n1 @ n2, -1.0, 1.0)))
         angles.append(ang)
         if math.degrees(ang) < smooth_angle_deg:
             votes.append(0)
         else:
-            votes.append(1 if float(np.dot(np.cross(n1, n2), tan)) > 0 else -1)
+            c = n1[1] * n2[2] - n1[2] * n2[1], n1[2] * n2[0] - n1[0] * n2[2], n1[0] * n2[1] - n1[1] * n2[0]
+            votes.append(1 if c[0] * tan[0] + c[1] * tan[1] + c[2] * tan[2] > 0 else -1)
     if not votes:
         return 0, 0.0
     vals, counts = np.unique(votes, return_counts=True)
@@ -665,8 +721,9 @@ def edge_convexity(edge, f1, f2, smooth_angle_deg: float = 1.0) -> tuple[int, fl
 
 
 def _adjacency(shape, fmap, smooth_angle_deg: float):
-    emap = TopTools_IndexedDataMapOfShapeListOfShape()
-    TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, emap)
+    emap = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape, TopAbs_EDGE, emap)
+    cache = _FaceCache(fmap, emap)
     n = fmap.Extent()
     self_adj = np.zeros(n, dtype=bool)
     acc: dict[tuple[int, int], list] = {}
@@ -674,27 +731,18 @@ def _adjacency(shape, fmap, smooth_angle_deg: float):
         edge = TopoDS.Edge_s(emap.FindKey(k))
         if BRep_Tool.Degenerated_s(edge):
             continue
-        faces = list(emap.FindFromIndex(k))
-        ids = []
-        for f in faces:
-            i = fmap.FindIndex(f) - 1
-            if i >= 0:
-                ids.append((i, TopoDS.Face_s(f)))
-        distinct = {}
-        for i, f in ids:
-            distinct.setdefault(i, f)
-        if len(distinct) < len(ids) or (len(ids) == 1):
-            for i, _ in ids:
-                if len(ids) > 1 and sum(1 for j, _ in ids if j == i) > 1:
-                    self_adj[i] = True
-        keys = sorted(distinct)
+        ids = cache.edge_faces.get(k, [])
+        keys = sorted(set(ids))
+        for i in keys:
+            if ids.count(i) > 1:  # seam edge: the face meets itself
+                self_adj[i] = True
         if len(keys) < 2:
             continue
         length = _edge_length(edge)
         for a in range(len(keys)):
             for b in range(a + 1, len(keys)):
                 i, j = keys[a], keys[b]
-                code, ang = edge_convexity(edge, distinct[i], distinct[j], smooth_angle_deg)
+                code, ang = edge_convexity(cache, edge, k, i, j, smooth_angle_deg)
                 acc.setdefault((i, j), []).append((code, ang, length))
     pairs = sorted(acc)
     edges = np.array(pairs, dtype=np.int64).reshape(-1, 2)
@@ -743,9 +791,6 @@ def model_from_shape(
     n = fmap.Extent()
     if n == 0:
         raise MidSurfError(f"{where}: empty model (the solid has no faces)")
-    if not BRepCheck_Analyzer(shape).IsValid():
-        # Invalid B-Reps are common in the wild; the checks below catch what matters.
-        pass
     _check_closed(shape, where)
 
     vprops = GProp_GProps()
