@@ -97,6 +97,10 @@ class FEAConfig:
             and ARPACK then returns inaccurate flexible modes.
         eigensolver: factorisation of ``K - sigma M``: ``"auto"`` (PARDISO when
             pypardiso is installed, else SuperLU), ``"pardiso"`` or ``"superlu"``.
+        eig_tol: relative accuracy of the Ritz values asked of ARPACK (``tol`` of
+            :func:`scipy.sparse.linalg.eigsh`; 0 means machine precision). The
+            eigenvalue error is of order ``eig_tol^2``, so 1e-8 already gives
+            frequencies far beyond the discretisation error, with fewer solves.
         strict_rigid: when True a model without exactly six rigid-body modes raises
             :class:`~midsurf_lib.errors.MidSurfError`; when False it is only flagged
             in :attr:`ModalResult.rigid_ok`.
@@ -109,6 +113,7 @@ class FEAConfig:
     rigid_cutoff_hz: float = 1.0
     shift_hz: float | None = None
     eigensolver: str = "auto"
+    eig_tol: float = 1e-8
     strict_rigid: bool = True
 
     def __post_init__(self) -> None:

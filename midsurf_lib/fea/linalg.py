@@ -115,7 +115,7 @@ class _PardisoCholesky:
         self.iparm = np.zeros(64, dtype=np.int32)
         self.iparm[0] = 1  # iparm(1): user-supplied values below
         self.iparm[1] = 2  # iparm(2): METIS nested-dissection ordering
-        self.iparm[7] = 2  # iparm(8): up to two iterative-refinement steps
+        self.iparm[7] = 0  # iparm(8): no iterative refinement (each step costs a solve)
         self.iparm[9] = 13  # iparm(10): pivot perturbation 1e-13
         self.iparm[34] = 1  # iparm(35): zero-based indices
         self._call(12, np.zeros(self.n))
@@ -217,6 +217,7 @@ def shift_invert_eigsh(
     k: int,
     shift_hz: float = 1.0,
     solver: str = "auto",
+    tol: float = 0.0,
 ) -> Eigenpairs:
     """Lowest ``k`` eigenpairs of ``K phi = omega^2 M phi`` by shift-invert Lanczos.
 
@@ -230,6 +231,7 @@ def shift_invert_eigsh(
         k: number of eigenpairs.
         shift_hz: magnitude of the (negative) shift, as a frequency [Hz].
         solver: factorisation of ``K - sigma M`` (see :func:`factorize`).
+        tol: ARPACK's relative tolerance on the Ritz values (0: machine precision).
 
     Returns:
         The eigenpairs, ascending, and the timings.
@@ -248,7 +250,7 @@ def shift_invert_eigsh(
     t1 = time.perf_counter()
     op = spla.LinearOperator((n, n), matvec=solve, dtype=float)
     v0 = np.random.default_rng(0).standard_normal(n)
-    lam, vec = spla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=op, v0=v0)
+    lam, vec = spla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=op, v0=v0, tol=tol)
     t2 = time.perf_counter()
     order = np.argsort(lam)
     return Eigenpairs(

@@ -137,7 +137,7 @@ def modal_result(
     shift = config.shift_hz if shift_hz is None else shift_hz
     if shift is None:
         raise MidSurfError(f"{name}: no shift given (set FEAConfig.shift_hz or pass shift_hz)")
-    pairs = shift_invert_eigsh(K, M, k=k, shift_hz=shift, solver=config.eigensolver)
+    pairs = shift_invert_eigsh(K, M, k=k, shift_hz=shift, solver=config.eigensolver, tol=config.eig_tol)
     freqs = pairs.frequencies
     rigid, flexible = split_rigid(freqs, config.rigid_cutoff_hz)
     ok = check_rigid_body(freqs[rigid], name, config.strict_rigid)
