@@ -1,0 +1,91 @@
+"""The one place that chooses how 3D views are displayed.
+
+Every notebook and widget asks :func:`configure` (or :func:`current`) instead of calling
+``pyvista.set_jupyter_backend`` itself, so the choice is made once and can be changed
+from one environment variable.
+
+Backends
+--------
+``"trame"``
+    Interactive pyvista view served by a trame server inside the kernel and shown in an
+    iframe (JupyterLab in a browser). Needs the ``trame``, ``trame-vtk``,
+    ``trame-vuetify`` and ``trame-pyvista`` packages.
+``"static"``
+    An off-screen VTK render turned into a PNG (``ipywidgets.Image`` in a notebook,
+    a file on disk in scripts and tests). Needs no browser and no display: VTK renders
+    through EGL (or OSMesa) off-screen.
+
+Resolution order: the ``backend`` argument, then ``MIDSURF_3D_BACKEND``, then
+``"static"`` when ``MIDSURF_FAST=1`` (the notebook tests), when ``PYVISTA_OFF_SCREEN`` is
+true, or when trame is not importable, else ``"trame"``.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import warnings
+
+__all__ = ["BACKENDS", "fast_mode", "trame_available", "resolve", "configure", "current"]
+
+BACKENDS = ("trame", "static")
+
+_current: str | None = None
+
+
+def _truthy(value: str | None) -> bool:
+    return str(value).strip().lower() in {"1", "true", "yes", "on"}
+
+
+def fast_mode() -> bool:
+    """True when ``MIDSURF_FAST`` is set (notebooks use small data and a static 3D view)."""
+    return _truthy(os.environ.get("MIDSURF_FAST"))
+
+
+def trame_available() -> bool:
+    """True when the pyvista trame integration (``trame_pyvista``) can be imported."""
+    return all(importlib.util.find_spec(m) is not None for m in ("trame", "trame_vtk", "trame_pyvista"))
+
+
+def resolve(backend: str | None = None) -> str:
+    """The backend that :func:`configure` would pick (see the module docstring)."""
+    choice = backend or os.environ.get("MIDSURF_3D_BACKEND") or None
+    if choice is None:
+        off = _truthy(os.environ.get("PYVISTA_OFF_SCREEN"))
+        choice = "static" if (fast_mode() or off or not trame_available()) else "trame"
+    choice = choice.lower()
+    if choice not in BACKENDS:
+        raise ValueError(f"3D backend must be one of {BACKENDS}, got {choice!r}")
+    if choice == "trame" and not trame_available():
+        warnings.warn("trame-pyvista is not installed; using the static 3D backend", stacklevel=2)
+        choice = "static"
+    return choice
+
+
+def configure(backend: str | None = None) -> str:
+    """Choose the 3D backend once for this process and tell pyvista about it.
+
+    Returns the backend name. Calling it again with another name switches.
+    """
+    global _current
+    import pyvista
+
+    name = resolve(backend)
+    if name == "static":
+        pyvista.OFF_SCREEN = True
+    else:
+        # The trame iframe reaches the kernel's trame server on localhost; a proxied
+        # deployment (JupyterHub) sets pyvista.global_theme.trame.server_proxy_enabled.
+        try:
+            pyvista.set_jupyter_backend("trame")
+        except Exception as exc:  # pragma: no cover - depends on the installed extras
+            warnings.warn(f"trame backend unavailable ({exc}); using static", stacklevel=2)
+            name = "static"
+            pyvista.OFF_SCREEN = True
+    _current = name
+    return name
+
+
+def current() -> str:
+    """The configured backend (configuring it with the defaults on first use)."""
+    return _current if _current is not None else configure()
