@@ -179,7 +179,7 @@ def test_thin_square_plate_matches_leissa():
     D = STEEL.E * mm_to_m(h) ** 3 / (12 * (1 - STEEL.nu**2))
     scale = np.sqrt(D / (STEEL.rho * mm_to_m(h))) / mm_to_m(a) ** 2 / (2 * np.pi)
     expected = np.array([13.468, 19.596, 24.270]) * scale
-    np.testing.assert_allclose(result.frequencies[:3], expected, rtol=0.015)
+    np.testing.assert_allclose(result.frequencies[:3], expected, rtol=0.005)
 
 
 def test_solid_modes_probe_at_shell_nodes(plate_solid_result, plate_shell_result):
