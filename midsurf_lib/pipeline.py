@@ -1,0 +1,164 @@
+"""The whole face-pairing chain for one part: load -> features -> score -> decide -> compose.
+
+>>> from midsurf_lib.pipeline import pair_step            # doctest: +SKIP
+>>> result = pair_step("part.step")                        # doctest: +SKIP
+>>> result.composition.groups                              # doctest: +SKIP
+
+Any scorer works if it maps a :class:`~midsurf_lib.features.bundle.PairFeatures` to a
+symmetric probability matrix; :func:`load_scorer` gives the shipped MidSurfNet.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from midsurf_lib.brep import Model, SampleConfig, load_step
+from midsurf_lib.compose import Composition, compose
+from midsurf_lib.errors import MidSurfError
+
+__all__ = [
+    "PairingResult",
+    "Scorer",
+    "DEFAULT_CHECKPOINT",
+    "load_scorer",
+    "pair_model",
+    "pair_step",
+    "decide",
+]
+
+#: The shipped checkpoint (state dict + JSON side file), installed with the package.
+DEFAULT_CHECKPOINT = Path(__file__).resolve().parent / "weights" / "midsurfnet.pt"
+
+
+def decide(scores: np.ndarray, theta: float) -> np.ndarray:
+    """Support edges ``[K, 2]`` (``i < j``) with ``p_ij >= theta`` from a symmetric matrix."""
+    scores = np.asarray(scores, dtype=np.float64)
+    if scores.ndim != 2 or scores.shape[0] != scores.shape[1]:
+        raise MidSurfError(f"score matrix must be square, got shape {scores.shape}")
+    if not np.all(np.isfinite(scores)):
+        raise MidSurfError("score matrix contains NaN/inf")
+    i, j = np.triu_indices(scores.shape[0], 1)
+    keep = scores[i, j] >= theta
+    return np.stack([i[keep], j[keep]], axis=1).astype(np.int64)
+
+
+@dataclass(frozen=True)
+class Scorer:
+    """A named pair scorer: ``score(features) -> P [N, N]`` and its operating point."""
+
+    name: str
+    score: Callable
+    theta: float
+    info: dict = field(default_factory=dict)
+
+
+def load_scorer(checkpoint: str | Path | None = None) -> Scorer:
+    """The MidSurfNet scorer of a checkpoint (the shipped one by default)."""
+    from midsurf_lib.checkpoint import load_checkpoint
+    from midsurf_lib.scorer import predict
+
+    path = Path(checkpoint) if checkpoint else DEFAULT_CHECKPOINT
+    if not path.exists():
+        raise MidSurfError(
+            f"{path}: checkpoint not found"
+            + (" (no shipped model in this installation; train one with `midsurf train`)" if checkpoint is None else "")
+        )
+    ck = load_checkpoint(path)
+    net, theta = ck.model, float(ck.theta)
+
+    def score(features):
+        return predict(net, features, theta)[0]
+
+    return Scorer(name="MidSurfNet", score=score, theta=theta, info={"checkpoint": str(path), "metrics": ck.metrics})
+
+
+@dataclass(frozen=True, eq=False)
+class PairingResult:
+    """Everything one pairing run produced, with per-stage timings in seconds."""
+
+    model: Model
+    features: object
+    scores: np.ndarray
+    theta: float
+    edges: np.ndarray
+    composition: Composition
+    method: str
+    timings: dict
+
+    @property
+    def lateral_faces(self) -> tuple:
+        return self.composition.lateral_faces(self.model.n_faces)
+
+    def to_json(self) -> dict:
+        """Groups, lateral faces and non-bipartite components, plus the edges and scores."""
+        i, j = (self.edges[:, 0], self.edges[:, 1]) if len(self.edges) else (np.zeros(0, int), np.zeros(0, int))
+        return {
+            "model": self.model.name,
+            "source": self.model.source,
+            "n_faces": self.model.n_faces,
+            "method": self.method,
+            "theta": self.theta,
+            **self.composition.to_json(),
+            "lateral_faces": list(self.lateral_faces),
+            "support_relations": [[int(a), int(b), round(float(self.scores[a, b]), 6)] for a, b in zip(i, j)],
+            "timings_s": {k: round(v, 4) for k, v in self.timings.items()},
+        }
+
+    def summary(self) -> str:
+        c = self.composition
+        return (
+            f"{self.model.name}: {self.model.n_faces} faces, {len(self.edges)} support relations at theta={self.theta:.3f} -> "
+            f"{len(c.groups)} groups, {len(self.lateral_faces)} lateral faces, {len(c.non_bipartite)} non-bipartite components "
+            f"({sum(self.timings.values()):.2f} s)"
+        )
+
+
+def pair_model(model: Model, scorer: Scorer, feature_config=None, theta: float | None = None, features=None) -> PairingResult:
+    """Run features (unless given), scoring, decision and composition on a loaded model."""
+    from midsurf_lib.features import FeatureConfig, compute_features
+
+    timings = {}
+    if features is None:
+        t0 = time.perf_counter()
+        features = compute_features(model, feature_config or FeatureConfig())
+        timings["features"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    scores = np.asarray(scorer.score(features), dtype=np.float64)
+    timings["score"] = time.perf_counter() - t0
+    if scores.shape != (model.n_faces, model.n_faces):
+        raise MidSurfError(f"{model.name}: scorer returned shape {scores.shape} for {model.n_faces} faces")
+    t0 = time.perf_counter()
+    th = scorer.theta if theta is None else float(theta)
+    edges = decide(scores, th)
+    comp = compose(edges)
+    timings["compose"] = time.perf_counter() - t0
+    return PairingResult(model, features, scores, th, edges, comp, scorer.name, timings)
+
+
+def pair_step(
+    path: str | Path,
+    scorer: Scorer | None = None,
+    solid_index: int | None = None,
+    sample_config: SampleConfig = SampleConfig(),
+    theta: float | None = None,
+) -> PairingResult:
+    """Pair the faces of one STEP solid end to end (load, features, score, compose)."""
+    t0 = time.perf_counter()
+    model = load_step(path, solid_index=solid_index, config=sample_config)
+    t_load = time.perf_counter() - t0
+    res = pair_model(model, scorer or load_scorer(), theta=theta)
+    res.timings["load"] = t_load
+    return res
+
+
+def write_json(result: PairingResult, path: str | Path) -> Path:
+    """Write :meth:`PairingResult.to_json` atomically."""
+    from midsurf_lib.dataset import atomic_write_text
+
+    return atomic_write_text(path, json.dumps(result.to_json(), indent=1) + "\n")
