@@ -1,0 +1,177 @@
+"""Shipped MidSurfNet checkpoints: safe to load, self-describing, written atomically.
+
+A checkpoint is one ``.pt`` file holding only tensors and plain containers, so it loads
+with ``torch.load(path, weights_only=True)``::
+
+    {"format": "midsurfnet-checkpoint", "version": 1,
+     "state_dict": {name: tensor, ...},
+     "meta": "<JSON text>"}
+
+The JSON text (also written next to it as ``NAME.json`` for people to read) holds the
+:class:`~midsurf_lib.scorer.ScorerConfig`, the operating threshold ``theta``, the node
+attribute names, the validation metrics, the training command and any extra fields.
+:func:`load_checkpoint` reads only the ``.pt`` file, always with ``weights_only=True``
+(never unpickling arbitrary objects), and reports anything that is not such a file as a
+:class:`~midsurf_lib.errors.MidSurfError`.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import pickle
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+
+from midsurf_lib.dataset import atomic_write_bytes, atomic_write_text
+from midsurf_lib.errors import MidSurfError
+from midsurf_lib.scorer import MidSurfNet, ScorerConfig
+
+__all__ = ["FORMAT", "VERSION", "Checkpoint", "save_checkpoint", "load_checkpoint"]
+
+FORMAT = "midsurfnet-checkpoint"
+VERSION = 1
+
+
+@dataclass
+class Checkpoint:
+    """A loaded checkpoint: the model (eval mode) and its metadata."""
+
+    model: MidSurfNet
+    config: ScorerConfig
+    theta: float
+    node_attr_names: tuple
+    metrics: dict = field(default_factory=dict)
+    command: str = ""
+    meta: dict = field(default_factory=dict)
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if hasattr(x, "item") and callable(x.item):  # numpy / torch scalars
+        return _jsonable(x.item())
+    return x
+
+
+def save_checkpoint(
+    path,
+    model: MidSurfNet,
+    theta: float,
+    node_attr_names,
+    metrics: dict | None = None,
+    command: str = "",
+    extra: dict | None = None,
+) -> Path:
+    """Write ``path`` (``.pt``) and its readable twin ``path.with_suffix('.json')``.
+
+    Parameters
+    ----------
+    path : str or Path
+    model : MidSurfNet
+    theta : float
+        Validation-selected operating threshold.
+    node_attr_names : sequence of str
+        Column names of ``PairFeatures.node_attr`` the model was trained on (their
+        number must equal ``model.config.node_attr_dim``).
+    metrics : dict, optional
+        Validation metrics (non-finite floats are stored as null).
+    command : str
+        The training command line.
+    extra : dict, optional
+        Further JSON fields (epoch, feature config key, ...).
+    """
+    path = Path(path)
+    names = tuple(str(n) for n in node_attr_names)
+    if model.config.topology_stream and len(names) != model.config.node_attr_dim:
+        raise MidSurfError(f"{path}: {len(names)} node attribute names for node_attr_dim={model.config.node_attr_dim}")
+    meta = {
+        "format": FORMAT,
+        "version": VERSION,
+        "scorer_config": model.config.to_dict(),
+        "theta": float(theta),
+        "node_attr_names": list(names),
+        "metrics": _jsonable(metrics or {}),
+        "command": str(command),
+        **_jsonable(extra or {}),
+    }
+    text = json.dumps(meta, indent=1, sort_keys=True)
+    state = {k: v.detach().cpu().clone() for k, v in model.state_dict().items()}
+    buf = io.BytesIO()
+    torch.save({"format": FORMAT, "version": VERSION, "state_dict": state, "meta": text}, buf)
+    atomic_write_bytes(path, buf.getvalue())
+    atomic_write_text(path.with_suffix(".json"), text + "\n")
+    return path
+
+
+def load_checkpoint(path) -> Checkpoint:
+    """Load a checkpoint written by :func:`save_checkpoint`.
+
+    Raises
+    ------
+    MidSurfError
+        The file is missing, is not a torch file, holds objects that ``weights_only``
+        refuses, lacks a key, has an unknown format/version, bad metadata JSON, an
+        invalid scorer config, or weights that do not fit that config.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise MidSurfError(f"{path}: checkpoint file not found")
+    try:
+        obj = torch.load(path, map_location="cpu", weights_only=True)
+    except (pickle.UnpicklingError, RuntimeError, EOFError, ValueError, OSError, AttributeError, TypeError) as exc:
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise MidSurfError(f"{path}: not a MidSurfNet checkpoint (cannot be loaded safely: {msg})") from None
+    except Exception as exc:  # any other unpickling failure is still a bad file
+        raise MidSurfError(f"{path}: not a MidSurfNet checkpoint ({type(exc).__name__})") from None
+    if not isinstance(obj, dict):
+        raise MidSurfError(f"{path}: not a MidSurfNet checkpoint (top level is {type(obj).__name__}, not a dict)")
+    for key in ("format", "version", "state_dict", "meta"):
+        if key not in obj:
+            raise MidSurfError(f"{path}: not a MidSurfNet checkpoint (missing key '{key}')")
+    if obj["format"] != FORMAT:
+        raise MidSurfError(f"{path}: format {obj['format']!r} is not {FORMAT!r}")
+    if obj["version"] != VERSION:
+        raise MidSurfError(f"{path}: checkpoint version {obj['version']!r} is not supported (expected {VERSION})")
+    if not isinstance(obj["meta"], str):
+        raise MidSurfError(f"{path}: checkpoint metadata is not JSON text")
+    try:
+        meta = json.loads(obj["meta"])
+    except json.JSONDecodeError as exc:
+        raise MidSurfError(f"{path}: checkpoint metadata is not valid JSON ({exc})") from None
+    for key in ("scorer_config", "theta", "node_attr_names"):
+        if key not in meta:
+            raise MidSurfError(f"{path}: checkpoint metadata lacks '{key}'")
+    if not isinstance(meta["scorer_config"], dict):
+        raise MidSurfError(f"{path}: 'scorer_config' is not an object")
+    try:
+        config = ScorerConfig.from_dict(meta["scorer_config"])
+        theta = float(meta["theta"])
+    except (MidSurfError, TypeError, ValueError) as exc:
+        raise MidSurfError(f"{path}: {exc}") from None
+    state = obj["state_dict"]
+    if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
+        raise MidSurfError(f"{path}: 'state_dict' is not a mapping of tensors")
+    model = MidSurfNet(config)
+    try:
+        model.load_state_dict(state, strict=True)
+    except RuntimeError as exc:
+        first = str(exc).strip().splitlines()[0]
+        raise MidSurfError(f"{path}: weights do not match the stored scorer config ({first})") from None
+    model.eval()
+    return Checkpoint(
+        model=model,
+        config=config,
+        theta=theta,
+        node_attr_names=tuple(meta["node_attr_names"]),
+        metrics=meta.get("metrics", {}) or {},
+        command=meta.get("command", ""),
+        meta=meta,
+    )

@@ -1,0 +1,577 @@
+r"""Training protocol of MidSurfNet (paper Sec. 4.5).
+
+Loss (per model, all unordered pairs, no subsampling)
+    .. math::
+
+        \ell_\mathrm{bal}(x;\mathcal J) = \frac{1}{2|\mathcal J_+|}\sum_{\mathcal J_+}
+        \operatorname{softplus}(-x) + \frac{1}{2|\mathcal J_-|}\sum_{\mathcal J_-}
+        \operatorname{softplus}(x),
+
+    the mean over the one class present when the other is empty, 0 for an empty domain;
+
+    .. math::
+
+        \mathcal L = \ell_\mathrm{bal}(s;\mathcal I) + 0.5\,\ell_\mathrm{bal}(\hat g;\mathcal I)
+        + 0.5\,\ell_\mathrm{bal}(u;\mathcal I) + 0.25\,\ell_\mathrm{bal}(a;\mathcal I_\mathrm{sh}),
+        \qquad \mathcal I_\mathrm{sh} = \{v_{ij} = 1\}.
+
+    Terms whose logit an ablation removes are dropped (single-stream variants keep
+    :math:`s` and their own stream's term).
+
+Optimisation
+    AdamW (lr 3e-4, betas (0.9, 0.95), eps 1e-10, weight decay 1e-4 on all parameters),
+    cosine annealing to 1e-6 over all optimisation steps (stepped once per model, the
+    paper leaves per-step vs per-epoch open), gradient-norm clipping at 1.0, 100 epochs,
+    seed 1003, one model per step. The model order of epoch ``e`` is the permutation
+    drawn from ``numpy.random.default_rng([seed, e])``, so a resumed run replays exactly
+    the same order.
+
+Checkpoint selection
+    After every ``eval_every`` epochs (and after the last) all validation pairs are
+    scored, :func:`~midsurf_lib.metrics.best_threshold` selects :math:`\theta` on the
+    pooled float64 probabilities, and the checkpoint is ranked by the tuple
+    (macro AP, F1, precision), lexicographically; a later checkpoint must be strictly
+    better to replace the best.
+
+Files in ``out_dir``
+    ``resume.pt`` (atomic, every epoch; ``weights_only``-loadable), ``log.csv`` (one row
+    per epoch), ``best.pt`` / ``best.json`` (the shipped checkpoint,
+    :mod:`midsurf_lib.checkpoint`). Restarting :func:`fit` with the same arguments
+    continues after the last completed epoch and ends with the same weights, history
+    and selection as an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from midsurf_lib.dataset import atomic_write_bytes, atomic_write_text
+from midsurf_lib.errors import MidSurfError
+from midsurf_lib.features.bundle import EDGE_ATTR_NAMES, PairFeatures, pair_position
+from midsurf_lib.metrics import average_precision, best_threshold, pair_labels
+from midsurf_lib.scorer import MidSurfNet, ScorerConfig, ScorerInput, ScorerOutput, as_input, sigmoid64
+
+__all__ = [
+    "TrainConfig",
+    "TrainResult",
+    "balanced_loss",
+    "total_loss",
+    "evaluate",
+    "fit",
+    "load_split",
+    "synthetic_model",
+    "synthetic_dataset",
+    "LOG_COLUMNS",
+]
+
+LOG_COLUMNS = (
+    "epoch", "loss", "loss_s", "loss_g", "loss_u", "loss_a", "lr",
+    "val_ap", "val_f1", "val_precision", "val_recall", "theta", "is_best", "time_s",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Optimisation and selection settings (defaults: the paper's).
+
+    Attributes
+    ----------
+    epochs, lr, betas, eps, weight_decay, lr_min, clip, seed
+        As in Sec. 4.5.
+    loss_weights : tuple
+        Weights of the ``s``, ``g``, ``u`` and ``a`` terms.
+    eval_every : int
+        Validate every this many epochs (and after the last).
+    deterministic : bool
+        Call ``torch.use_deterministic_algorithms(True, warn_only=True)`` during fit.
+    num_threads : int or None
+        ``torch.set_num_threads`` during fit (None: leave as is).
+    progress : bool
+        Show a tqdm progress bar.
+    """
+
+    epochs: int = 100
+    lr: float = 3e-4
+    betas: tuple = (0.9, 0.95)
+    eps: float = 1e-10
+    weight_decay: float = 1e-4
+    lr_min: float = 1e-6
+    clip: float = 1.0
+    seed: int = 1003
+    loss_weights: tuple = (1.0, 0.5, 0.5, 0.25)
+    eval_every: int = 1
+    deterministic: bool = True
+    num_threads: Optional[int] = None
+    progress: bool = True
+
+    def __post_init__(self):
+        object.__setattr__(self, "betas", tuple(self.betas))
+        object.__setattr__(self, "loss_weights", tuple(self.loss_weights))
+        if self.epochs < 1 or self.eval_every < 1:
+            raise MidSurfError("TrainConfig: epochs and eval_every must be >= 1")
+        if len(self.loss_weights) != 4:
+            raise MidSurfError("TrainConfig: loss_weights needs four weights (s, g, u, a)")
+
+    def run_key(self) -> dict:
+        """Fields that define the run (a resume must match them)."""
+        d = asdict(self)
+        for k in ("progress", "num_threads"):
+            d.pop(k)
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
+
+
+# ------------------------------------------------------------------------------ loss
+
+
+def balanced_loss(x: torch.Tensor, y: torch.Tensor, domain: Optional[torch.Tensor] = None) -> torch.Tensor:
+    """Balanced pair loss :math:`\\ell_\\mathrm{bal}` of one model.
+
+    Parameters
+    ----------
+    x : float tensor [P]
+        Logits.
+    y : bool tensor [P]
+        Labels.
+    domain : bool tensor [P], optional
+        Restrict to these pairs (:math:`\\mathcal J`); default all.
+
+    Returns
+    -------
+    Scalar tensor: half the positive mean of ``softplus(-x)`` plus half the negative
+    mean of ``softplus(x)``; the mean over the single present class; 0 (with a graph to
+    ``x``) for an empty domain.
+    """
+    y = y.to(torch.bool)
+    if domain is not None:
+        domain = domain.to(torch.bool)
+        x, y = x[domain], y[domain]
+    pos, neg = y, ~y
+    n_pos, n_neg = int(pos.sum()), int(neg.sum())
+    if n_pos and n_neg:
+        return 0.5 * F.softplus(-x[pos]).mean() + 0.5 * F.softplus(x[neg]).mean()
+    if n_pos:
+        return F.softplus(-x[pos]).mean()
+    if n_neg:
+        return F.softplus(x[neg]).mean()
+    return x.sum() * 0.0
+
+
+def total_loss(out: ScorerOutput, labels: torch.Tensor, weights=(1.0, 0.5, 0.5, 0.25)) -> tuple[torch.Tensor, dict]:
+    """:math:`\\mathcal L_\\mathrm{total}` and its parts (floats; nan for absent terms)."""
+    ws, wg, wu, wa = weights
+    parts = {"loss_s": balanced_loss(out.s, labels)}
+    loss = ws * parts["loss_s"]
+    if out.g is not None:
+        parts["loss_g"] = balanced_loss(out.g, labels)
+        loss = loss + wg * parts["loss_g"]
+    if out.u is not None:
+        parts["loss_u"] = balanced_loss(out.u, labels)
+        loss = loss + wu * parts["loss_u"]
+    if out.a is not None:
+        parts["loss_a"] = balanced_loss(out.a, labels, domain=out.v >= 0.5)
+        loss = loss + wa * parts["loss_a"]
+    floats = {k: float("nan") for k in ("loss_s", "loss_g", "loss_u", "loss_a")}
+    floats.update({k: float(v.detach()) for k, v in parts.items()})
+    return loss, floats
+
+
+# ------------------------------------------------------------------------ evaluation
+
+
+@dataclass
+class _Item:
+    name: str
+    inp: ScorerInput
+    labels: torch.Tensor  # bool [P]
+
+
+def _prepare(items: Sequence, what: str) -> list[_Item]:
+    out = []
+    for k, item in enumerate(items):
+        if not isinstance(item, (tuple, list)) or len(item) != 2:
+            raise MidSurfError(f"{what}[{k}]: expected (PairFeatures, relations)")
+        feats, rel = item
+        inp = as_input(feats)
+        lab = pair_labels(rel, inp.n_faces)
+        out.append(_Item(inp.name, inp, torch.as_tensor(lab)))
+    return out
+
+
+@torch.no_grad()
+def _scores(model: MidSurfNet, items: Sequence[_Item]) -> list[np.ndarray]:
+    was = model.training
+    model.eval()
+    try:
+        return [model(it.inp).s.double().numpy() for it in items]
+    finally:
+        model.train(was)
+
+
+def evaluate(model: MidSurfNet, items: Sequence) -> dict:
+    """Validation metrics of the checkpoint-selection rule.
+
+    ``items`` are ``(PairFeatures, relations)`` pairs. Returns ``ap`` (macro per-model
+    AP; models without positives skipped, counted in ``ap_skipped``), ``f1``,
+    ``precision``, ``recall`` and ``theta`` of the exact tie-aware sweep over the
+    pooled float64 probabilities.
+    """
+    prepared = items if items and isinstance(items[0], _Item) else _prepare(items, "items")
+    return _evaluate(model, prepared)
+
+
+def _evaluate(model: MidSurfNet, items: Sequence[_Item]) -> dict:
+    if not items:
+        return {"ap": float("nan"), "ap_skipped": 0, "f1": float("nan"), "precision": float("nan"),
+                "recall": float("nan"), "theta": 0.5}  # fmt: skip
+    logits = _scores(model, items)
+    aps = [average_precision(s, it.labels.numpy()) for s, it in zip(logits, items)]
+    used = [a for a in aps if not np.isnan(a)]
+    probs = np.concatenate([sigmoid64(s) for s in logits])
+    labels = np.concatenate([it.labels.numpy() for it in items])
+    if probs.size == 0:
+        th = None
+    else:
+        th = best_threshold(probs, labels)
+    return {
+        "ap": float(np.mean(used)) if used else float("nan"),
+        "ap_skipped": len(aps) - len(used),
+        "f1": th.f1 if th else float("nan"),
+        "precision": th.precision if th else float("nan"),
+        "recall": th.recall if th else float("nan"),
+        "theta": th.theta if th else 0.5,
+    }
+
+
+def _rank_key(m: dict) -> tuple:
+    return tuple(-np.inf if (m[k] is None or np.isnan(m[k])) else m[k] for k in ("ap", "f1", "precision"))
+
+
+# ---------------------------------------------------------------------------- fitting
+
+
+@dataclass
+class TrainResult:
+    """Outcome of :func:`fit`: the best model (eval mode) and the run's record."""
+
+    model: MidSurfNet
+    theta: float
+    best: dict
+    history: list
+    out_dir: Optional[Path] = None
+    epochs_run: int = 0  # epochs trained in this call
+
+
+def _fingerprint(cfg: TrainConfig, scfg: ScorerConfig, train: Sequence[_Item], val: Sequence[_Item]) -> str:
+    return json.dumps(
+        {
+            "train": cfg.run_key(),
+            "scorer": scfg.to_dict(),
+            "train_models": [(it.name, it.inp.n_faces) for it in train],
+            "val_models": [(it.name, it.inp.n_faces) for it in val],
+        },
+        sort_keys=True,
+    )
+
+
+def _write_log(path: Path, history: list) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=LOG_COLUMNS, extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    for row in history:
+        w.writerow({k: ("" if isinstance(v, float) and np.isnan(v) else v) for k, v in row.items()})
+    atomic_write_text(path, buf.getvalue())
+
+
+def _save_resume(path: Path, state: dict) -> None:
+    buf = io.BytesIO()
+    torch.save(state, buf)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def fit(
+    train: Sequence,
+    val: Sequence,
+    scorer_config: Optional[ScorerConfig] = None,
+    config: TrainConfig = TrainConfig(),
+    out_dir=None,
+    resume: bool = True,
+    max_epochs: Optional[int] = None,
+    command: str = "",
+) -> TrainResult:
+    """Train MidSurfNet on in-memory models and select the best checkpoint.
+
+    Parameters
+    ----------
+    train, val : sequence of (PairFeatures or ScorerInput, relations [R, 2])
+        One entry per model; models with fewer than two faces are dropped from ``train``.
+    scorer_config : ScorerConfig, optional
+        Default: the full model with ``node_attr_dim`` taken from the first model.
+    config : TrainConfig
+    out_dir : path, optional
+        Where ``resume.pt``, ``log.csv`` and ``best.pt`` go; without it nothing is
+        written and nothing can be resumed.
+    resume : bool
+        Continue from ``out_dir/resume.pt`` when present (it must belong to the same
+        run: same configs and models, else :class:`MidSurfError`).
+    max_epochs : int, optional
+        Train at most this many epochs in this call (then return, resumable), e.g. to
+        split a run into sessions; the schedule still spans ``config.epochs``.
+    command : str
+        Training command line, stored in the shipped checkpoint.
+
+    Returns
+    -------
+    TrainResult
+        With the best checkpoint's weights loaded (or the latest ones when training
+        stopped before the first validation).
+    """
+    from tqdm.auto import tqdm
+
+    from midsurf_lib.checkpoint import save_checkpoint
+
+    tr = [it for it in _prepare(train, "train") if it.inp.n_pairs > 0]
+    va = _prepare(val, "val")
+    if not tr:
+        raise MidSurfError("fit: no training model with at least two faces")
+    attr_names = tuple(train[0][0].node_attr_names) if isinstance(train[0][0], PairFeatures) else ()
+    if scorer_config is None:
+        scorer_config = ScorerConfig(node_attr_dim=int(tr[0].inp.node_attr.shape[1]))
+    for it in tr + va:
+        it.inp.validate(scorer_config)
+    if not attr_names:
+        attr_names = tuple(f"attr{k}" for k in range(scorer_config.node_attr_dim))
+
+    prev_det = torch.are_deterministic_algorithms_enabled()
+    prev_warn = torch.is_deterministic_algorithms_warn_only_enabled()
+    prev_threads = torch.get_num_threads()
+    if config.deterministic:
+        torch.use_deterministic_algorithms(True, warn_only=True)
+    if config.num_threads:
+        torch.set_num_threads(config.num_threads)
+    try:
+        torch.manual_seed(config.seed)
+        model = MidSurfNet(scorer_config)
+        opt = torch.optim.AdamW(
+            model.parameters(), lr=config.lr, betas=config.betas, eps=config.eps, weight_decay=config.weight_decay
+        )
+        total_steps = config.epochs * len(tr)
+        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=total_steps, eta_min=config.lr_min)
+        fingerprint = _fingerprint(config, scorer_config, tr, va)
+        start_epoch, history, best, best_state = 0, [], None, None
+        out = Path(out_dir) if out_dir is not None else None
+        resume_path = out / "resume.pt" if out else None
+        if out:
+            out.mkdir(parents=True, exist_ok=True)
+        if out and resume and resume_path.exists():
+            try:
+                st = torch.load(resume_path, map_location="cpu", weights_only=True)
+            except Exception as exc:  # noqa: BLE001 - any failure means an unusable state
+                raise MidSurfError(f"{resume_path}: unreadable resume state ({type(exc).__name__}: {exc})") from None
+            if st.get("fingerprint") != fingerprint:
+                raise MidSurfError(
+                    f"{resume_path}: resume state belongs to a different run (configs or models differ); "
+                    "use another out_dir or resume=False"
+                )
+            model.load_state_dict(st["model"])
+            opt.load_state_dict(st["optimizer"])
+            sched.load_state_dict(st["scheduler"])
+            torch.set_rng_state(st["torch_rng"])
+            start_epoch, history = int(st["epoch"]), list(st["history"])
+            best, best_state = st["best"], st["best_state"]
+
+        end_epoch = config.epochs if max_epochs is None else min(config.epochs, start_epoch + max_epochs)
+        bar = tqdm(
+            total=(end_epoch - start_epoch) * len(tr),
+            disable=not config.progress,
+            desc="train",
+            unit="model",
+            dynamic_ncols=True,
+        )
+        model.train()
+        for epoch in range(start_epoch, end_epoch):
+            t0 = time.perf_counter()
+            order = np.random.default_rng([config.seed, epoch]).permutation(len(tr))
+            sums = {k: 0.0 for k in ("loss", "loss_s", "loss_g", "loss_u", "loss_a")}
+            for k in order:
+                it = tr[int(k)]
+                out_k = model(it.inp)
+                loss, parts = total_loss(out_k, it.labels, config.loss_weights)
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(model.parameters(), config.clip)
+                opt.step()
+                sched.step()
+                sums["loss"] += float(loss.detach())
+                for key, v in parts.items():
+                    sums[key] += v
+                bar.update(1)
+            row = {"epoch": epoch + 1, **{k: v / len(tr) for k, v in sums.items()}, "lr": sched.get_last_lr()[0]}
+            evaluated = (epoch + 1) % config.eval_every == 0 or epoch + 1 == config.epochs
+            is_best = False
+            if evaluated and va:
+                m = _evaluate(model, va)
+                row.update(val_ap=m["ap"], val_f1=m["f1"], val_precision=m["precision"],
+                           val_recall=m["recall"], theta=m["theta"])  # fmt: skip
+                if best is None or _rank_key(m) > _rank_key(best):
+                    is_best = True
+                    best = {"epoch": epoch + 1, **m}
+                    best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+            elif evaluated and not va:  # no validation data: the last epoch is the selection
+                is_best = True
+                best = {"epoch": epoch + 1, "ap": float("nan"), "f1": float("nan"), "precision": float("nan"),
+                        "recall": float("nan"), "theta": 0.5, "ap_skipped": 0}  # fmt: skip
+                best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+            row["is_best"] = int(is_best)
+            row["time_s"] = time.perf_counter() - t0
+            for key in ("val_ap", "val_f1", "val_precision", "val_recall", "theta"):
+                row.setdefault(key, float("nan"))
+            history.append(row)
+            bar.set_postfix(epoch=epoch + 1, loss=f"{row['loss']:.4f}", ap=f"{row['val_ap']:.4f}")
+            if out:
+                if is_best:
+                    tmp_model = MidSurfNet(scorer_config)
+                    tmp_model.load_state_dict(best_state)
+                    save_checkpoint(
+                        out / "best.pt", tmp_model, best["theta"], attr_names,
+                        metrics={k: v for k, v in best.items() if k != "epoch"}, command=command,
+                        extra={"epoch": best["epoch"], "train_config": config.run_key()},
+                    )  # fmt: skip
+                _write_log(out / "log.csv", history)
+                _save_resume(
+                    resume_path,
+                    {
+                        "fingerprint": fingerprint,
+                        "epoch": epoch + 1,
+                        "model": model.state_dict(),
+                        "optimizer": opt.state_dict(),
+                        "scheduler": sched.state_dict(),
+                        "torch_rng": torch.get_rng_state(),
+                        "history": history,
+                        "best": best,
+                        "best_state": best_state,
+                    },
+                )
+        bar.close()
+        final = MidSurfNet(scorer_config)
+        final.load_state_dict(best_state if best_state is not None else model.state_dict())
+        final.eval()
+        return TrainResult(
+            model=final,
+            theta=float(best["theta"]) if best else 0.5,
+            best=dict(best) if best else {},
+            history=history,
+            out_dir=out,
+            epochs_run=end_epoch - start_epoch,
+        )
+    finally:
+        torch.use_deterministic_algorithms(prev_det, warn_only=prev_warn)
+        torch.set_num_threads(prev_threads)
+
+
+# ------------------------------------------------------------------------ data loading
+
+
+def load_split(dataset_root, split: str, cache_dir, feature_config=None, one_based: bool = False) -> list[tuple]:
+    """``(PairFeatures, relations)`` for every model of one split of a MidSurf folder.
+
+    Features come from :func:`midsurf_lib.features.load_or_compute` (cached on disk by
+    content hash and feature config); relation ids are checked against the face count.
+    """
+    from midsurf_lib.dataset import Dataset
+    from midsurf_lib.features import load_or_compute  # lazy: heavy geometry imports
+
+    ds = Dataset(dataset_root, one_based=one_based)
+    names = ds.split()[split]
+    out = []
+    for name in names:
+        s = ds.sample(name)
+        f = load_or_compute(s.step_path, cache_dir) if feature_config is None else load_or_compute(
+            s.step_path, cache_dir, feature_config
+        )
+        if len(s.relations) and int(s.relations.max()) >= f.n_faces:
+            raise MidSurfError(
+                f"{s.step_path.with_suffix('.txt')}: face id {int(s.relations.max())} out of range "
+                f"(model has {f.n_faces} faces)"
+            )
+        out.append((f, s.relations))
+    return out
+
+
+# ------------------------------------------------------------------- synthetic models
+
+
+def synthetic_model(n_faces: int, seed: int = 0, n_attr: int = 8, name: Optional[str] = None) -> tuple:
+    """A random but learnable ``(PairFeatures, relations)`` (for tests and benchmarks).
+
+    The face-adjacency graph is a random tree plus about ``n_faces / 2`` extra edges
+    (sometimes leaving a second component); about ``n_faces / 4`` disjoint face pairs are
+    support relations, and their criteria look like opposing faces (small distance,
+    antiparallel normals, high overlap) with noise, so a scorer can learn them.
+    """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import shortest_path
+
+    rng = np.random.default_rng(seed)
+    n = int(n_faces)
+    p = n * (n - 1) // 2
+    edges = set()
+    for i in range(1, n):
+        if rng.random() < 0.97:
+            edges.add((int(rng.integers(0, i)), i))
+    for _ in range(n // 2):
+        a, b = (int(v) for v in rng.integers(0, n, 2))
+        if a != b:
+            edges.add((min(a, b), max(a, b)))
+    e = np.array(sorted(edges), dtype=np.int64).reshape(-1, 2)
+    ei = np.concatenate([e.T, e[:, ::-1].T], axis=1)
+    ea = np.zeros((len(e), len(EDGE_ATTR_NAMES)), np.float32)
+    ea[np.arange(len(e)), rng.integers(0, 3, len(e))] = 1.0
+    ea[:, 3] = rng.random(len(e))
+    ea = np.concatenate([ea, ea])
+    if len(e):
+        adj = csr_matrix((np.ones(ei.shape[1]), (ei[0], ei[1])), shape=(n, n))
+        dist = shortest_path(adj, unweighted=True, directed=False)
+    else:
+        dist = np.where(np.eye(n, dtype=bool), 0.0, np.inf)
+    dist[~np.isfinite(dist)] = n
+    dist = dist.astype(np.int32)
+    perm = rng.permutation(n)
+    k = max(1, n // 4) if n >= 2 else 0
+    rel = np.sort(perm[: 2 * k].reshape(-1, 2), axis=1) if k else np.zeros((0, 2), np.int64)
+    lab = np.zeros(p, bool)
+    if len(rel):
+        lab[pair_position(rel[:, 0], rel[:, 1], n)] = True
+    crit = rng.random((p, 4)).astype(np.float32)
+    crit[:, 1] = rng.uniform(-1, 1, p)
+    crit[lab, 0] = rng.uniform(0.0, 0.15, lab.sum())
+    crit[lab, 1] = rng.uniform(-1.0, -0.6, lab.sum())
+    crit[lab, 2] = rng.uniform(0.4, 1.0, lab.sum())
+    crit[:, 2:] = np.sort(crit[:, 2:], axis=1)
+    shape = np.concatenate([rng.random((p, 7)), (rng.random((p, 3)) < 0.7)], axis=1).astype(np.float32)
+    shape[lab, 0] = np.clip(shape[lab, 0] * 0.3, 0, 1)
+    eta = rng.random((p, 4)).astype(np.float32)
+    node_attr = rng.normal(size=(n, n_attr)).astype(np.float32)
+    feats = PairFeatures(
+        name=name or f"synth_{n}_{seed}", n_faces=n, diag=1.0, criteria=crit, shape=shape, eta=eta,
+        node_attr=node_attr, node_attr_names=tuple(f"attr{c}" for c in range(n_attr)), edge_index=ei,
+        edge_attr=ea, dist=dist, overlap=np.zeros((n, n), np.float32), min_dist=np.zeros((n, n), np.float32),
+        config_key="synthetic",
+    )  # fmt: skip
+    return feats, rel.astype(np.int64)
+
+
+def synthetic_dataset(n_models: int, faces=(6, 20), seed: int = 0, n_attr: int = 8) -> list[tuple]:
+    """``n_models`` :func:`synthetic_model` s with face counts drawn from ``faces`` (lo, hi)."""
+    rng = np.random.default_rng(seed)
+    sizes = rng.integers(faces[0], faces[1] + 1, n_models)
+    return [synthetic_model(int(n), seed=seed * 100003 + k, n_attr=n_attr) for k, n in enumerate(sizes)]
