@@ -304,6 +304,7 @@ class PairScene:
 
     def image(self) -> np.ndarray:
         """The current frame as ``uint8 [H, W, 3]`` (off-screen)."""
+        self.plotter.render()
         return np.asarray(self.plotter.screenshot(None, return_img=True))[..., :3]
 
     def png_bytes(self) -> bytes:

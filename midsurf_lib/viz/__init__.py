@@ -1,0 +1,47 @@
+"""Visualisation: viewer logic, pyvista scenes, ipywidgets viewer, matplotlib figures.
+
+``state``     :class:`PairViewerState`, the viewer's logic (pure Python, no display)
+``scene``     pyvista scenes and the static PNG fallback (:func:`render_png`)
+``widgets``   :class:`PairViewer`, the ipywidgets face-pair viewer
+``figures``   one matplotlib function per figure, and :func:`save_figure`
+``backend``   the one place that chooses the 3D backend (trame or static)
+
+Heavy modules (pyvista, ipywidgets, matplotlib) are imported on first use, so
+``import midsurf_lib.viz`` is cheap.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from midsurf_lib.viz.backend import configure as configure_backend
+from midsurf_lib.viz.backend import fast_mode
+from midsurf_lib.viz.state import PairViewerState, Partner, relations_matrix, retained_edges, scores_from_pairs
+
+_LAZY = {
+    "PairScene": "scene",
+    "face_colors": "scene",
+    "render_png": "scene",
+    "render_image": "scene",
+    "nonblank_fraction": "scene",
+    "PairViewer": "widgets",
+    "pair_viewer": "widgets",
+    "save_figure": "figures",
+}
+
+__all__ = [
+    "configure_backend",
+    "fast_mode",
+    "PairViewerState",
+    "Partner",
+    "relations_matrix",
+    "retained_edges",
+    "scores_from_pairs",
+    *_LAZY,
+]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        return getattr(importlib.import_module(f"midsurf_lib.viz.{_LAZY[name]}"), name)
+    raise AttributeError(f"module 'midsurf_lib.viz' has no attribute {name!r}")

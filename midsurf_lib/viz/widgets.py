@@ -1,0 +1,256 @@
+"""The face-pair viewer: ipywidgets controls bound to a :class:`PairViewerState`.
+
+The viewer shows a :class:`~midsurf_lib.viz.scene.PairScene` through the backend that
+:mod:`midsurf_lib.viz.backend` chose: an interactive trame view in JupyterLab, or a
+PNG re-rendered off-screen after every change (the static fallback). All logic lives
+in the state; the callbacks here only forward widget events to it and redraw.
+
+Controls
+--------
+* ``theta`` slider: re-thresholds ``P`` and recomposes live (Algorithm 1);
+* ``face`` box (or a click on the 3D view with the trame backend): selects a face and
+  lists its partners with their scores; partners are outlined cyan, the face yellow;
+* layer check boxes: solid (group colours), score heatmap, mid-surface;
+* annotation mode: compose the annotation set instead of the scores, toggle the
+  relation (selected face, ``pair with``), start from the current edges, save the set
+  as a MidSurf ``.txt`` file (atomic).
+
+>>> import numpy as np
+>>> from midsurf_lib.viz.widgets import partner_table_html
+>>> from midsurf_lib.viz.state import Partner
+>>> "0.900" in partner_table_html(3, [Partner(1, 0.9, True, False)])
+True
+"""
+
+from __future__ import annotations
+
+import html
+import os
+from typing import Any
+
+import numpy as np
+
+from midsurf_lib.viz import backend as _backend
+from midsurf_lib.viz.scene import PairScene
+from midsurf_lib.viz.state import PairViewerState
+
+__all__ = ["PairViewer", "pair_viewer", "partner_table_html", "summary_html"]
+
+
+def partner_table_html(face: int | None, partners, limit: int = 12) -> str:
+    """An HTML table of a face's partners (score, retained, annotated)."""
+    if face is None:
+        return "<i>select a face to see its partners</i>"
+    rows = "".join(
+        f"<tr><td>{p.face}</td><td>{p.score:.3f}</td><td>{'yes' if p.retained else ''}</td>"
+        f"<td>{'yes' if p.annotated else ''}</td></tr>"
+        for p in partners[:limit]
+    )
+    more = f"<tr><td colspan=4>... {len(partners) - limit} more</td></tr>" if len(partners) > limit else ""
+    return (
+        f"<b>face {face}</b>: {len(partners)} candidate partner(s)"
+        "<table class='midsurf-partners'><tr><th>face</th><th>score</th><th>retained</th><th>labelled</th></tr>"
+        f"{rows}{more}</table>"
+    )
+
+
+def summary_html(state: PairViewerState) -> str:
+    """The one-line summary shown above the controls (read by the browser check)."""
+    return f"<span class='midsurf-summary'>{html.escape(state.summary_text())}</span>"
+
+
+class PairViewer:
+    """Face-pair viewer for one model.
+
+    Parameters
+    ----------
+    model
+        A :class:`midsurf_lib.brep.Model`.
+    scores : float array [N, N], optional
+        Symmetric pair scores; without them the viewer shows and edits the annotations.
+    theta : float
+        Initial threshold.
+    annotations : iterable of (i, j), optional
+        Initial annotation set (e.g. ``sample.relations``).
+    midsurface : optional
+        Mid-surface mesh (see :func:`midsurf_lib.viz.scene.midsurface_mesh`).
+    save_path : str or Path, optional
+        Default file for "save annotations".
+    backend : ``"trame"`` or ``"static"``, optional
+        Overrides :func:`midsurf_lib.viz.backend.current`.
+    window_size : (int, int)
+
+    Attributes
+    ----------
+    state : PairViewerState
+    scene : PairScene
+    widget : ipywidgets.Widget
+        The whole viewer (display it, or let the notebook display the viewer itself).
+    """
+
+    def __init__(
+        self,
+        model,
+        scores: np.ndarray | None = None,
+        *,
+        theta: float = 0.5,
+        annotations=None,
+        midsurface: Any = None,
+        save_path: str | os.PathLike | None = None,
+        backend: str | None = None,
+        window_size=(720, 520),
+    ):
+        self.backend = backend or _backend.current()
+        self.state = PairViewerState(scores, theta, model=model, annotations=annotations)
+        self.scene = PairScene(
+            model,
+            self.state.composition,
+            scores=self.state.P,
+            midsurface=midsurface,
+            window_size=window_size,
+            off_screen=True if self.backend == "static" else None,
+            notebook=self.backend != "static",
+        )
+        self.save_path = save_path
+        self._view = None
+        self._build_controls()
+        self.state.observe(self._on_state)
+        self._build_view()
+
+    # ------------------------------------------------------------------ controls
+    def _build_controls(self) -> None:
+        import ipywidgets as w
+
+        s = self.state
+        self.theta = w.FloatSlider(
+            value=s.theta, min=0.0, max=1.0, step=0.01, description="theta",
+            continuous_update=False, readout_format=".2f", disabled=not s.has_scores,
+        )
+        self.face = w.BoundedIntText(value=-1, min=-1, max=s.n_faces - 1, description="face", tooltip="-1: none")
+        self.summary = w.HTML(summary_html(s))
+        self.partners_box = w.HTML(partner_table_html(None, []))
+        self.layer_boxes = {
+            name: w.Checkbox(value=self.scene.visible[name], description=label, indent=False)
+            for name, label in (("solid", "solid (groups)"), ("heatmap", "score heatmap"), ("midsurface", "mid-surface"))
+        }
+        if self.scene.mid is None:
+            self.layer_boxes["midsurface"].disabled = True
+        if not s.has_scores:
+            self.layer_boxes["heatmap"].disabled = True
+        self.mode = w.ToggleButtons(options=[("scores", "scores"), ("annotate", "annotate")], value=s.mode,
+                                    description="compose")
+        if not s.has_scores:
+            self.mode.disabled = True
+        self.other = w.BoundedIntText(value=0, min=0, max=s.n_faces - 1, description="pair with")
+        self.toggle_btn = w.Button(description="add / remove relation", layout=w.Layout(width="auto"))
+        self.adopt_btn = w.Button(description="start from current edges", layout=w.Layout(width="auto"))
+        self.path = w.Text(value=str(self.save_path or ""), placeholder="relations.txt", description="save to")
+        self.save_btn = w.Button(description="save annotations", button_style="primary")
+        self.status = w.HTML("")
+
+        self.theta.observe(lambda ch: self.state.set_theta(ch["new"]), names="value")
+        self.face.observe(lambda ch: self.state.select_face(None if ch["new"] < 0 else ch["new"]), names="value")
+        for name, box in self.layer_boxes.items():
+            box.observe(lambda ch, name=name: self._set_layer(name, ch["new"]), names="value")
+        self.mode.observe(lambda ch: self.state.set_mode(ch["new"]), names="value")
+        self.toggle_btn.on_click(lambda _b: self.toggle_relation())
+        self.adopt_btn.on_click(lambda _b: self.state.adopt_edges())
+        self.save_btn.on_click(lambda _b: self.save())
+
+    def _build_view(self) -> None:
+        import ipywidgets as w
+
+        if self.backend == "static":
+            self._view = w.Image(value=self.scene.png_bytes(), format="png")
+        else:
+            self._enable_picking()
+            self._view = self.scene.plotter.show(jupyter_backend="trame", return_viewer=True)
+        annotate = w.VBox(
+            [w.HBox([self.mode]), w.HBox([self.other, self.toggle_btn]), self.adopt_btn,
+             w.HBox([self.path, self.save_btn]), self.status],
+            layout=w.Layout(border="1px solid #ddd", padding="4px"),
+        )
+        controls = w.VBox(
+            [self.summary, self.theta, self.face, self.partners_box,
+             w.HBox(list(self.layer_boxes.values())), w.HTML("<b>annotation</b>"), annotate],
+            layout=w.Layout(min_width="360px"),
+        )
+        self.widget = w.HBox([self._view, controls])
+        self.widget.add_class("midsurf-pair-viewer")
+
+    def _enable_picking(self) -> None:
+        """Click a triangle in the trame view to select its face."""
+        def on_pick(_point, picker=None):
+            cell = picker.GetCellId() if picker is not None else -1
+            face = self.scene.pick_face(cell)
+            if face is not None:
+                self.face.value = face
+        try:
+            self.scene.plotter.enable_point_picking(
+                callback=on_pick, use_picker=True, picker="cell", show_message=False,
+                show_point=False, left_clicking=True,
+            )
+        except Exception:  # pragma: no cover - picking is a convenience
+            pass
+
+    # ------------------------------------------------------------------ reactions
+    def _set_layer(self, name: str, on: bool) -> None:
+        self.scene.set_layer(name, on, render=False)
+        self._redraw()
+
+    def _on_state(self, state: PairViewerState, what: str) -> None:
+        partners = state.partners(state.selected, min_score=0.0) if state.selected is not None else []
+        self.summary.value = summary_html(state)
+        self.partners_box.value = partner_table_html(state.selected, partners)
+        if what in ("select",) and self.face.value != (state.selected if state.selected is not None else -1):
+            self.face.value = -1 if state.selected is None else state.selected
+        retained = [p.face for p in partners if (p.retained if state.mode == "scores" else p.annotated)]
+        self.scene.update(state.composition, scores=state.P, selected=state.selected, partners=retained, render=False)
+        self._redraw()
+
+    def _redraw(self) -> None:
+        if self._view is None:
+            return
+        if self.backend == "static":
+            self._view.value = self.scene.png_bytes()
+        else:
+            self.scene.plotter.render()
+            viewer = getattr(self._view, "viewer", None)
+            if viewer is not None:
+                viewer.update()
+
+    # ------------------------------------------------------------------ actions
+    def toggle_relation(self, i: int | None = None, j: int | None = None) -> bool:
+        """Toggle ``(i, j)``; defaults: the selected face and the ``pair with`` box."""
+        i = self.state.selected if i is None else i
+        j = self.other.value if j is None else j
+        if i is None:
+            self.status.value = "<span style='color:#b00'>select a face first</span>"
+            return False
+        present = self.state.toggle_relation(i, j)
+        self.status.value = f"relation ({min(i, j)}, {max(i, j)}) {'added' if present else 'removed'}; unsaved"
+        return present
+
+    def save(self, path: str | os.PathLike | None = None):
+        """Save the annotation set (MidSurf relations file, atomic). Returns the path."""
+        path = path or self.path.value or self.save_path
+        if not path:
+            self.status.value = "<span style='color:#b00'>give a file name</span>"
+            return None
+        out = self.state.save_annotations(path)
+        self.status.value = f"saved {len(self.state.annotations)} relations to {html.escape(str(out))}"
+        return out
+
+    def image(self) -> np.ndarray:
+        """The current 3D frame (``uint8 [H, W, 3]``)."""
+        return self.scene.image()
+
+    def _ipython_display_(self):  # pragma: no cover - needs a notebook
+        from IPython.display import display
+
+        display(self.widget)
+
+
+def pair_viewer(model, scores=None, **kw) -> PairViewer:
+    """Build a :class:`PairViewer` (keywords as in the class)."""
+    return PairViewer(model, scores, **kw)
