@@ -1,0 +1,112 @@
+"""Evaluate any pair scorer on a dataset split with the kit's metrics.
+
+A scorer here is anything with ``score(features) -> P [N, N]`` and a ``theta`` (MidSurfNet
+through :func:`midsurf_lib.pipeline.load_scorer`, or a learned baseline). Rule-based
+pipelines, which produce edges and their own groups directly, pass ``pred_edges``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from midsurf_lib.metrics import (
+    ModelRecord,
+    breakdown,
+    markdown_table,
+    model_record,
+    summarize,
+)
+
+__all__ = ["SplitItem", "load_items", "evaluate_scores", "report_markdown", "summary_row", "write_report"]
+
+
+@dataclass(frozen=True, eq=False)
+class SplitItem:
+    """One evaluation model: its features, labelled relations and kind."""
+
+    name: str
+    features: object
+    relations: np.ndarray
+    kind: str
+
+
+def load_items(dataset_root, split: str, cache_dir, feature_config=None) -> list[SplitItem]:
+    """Features (cached), relations and kinds of every model of one split."""
+    from midsurf_lib.dataset import Dataset
+    from midsurf_lib.train import load_split
+
+    ds = Dataset(dataset_root)
+    names = ds.split()[split]
+    pairs = load_split(dataset_root, split, cache_dir, feature_config)
+    return [SplitItem(n, f, r, ds.meta(n).kind) for n, (f, r) in zip(names, pairs)]
+
+
+def evaluate_scores(items: Sequence[SplitItem], score: Callable, theta: float) -> list[ModelRecord]:
+    """Per-model records of a scorer (``score(features) -> P [N, N]``) at ``theta``."""
+    records = []
+    for it in items:
+        n = it.features.n_faces
+        iu = np.triu_indices(n, 1)
+        probs = np.asarray(score(it.features), dtype=np.float64)[iu]
+        records.append(model_record(it.name, it.kind, n, probs, it.relations, theta))
+    return records
+
+
+def summary_row(method: str, records: Sequence[ModelRecord]) -> dict:
+    """One table row: pair P/R/F1, macro AP, group P/R, completion per kind."""
+    s = summarize(records)
+    comp = s["completion"]
+    return {
+        "method": method,
+        "precision": s["precision"],
+        "recall": s["recall"],
+        "f1": s["f1"],
+        "macro_ap": s["macro_ap"],
+        "group_precision": s["group_precision"],
+        "group_recall": s["group_recall"],
+        "completion_constant": comp["constant"][2],
+        "completion_variable": comp["variable"][2],
+        "completion_multi_wall": comp["multi-wall"][2],
+        "completion_all": comp["all"][2],
+    }
+
+
+def report_markdown(method: str, records: Sequence[ModelRecord]) -> str:
+    """Markdown report: the summary row, completion counts and both breakdowns."""
+    s = summarize(records)
+    comp = s["completion"]
+    lines = [f"### {method} ({len(records)} models)", "", markdown_table([summary_row(method, records)]), ""]
+    lines += ["| kind | completed | models | rate |", "|---|---:|---:|---:|"]
+    lines += [f"| {k} | {c} | {n} | {r:.4f} |" for k, (c, n, r) in comp.items()]
+    lines += ["", "By face count:", "", markdown_table(breakdown(records, "faces")), ""]
+    lines += ["By pair density (100 |E*| / C(N,2), %):", "", markdown_table(breakdown(records, "density")), ""]
+    return "\n".join(lines)
+
+
+def write_report(out_dir, method: str, records: Sequence[ModelRecord], extra: dict | None = None) -> dict:
+    """Write ``metrics.json`` and ``metrics.md`` atomically into ``out_dir``; return the JSON."""
+    from midsurf_lib.dataset import atomic_write_text
+
+    out = Path(out_dir)
+    s = summarize(records)
+    data = {
+        "method": method,
+        **(extra or {}),
+        "summary": {k: v for k, v in s.items() if k != "completion"},
+        "completion": {k: {"completed": c, "models": n, "rate": r} for k, (c, n, r) in s["completion"].items()},
+        "by_faces": breakdown(records, "faces"),
+        "by_density": breakdown(records, "density"),
+        "models": [
+            {"name": r.name, "kind": r.kind, "n_faces": r.n_faces, "n_gt": r.n_gt, "tp": r.prf.tp, "fp": r.prf.fp,
+             "fn": r.prf.fn, "ap": r.ap, "completed": r.completed}  # fmt: skip
+            for r in records
+        ],
+    }
+    atomic_write_text(out / "metrics.json", json.dumps(data, indent=1, default=float) + "\n")
+    atomic_write_text(out / "metrics.md", report_markdown(method, records) + "\n")
+    return data

@@ -1,0 +1,150 @@
+"""``midsurf pair``, ``midsurf train``, ``midsurf evaluate`` and the demo's main job."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from midsurf_lib.errors import MidSurfError
+
+DEFAULT_CACHE = "data/cache/features"
+
+
+def cmd_pair(args) -> int:
+    from midsurf_lib.pipeline import load_scorer, pair_step, write_json
+
+    scorer = load_scorer(args.checkpoint)
+    res = pair_step(args.step, scorer, solid_index=args.solid, theta=args.theta)
+    data = res.to_json()
+    if args.json:
+        write_json(res, args.json)
+        print(res.summary())
+    else:
+        print(json.dumps(data, indent=1))
+    if args.png or args.html:
+        from midsurf_lib.viz import scene
+
+        if args.png:
+            scene.render_png(res.model, res.composition, args.png)
+            print(f"wrote {args.png}", file=sys.stderr)
+        if args.html:
+            scene.export_html(res.model, res.composition, args.html)
+            print(f"wrote {args.html}", file=sys.stderr)
+    return 0
+
+
+def _ship(result, dest: Path, command: str) -> None:
+    from midsurf_lib.checkpoint import save_checkpoint
+
+    names = tuple(f"attr{k}" for k in range(result.model.config.node_attr_dim))
+    src = result.out_dir / "best.json" if result.out_dir else None
+    if src and src.exists():
+        names = tuple(json.loads(src.read_text())["node_attr_names"])
+    save_checkpoint(dest, result.model, result.theta, names, metrics=result.best, command=command,
+                    extra={"epochs_completed": len(result.history)})  # fmt: skip
+
+
+def cmd_train(args) -> int:
+    from midsurf_lib.scorer import ABLATIONS, ScorerConfig
+    from midsurf_lib.train import TrainConfig, fit, load_split
+
+    t0 = time.perf_counter()
+    train = load_split(args.data, "train", args.cache)
+    val = load_split(args.data, "val", args.cache)
+    print(f"features ready: {len(train)} train / {len(val)} val models ({time.perf_counter() - t0:.1f} s)")
+    n_attr = int(train[0][0].node_attr.shape[1])
+    if args.ablation:
+        if args.ablation not in ABLATIONS:
+            raise MidSurfError(f"unknown ablation {args.ablation!r}; choose from {sorted(ABLATIONS)}")
+        scfg = dataclasses.replace(ABLATIONS[args.ablation], node_attr_dim=n_attr)
+    else:
+        scfg = ScorerConfig(node_attr_dim=n_attr)
+    cfg = TrainConfig(epochs=args.epochs, num_threads=args.threads)
+    command = "midsurf train " + " ".join(shlex.quote(a) for a in sys.argv[2:])
+    res = fit(train, val, scfg, cfg, out_dir=args.out, max_epochs=args.max_epochs, command=command)
+    print(f"trained {res.epochs_run} epoch(s) in this call; best epoch {res.best.get('epoch')}: "
+          f"val AP {res.best.get('ap', float('nan')):.4f}, F1 {res.best.get('f1', float('nan')):.4f}, theta {res.theta:.4f}")  # fmt: skip
+    if args.ship:
+        _ship(res, Path(args.ship), command)
+        print(f"shipped checkpoint -> {args.ship}")
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    from midsurf_lib.evaluation import evaluate_scores, load_items, report_markdown, write_report
+    from midsurf_lib.pipeline import load_scorer
+
+    scorer = load_scorer(args.checkpoint)
+    items = load_items(args.data, args.split, args.cache)
+    theta = scorer.theta if args.theta is None else args.theta
+    records = evaluate_scores(items, scorer.score, theta)
+    print(report_markdown(f"{scorer.name} on {args.split}", records))
+    if args.out:
+        write_report(args.out, scorer.name, records, extra={"split": args.split, "theta": theta, **scorer.info})
+        print(f"wrote {args.out}/metrics.json and metrics.md")
+    return 0
+
+
+def run_demo(ds, args) -> int:
+    """The main job on the bundled sample: pair every model with the shipped scorer."""
+    from midsurf_lib.compose import groups_equal
+    from midsurf_lib.pipeline import DEFAULT_CHECKPOINT, load_scorer, pair_model
+
+    if not DEFAULT_CHECKPOINT.exists():
+        print(f"(no shipped model at {DEFAULT_CHECKPOINT}: describing the sample only)\n")
+        for name in ds.names():
+            sample = ds.sample(name)
+            model = sample.load_model()
+            ref = sample.reference()
+            print(model.describe())
+            print(f"  kind {sample.meta.kind}; {len(sample.relations)} relations -> {len(ref.groups)} reference groups\n")
+        return 0
+    scorer = load_scorer()
+    print(f"scorer: {scorer.name} ({scorer.info.get('checkpoint')}), theta = {scorer.theta:.4f}\n")
+    done = 0
+    names = ds.names()
+    for name in names:
+        sample = ds.sample(name)
+        res = pair_model(sample.load_model(), scorer)
+        ok = groups_equal(res.composition, sample.reference())
+        done += ok
+        print(f"{res.summary()}\n  reference: {len(sample.reference().groups)} groups; "
+              f"{'COMPLETED (groups match the reference exactly)' if ok else 'not completed'}")  # fmt: skip
+    print(f"\ncompleted {done} of {len(names)} sample models")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("pair", help="pair the faces of a STEP solid with a trained scorer")
+    p.add_argument("step")
+    p.add_argument("--checkpoint", default=None, help="default: the shipped model")
+    p.add_argument("--theta", type=float, default=None, help="override the checkpoint's threshold")
+    p.add_argument("--solid", type=int, default=None, help="solid index for multi-body files")
+    p.add_argument("--json", default=None, help="write the result here instead of printing it")
+    p.add_argument("--png", default=None, help="render the composed groups to this PNG")
+    p.add_argument("--html", default=None, help="write an interactive HTML view here")
+    p.set_defaults(func=cmd_pair)
+
+    p = sub.add_parser("train", help="train MidSurfNet on a MidSurf-format dataset (resumable)")
+    p.add_argument("--data", required=True)
+    p.add_argument("--out", required=True, help="run folder (resume.pt, log.csv, best.pt)")
+    p.add_argument("--cache", default=DEFAULT_CACHE)
+    p.add_argument("--epochs", type=int, default=100)
+    p.add_argument("--max-epochs", type=int, default=None, help="stop after this many epochs in this call")
+    p.add_argument("--ablation", default=None, help="train an ablation variant (see scorer.ABLATIONS)")
+    p.add_argument("--threads", type=int, default=None)
+    p.add_argument("--ship", default=None, help="also write the selected checkpoint here")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("evaluate", help="evaluate a checkpoint on a dataset split")
+    p.add_argument("--checkpoint", default=None, help="default: the shipped model")
+    p.add_argument("--data", required=True)
+    p.add_argument("--split", default="test", choices=("train", "val", "test"))
+    p.add_argument("--cache", default=DEFAULT_CACHE)
+    p.add_argument("--theta", type=float, default=None)
+    p.add_argument("--out", default=None, help="folder for metrics.json and metrics.md")
+    p.set_defaults(func=cmd_evaluate)
