@@ -7,6 +7,8 @@ Sub-commands are registered by the modules that implement them (each exposes
     midsurf data stats DIR              Table-1 statistics of a MidSurf-format folder
     midsurf data generate / audit       synthetic benchmark (midsurf_lib.synth.cli)
     midsurf features build DIR          pair-feature cache (midsurf_lib.features.cli)
+    midsurf pair / train / evaluate     the learned scorer (midsurf_lib.pipeline_cli)
+    midsurf experiments run             the paper's comparison suite (midsurf_lib.experiments)
     midsurf demo                        the main job on the bundled sample
 """
 
@@ -23,7 +25,7 @@ from midsurf_lib.errors import MidSurfError
 #: Modules that add to the ``midsurf data`` group.
 DATA_PLUGINS = ("midsurf_lib.synth.cli",)
 #: Modules that add top-level command groups.
-TOP_PLUGINS = ("midsurf_lib.features.cli", "midsurf_lib.pipeline_cli")
+TOP_PLUGINS = ("midsurf_lib.features.cli", "midsurf_lib.pipeline_cli", "midsurf_lib.experiments")
 
 SAMPLES_DIR = Path(__file__).resolve().parent.parent / "data" / "samples"
 

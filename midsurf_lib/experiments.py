@@ -1,0 +1,493 @@
+"""The paper's comparison suite on one protocol: ``midsurf experiments run --suite paper``.
+
+Stages (each resumable: a stage whose ``records.json`` exists is loaded, not rerun;
+training stages also resume mid-run through :func:`midsurf_lib.train.fit`):
+
+1. ``midsurfnet``: the full model with the paper's protocol (``--epochs``), test records.
+2. ``rules/<classical|midsurfer|woo>``: rule-based pipelines with their own grouping.
+3. ``xgboost``, ``mlp``, ``uvnet``: learned baselines that replace only the scorer.
+4. ``ablation/<row>``: every row of the paper's Table 4 (``--ablation-epochs``).
+5. Tables (``figures/tables/table2_rule_based``, ``table3_learned_baselines``,
+   ``table4_ablations``; Markdown + CSV), quantitative panels (``figures/quant_*.png``),
+   the grouping-stability figure (``figures/grouping_stability.png``) and, when
+   ``../shared/realdata`` exists, a qualitative table on real parts.
+
+Every table is written with the command, epochs and wall time that produced it.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import json
+import shlex
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from midsurf_lib.dataset import Dataset, atomic_write_text
+from midsurf_lib.errors import MidSurfError
+from midsurf_lib.evaluation import SplitItem, load_items, summary_row
+from midsurf_lib.metrics import PRF, ModelRecord, average_precision, breakdown, group_metrics, markdown_table, pair_labels
+
+__all__ = ["SuiteConfig", "run_suite", "register", "record_to_json", "record_from_json"]
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class SuiteConfig:
+    """What one suite run uses (every field is on the command line)."""
+
+    data: str = "data/generated/midsurf_synth"
+    cache: str = "data/cache/features"
+    out: str = "runs/experiments"
+    figures: str = "figures"
+    epochs: int = 100
+    ablation_epochs: int | None = None
+    baseline_epochs: int | None = None
+    xgb_rounds: int = 300
+    threads: int | None = None
+    max_models: int | None = None
+    realdata: str | None = str(REPO.parent / "shared" / "realdata")
+    stages: tuple = ("midsurfnet", "rules", "learned", "ablations", "realdata")
+
+    @property
+    def ablation_epochs_(self) -> int:
+        return self.ablation_epochs or self.epochs
+
+    @property
+    def baseline_epochs_(self) -> int:
+        return self.baseline_epochs or self.epochs
+
+
+# ------------------------------------------------------------------ record storage
+
+
+def record_to_json(r: ModelRecord) -> dict:
+    d = dataclasses.asdict(r)
+    d["prf"] = {"tp": r.prf.tp, "fp": r.prf.fp, "fn": r.prf.fn}
+    return d
+
+
+def record_from_json(d: dict) -> ModelRecord:
+    d = dict(d)
+    d["prf"] = PRF(**d["prf"])
+    d["ap"] = float("nan") if d["ap"] is None else d["ap"]
+    return ModelRecord(**d)
+
+
+def _save_stage(path: Path, records, info: dict) -> None:
+    data = {"info": info, "records": [record_to_json(r) for r in records]}
+    atomic_write_text(path / "records.json", json.dumps(data, indent=1, default=_nan_none) + "\n")
+
+
+def _nan_none(x):
+    if isinstance(x, (np.floating, float)):
+        return None if np.isnan(x) else float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    raise TypeError(type(x).__name__)
+
+
+def _load_stage(path: Path):
+    f = path / "records.json"
+    if not f.exists():
+        return None
+    data = json.loads(f.read_text())
+    return [record_from_json(d) for d in data["records"]], data["info"]
+
+
+# --------------------------------------------------------------------------- stages
+
+
+class _Suite:
+    def __init__(self, cfg: SuiteConfig, command: str):
+        self.cfg = cfg
+        self.command = command
+        self.out = Path(cfg.out)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.ds = Dataset(cfg.data)
+        self._items: dict[str, list[SplitItem]] = {}
+        self._models: dict[str, object] = {}
+        self.results: dict[str, tuple] = {}
+
+    def log(self, msg: str) -> None:
+        print(f"[experiments {time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+    def items(self, split: str) -> list[SplitItem]:
+        if split not in self._items:
+            t0 = time.perf_counter()
+            its = load_items(self.cfg.data, split, self.cfg.cache)
+            if self.cfg.max_models:
+                its = its[: self.cfg.max_models]
+            self._items[split] = its
+            self.log(f"{split}: {len(its)} models with features ({time.perf_counter() - t0:.1f} s)")
+        return self._items[split]
+
+    def model(self, name: str):
+        if name not in self._models:
+            self._models[name] = self.ds.sample(name).load_model()
+        return self._models[name]
+
+    def stage(self, name: str, fn):
+        path = self.out / name
+        got = _load_stage(path)
+        if got is not None:
+            self.log(f"{name}: done earlier ({len(got[0])} models), loaded")
+        else:
+            self.log(f"{name}: running")
+            t0 = time.perf_counter()
+            records, info = fn(path)
+            info = {**info, "wall_s": round(time.perf_counter() - t0, 1)}
+            _save_stage(path, records, info)
+            got = (records, info)
+            self.log(f"{name}: done in {info['wall_s']} s")
+        self.results[name] = got
+        return got
+
+    # -- MidSurfNet and its ablations ------------------------------------------------
+    def _train_scorer(self, path: Path, scorer_config, epochs: int, label: str):
+        from midsurf_lib.scorer import predict
+        from midsurf_lib.train import TrainConfig, fit
+
+        train = [(it.features, it.relations) for it in self.items("train")]
+        val = [(it.features, it.relations) for it in self.items("val")]
+        cfg = TrainConfig(epochs=epochs, num_threads=self.cfg.threads)
+        res = fit(train, val, scorer_config, cfg, out_dir=path / "train", command=self.command)
+        records = _score_records(self.items("test"), lambda f: predict(res.model, f, res.theta)[0], res.theta)
+        info = {"method": label, "epochs": epochs, "theta": res.theta, "val": res.best,
+                "train_s": round(sum(h["time_s"] for h in res.history), 1)}  # fmt: skip
+        return records, info
+
+    def run_midsurfnet(self):
+        from midsurf_lib.scorer import ScorerConfig
+
+        n_attr = self.items("train")[0].features.node_attr.shape[1]
+        return self.stage(
+            "midsurfnet",
+            lambda p: self._train_scorer(p, ScorerConfig(node_attr_dim=int(n_attr)), self.cfg.epochs, "MidSurfNet"),
+        )
+
+    def run_ablations(self):
+        from midsurf_lib.scorer import ABLATIONS
+
+        n_attr = int(self.items("train")[0].features.node_attr.shape[1])
+        for row, scfg in ABLATIONS.items():
+            scfg = dataclasses.replace(scfg, node_attr_dim=n_attr)
+            slug = _slug(row)
+            self.stage(f"ablation/{slug}", lambda p, s=scfg, r=row: self._train_scorer(p, s, self.cfg.ablation_epochs_, r))
+
+    # -- rule-based pipelines -------------------------------------------------------------
+    def run_rules(self):
+        from midsurf_lib.baselines.rules import ClassicalConfig, MidSurferConfig, WooConfig
+
+        for name, cfg, label in (
+            ("classical", ClassicalConfig(), "Classical criteria + greedy merge"),
+            ("midsurfer", MidSurferConfig(), "MidSurfer-style"),
+            ("woo", WooConfig(), "Woo-style divide and conquer"),
+        ):
+            self.stage(f"rules/{name}", lambda p, c=cfg, lab=label: self._rules(c, lab))
+
+    def _rules(self, cfg, label: str):
+        from midsurf_lib.baselines.rules import run
+        from midsurf_lib.compose import compose
+
+        records, failed, seconds = [], 0, 0.0
+        for it in self.items("test"):
+            res = run(self.model(it.name), it.features, cfg)
+            failed += bool(res.failed)
+            seconds += res.seconds
+            n = it.features.n_faces
+            labels = pair_labels(it.relations, n)
+            pred = np.zeros_like(labels)
+            if len(res.edges):
+                from midsurf_lib.features.bundle import pair_position
+
+                pred[pair_position(res.edges[:, 0], res.edges[:, 1], n)] = True
+            prf = PRF(int((pred & labels).sum()), int((pred & ~labels).sum()), int((~pred & labels).sum()))
+            ap = float("nan")
+            if res.scores is not None:
+                ap = average_precision(res.scores[np.triu_indices(n, 1)], labels)
+            g = group_metrics(res.composition(), compose(it.relations))
+            records.append(ModelRecord(it.name, it.kind, n, int(labels.sum()), prf, ap, g["completed"], g["matched"],
+                                       g["n_pred"], g["n_ref"]))  # fmt: skip
+        return records, {"method": label, "failed_models": failed, "pipeline_s": round(seconds, 1)}
+
+    # -- learned baselines ------------------------------------------------------------------
+    def run_learned(self):
+        from midsurf_lib.baselines.learned import LearnedConfig, MLPBaseline, XGBoostBaseline, XGBoostConfig
+
+        pairs = lambda split: [(it.features, it.relations) for it in self.items(split)]  # noqa: E731
+        def xgb(_):
+            b = XGBoostBaseline(XGBoostConfig(n_estimators=self.cfg.xgb_rounds)).fit(pairs("train"), pairs("val"))
+            return _score_records(self.items("test"), b.score, b.theta), {"method": b.name, "theta": b.theta,
+                                                                          "val": b.val_metrics, "rounds": self.cfg.xgb_rounds}  # fmt: skip
+
+        def mlp(_):
+            b = MLPBaseline(LearnedConfig(epochs=self.cfg.baseline_epochs_)).fit(pairs("train"), pairs("val"))
+            return _score_records(self.items("test"), b.score, b.theta), {"method": b.name, "theta": b.theta,
+                                                                          "val": b.val_metrics, "epochs": self.cfg.baseline_epochs_}  # fmt: skip
+
+        def uvnet(_):
+            from midsurf_lib.baselines.learned import UVNetPairBaseline
+
+            grids = {s: [self.uv_grids(it) for it in self.items(s)] for s in ("train", "val", "test")}
+            b = UVNetPairBaseline(LearnedConfig(epochs=self.cfg.baseline_epochs_))
+            b.fit(pairs("train"), pairs("val"), grids["train"], grids["val"])
+            score = {it.name: g for it, g in zip(self.items("test"), grids["test"])}
+            recs = _score_records(self.items("test"), lambda f: b.score(f, score[f.name]), b.theta)
+            return recs, {"method": b.name, "theta": b.theta, "val": b.val_metrics, "epochs": self.cfg.baseline_epochs_}
+
+        self.stage("xgboost", xgb)
+        self.stage("mlp", mlp)
+        self.stage("uvnet", uvnet)
+
+    def uv_grids(self, it: SplitItem) -> np.ndarray:
+        """Per-face UV grids, cached beside the features (keyed by the STEP content hash)."""
+        from midsurf_lib.baselines.learned import uv_face_grids
+        from midsurf_lib.brep import file_hash
+        from midsurf_lib.dataset import atomic_write_bytes
+
+        step = self.ds.sample(it.name).step_path
+        path = Path(self.cfg.cache) / "uv" / f"{file_hash(step)[:16]}.npy"
+        if path.exists():
+            return np.load(path, allow_pickle=False)
+        grids = uv_face_grids(self.model(it.name))
+        buf = io.BytesIO()
+        np.save(buf, grids, allow_pickle=False)
+        atomic_write_bytes(path, buf.getvalue())
+        self._models.pop(it.name, None)  # keep memory bounded
+        return grids
+
+
+def _slug(row: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in row.lower()).strip("_")
+
+
+def _score_records(items, score, theta) -> list[ModelRecord]:
+    from midsurf_lib.evaluation import evaluate_scores
+
+    return evaluate_scores(items, score, theta)
+
+
+# --------------------------------------------------------------------------- output
+
+
+def _write_table(figdir: Path, stem: str, rows: list[dict], columns: list[str], caption: str) -> None:
+    tables = figdir / "tables"
+    md = f"{caption}\n\n{markdown_table(rows, columns)}\n"
+    atomic_write_text(tables / f"{stem}.md", md)
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: (f"{v:.6f}" if isinstance(v, float) else v) for k, v in r.items()})
+    atomic_write_text(tables / f"{stem}.csv", buf.getvalue())
+
+
+PAIR_COLS = ["method", "precision", "recall", "f1", "macro_ap"]
+COMPLETION_COLS = ["completion_constant", "completion_variable", "completion_multi_wall", "completion_all"]
+
+
+def write_tables(suite: _Suite, wall_s: float) -> None:
+    cfg, res = suite.cfg, suite.results
+    fig = Path(cfg.figures)
+    prov = (f"Command: `{suite.command}`; data `{cfg.data}` (test split, {len(suite.items('test'))} models); "
+            f"total wall time of this run {wall_s / 60:.1f} min on 2 CPU cores.")  # fmt: skip
+
+    def row(stage):
+        recs, info = res[stage]
+        r = summary_row(info["method"], recs)
+        if info.get("failed_models"):
+            r["method"] += f" ({info['failed_models']} failed)"
+        return r
+
+    rule_stages = [s for s in ("rules/woo", "rules/midsurfer", "rules/classical", "midsurfnet") if s in res]
+    if rule_stages:
+        _write_table(fig, "table2_rule_based", [row(s) for s in rule_stages], PAIR_COLS + COMPLETION_COLS,
+                     "Table 2 (measured here): rule-based pipelines vs MidSurfNet. Pair metrics before composition; "
+                     "completion from each method's own grouping (MidSurfNet: Algorithm 1). Multi-wall is a subset of "
+                     "variable. The MidSurfer-style and Woo-style pipelines assume one thickness; they were run on every "
+                     f"category anyway. MidSurfNet: {res['midsurfnet'][1]['epochs'] if 'midsurfnet' in res else '-'} epochs. "
+                     + prov)  # fmt: skip
+    learned = [s for s in ("xgboost", "mlp", "uvnet", "midsurfnet") if s in res]
+    if learned:
+        _write_table(fig, "table3_learned_baselines", [row(s) for s in learned], PAIR_COLS,
+                     f"Table 3 (measured here): learned baselines replacing only the scorer; same split, pair domain, "
+                     f"class weighting and validation threshold rule. MLP / UV-Net-style: {cfg.baseline_epochs_} epochs; "
+                     f"XGBoost: {cfg.xgb_rounds} rounds. " + prov)  # fmt: skip
+    abl = [s for s in res if s.startswith("ablation/")]
+    if abl:
+        rows = [row(s) for s in abl] + ([row("midsurfnet")] if "midsurfnet" in res else [])
+        note = "" if cfg.ablation_epochs_ == cfg.epochs else (
+            f" Ablations were trained for {cfg.ablation_epochs_} epochs (CPU budget), the full model for {cfg.epochs}.")
+        _write_table(fig, "table4_ablations", rows, PAIR_COLS,
+                     "Table 4 (measured here): ablations of the scorer, each with its own validation threshold." + note + " " + prov)
+
+
+def write_panels(suite: _Suite) -> None:
+    from midsurf_lib.viz.figures import completion_by_kind, metrics_by_density_bins, metrics_by_face_bins, save_figure
+
+    if "midsurfnet" not in suite.results:
+        return
+    fig = Path(suite.cfg.figures)
+    methods = {s: suite.results[s] for s in ("midsurfnet", "rules/midsurfer", "rules/woo") if s in suite.results}
+    from midsurf_lib.metrics import completion_rates
+
+    rates = {info["method"]: {k: v[2] for k, v in completion_rates(recs).items()} for recs, info in methods.values()}
+    save_figure(completion_by_kind(rates, title="Completion rate per model type (test split)"), fig / "quant_completion_by_kind.png")
+    recs = suite.results["midsurfnet"][0]
+    fb = breakdown(recs, "faces")
+    save_figure(metrics_by_face_bins([r["bin"] for r in fb], [r["f1"] for r in fb], [r["fp_gt"] for r in fb],
+                                     counts=[r["models"] for r in fb], title="MidSurfNet: F1 and FP/GT by face count"),
+                fig / "quant_by_face_count.png")  # fmt: skip
+    db = breakdown(recs, "density")
+    save_figure(metrics_by_density_bins([r["bin"] for r in db], {k: [r[k] for r in db] for k in ("precision", "recall", "f1")},
+                                        counts=[r["models"] for r in db], title="MidSurfNet: metrics by pair density"),
+                fig / "quant_by_pair_density.png")  # fmt: skip
+
+
+def write_grouping_stability(suite: _Suite) -> None:
+    """The set of rule-based groupings of one test part beside MidSurfNet's single composition."""
+    from midsurf_lib.baselines.rules import grouping_outcomes, threshold_grid
+    from midsurf_lib.compose import Composition
+    from midsurf_lib.viz.figures import grouping_panel, save_figure
+    from midsurf_lib.viz.scene import render_image
+
+    if "midsurfnet" not in suite.results:
+        return
+    ck = suite.out / "midsurfnet" / "train" / "best.pt"
+    from midsurf_lib.checkpoint import load_checkpoint
+    from midsurf_lib.scorer import predict
+
+    net = load_checkpoint(ck)
+    grid = threshold_grid(t_wall=(1.5, 2.5, 4.0), tau_o=(0.3, 0.6))
+    best = None
+    for it in suite.items("test")[:40]:
+        outs = grouping_outcomes(suite.model(it.name), it.features, threshold_grid=grid)
+        distinct = [o for o in outs if not o.failed]
+        if len(distinct) >= 3 and (best is None or len(distinct) > len(best[1])):
+            best = (it, distinct)
+        if best and len(best[1]) >= 4:
+            break
+    if best is None:
+        suite.log("grouping stability: no test part among the first 40 gave >= 3 rule-based groupings")
+        return
+    it, outs = best
+    model = suite.model(it.name)
+    from midsurf_lib.compose import compose
+
+    edges = predict(net.model, it.features, net.theta)[1]
+    images = {"MidSurfNet (Algorithm 1)": render_image(model, compose(edges))}
+    for k, o in enumerate(outs[:4]):
+        images[f"rule-based result {k + 1} ({o.count} runs)"] = render_image(model, Composition(o.groups, ()))
+    f = grouping_panel(images, ncols=min(5, len(images)),
+                       title=f"{it.name}: {len(outs)} distinct rule-based groupings over orders x thresholds vs one composition")
+    save_figure(f, Path(suite.cfg.figures) / "grouping_stability.png")
+    info = {"model": it.name, "distinct_groupings": len(outs), "runs": sum(o.count for o in outs)}
+    atomic_write_text(Path(suite.cfg.figures) / "grouping_stability.json", json.dumps(info, indent=1) + "\n")
+
+
+def write_realdata(suite: _Suite) -> None:
+    """Qualitative table on the unlabelled real parts: groups, lateral faces, bad components, time."""
+    from midsurf_lib.baselines.rules import MidSurferConfig, WooConfig, run
+    from midsurf_lib.brep import load_step
+    from midsurf_lib.features import compute_features
+    from midsurf_lib.pipeline import Scorer, pair_model
+    from midsurf_lib.checkpoint import load_checkpoint
+    from midsurf_lib.scorer import predict
+
+    folder = Path(suite.cfg.realdata) if suite.cfg.realdata else None
+    if folder is None or not folder.is_dir():
+        suite.log("real parts: folder absent, skipped")
+        return
+    ck = load_checkpoint(suite.out / "midsurfnet" / "train" / "best.pt")
+    scorer = Scorer("MidSurfNet", lambda f: predict(ck.model, f, ck.theta)[0], ck.theta)
+    rows = []
+    for path in sorted(folder.glob("*.step")):
+        t0 = time.perf_counter()
+        model = load_step(path)
+        feats = compute_features(model)
+        t_feat = time.perf_counter() - t0
+        res = pair_model(model, scorer, features=feats)
+        row = {"part": path.stem, "faces": model.n_faces,
+               "MidSurfNet groups / lateral / bad": f"{len(res.composition.groups)} / {len(res.lateral_faces)} / {len(res.composition.non_bipartite)}",
+               "MidSurfNet s": round(t_feat + sum(res.timings.values()), 2)}  # fmt: skip
+        for name, cfg in (("MidSurfer-style", MidSurferConfig()), ("Woo-style", WooConfig())):
+            r = run(model, feats, cfg)
+            comp = r.composition()
+            row[f"{name} groups / lateral"] = "failed" if r.failed else f"{len(comp.groups)} / {len(comp.lateral_faces(model.n_faces))}"
+            row[f"{name} s"] = round(t_feat + r.seconds, 2)
+        rows.append(row)
+        suite.log(f"real part {path.stem}: done")
+    cols = list(rows[0].keys())
+    _write_table(Path(suite.cfg.figures), "realdata_qualitative", rows, cols,
+                 "Real parts (no labels): groups / lateral faces / non-bipartite components per method, and time "
+                 "(load + features + method). " f"Command: `{suite.command}`.")  # fmt: skip
+
+
+def run_suite(cfg: SuiteConfig, command: str = "") -> dict:
+    t0 = time.perf_counter()
+    suite = _Suite(cfg, command)
+    if "midsurfnet" in cfg.stages:
+        suite.run_midsurfnet()
+    if "rules" in cfg.stages:
+        suite.run_rules()
+    if "learned" in cfg.stages:
+        suite.run_learned()
+    if "ablations" in cfg.stages:
+        suite.run_ablations()
+    write_tables(suite, _total_wall(suite, time.perf_counter() - t0))
+    write_panels(suite)
+    write_grouping_stability(suite)
+    if "realdata" in cfg.stages:
+        write_realdata(suite)
+    return {k: summary_row(info["method"], recs) for k, (recs, info) in suite.results.items()}
+
+
+def _total_wall(suite: _Suite, this_call: float) -> float:
+    """Wall time of all stages, including those run by earlier (resumed) calls."""
+    stages = sum(info.get("wall_s", 0.0) for _, info in suite.results.values())
+    return max(stages, this_call)
+
+
+def cmd_run(args) -> int:
+    if args.suite != "paper":
+        raise MidSurfError(f"unknown suite {args.suite!r} (only 'paper')")
+    stages = tuple(args.stages.split(",")) if args.stages else SuiteConfig.stages
+    cfg = SuiteConfig(data=args.data, cache=args.cache, out=args.out, figures=args.figures, epochs=args.epochs,
+                      ablation_epochs=args.ablation_epochs, baseline_epochs=args.baseline_epochs,
+                      xgb_rounds=args.xgb_rounds, threads=args.threads, max_models=args.max_models,
+                      realdata=args.realdata, stages=stages)  # fmt: skip
+    command = "midsurf experiments " + " ".join(shlex.quote(a) for a in sys.argv[2:])
+    rows = run_suite(cfg, command)
+    print(markdown_table(list(rows.values()), PAIR_COLS + COMPLETION_COLS))
+    return 0
+
+
+def register(sub) -> None:
+    exp = sub.add_parser("experiments", help="run the paper's comparison suite (resumable)")
+    esub = exp.add_subparsers(dest="experiments_command", required=True)
+    p = esub.add_parser("run")
+    d = SuiteConfig()
+    p.add_argument("--suite", default="paper")
+    p.add_argument("--data", default=d.data)
+    p.add_argument("--cache", default=d.cache)
+    p.add_argument("--out", default=d.out)
+    p.add_argument("--figures", default=d.figures)
+    p.add_argument("--epochs", type=int, default=d.epochs, help="MidSurfNet epochs (paper: 100)")
+    p.add_argument("--ablation-epochs", type=int, default=None, help="default: --epochs")
+    p.add_argument("--baseline-epochs", type=int, default=None, help="MLP / UV-Net epochs; default: --epochs")
+    p.add_argument("--xgb-rounds", type=int, default=d.xgb_rounds)
+    p.add_argument("--threads", type=int, default=None)
+    p.add_argument("--max-models", type=int, default=None, help="use only the first K models of each split (quick runs)")
+    p.add_argument("--realdata", default=d.realdata)
+    p.add_argument("--stages", default=None, help="comma list of: " + ",".join(d.stages))
+    p.set_defaults(func=cmd_run)
