@@ -44,9 +44,11 @@ Algorithm
    connect them.
 5. **Gap report.** Two pieces form a junction when their faces are adjacent in the
    solid (sharing an edge, directly or through a lateral face) and their meshes come
-   within reach of each other. For every junction the smallest distance between the
-   two boundaries is measured; those above ``gap_tol`` times the thickness are listed in
-   :attr:`ShellModel.gaps`. :attr:`ShellModel.n_components` counts connected components.
+   within reach of each other (adjacency through a lateral face counts only when no
+   third piece links the two directly). For every junction the smallest distance
+   between the two boundaries is measured (0 when they share nodes); junctions whose
+   pieces share no node, touching or not, are listed in :attr:`ShellModel.gaps`.
+   :attr:`ShellModel.n_components` counts connected components.
 
 With ``join=False`` step 4 is skipped, which demonstrates an open junction: on an
 L-bracket each flange ends half a thickness short of the other mid-plane and the gap
@@ -121,7 +123,8 @@ class MidSurfaceConfig:
         Nodes closer than ``weld_tol * t_min`` are merged; boundary nodes closer than
         that to another piece's boundary edge are inserted into it.
     gap_tol : float
-        Junction gaps above ``gap_tol * t`` are reported in :attr:`ShellModel.gaps`.
+        Connected junctions whose boundaries still stay more than ``gap_tol * t`` apart
+        are reported in :attr:`ShellModel.gaps` too.
     thickness_tol : float
         Thickness classes of the exports (``*SHELL SECTION``, ``PSHELL``) round the
         element thickness to this absolute tolerance [mm].
@@ -178,13 +181,16 @@ class Gap:
 
     ``group_a``/``group_b`` index the groups given to :func:`build_midsurface` (equal
     when two pieces of one group fail to meet); ``size`` is the smallest distance
-    between the two boundaries [mm]; ``thickness`` the larger of the two thicknesses.
+    between the two boundaries [mm] (0 when they share nodes); ``thickness`` the larger
+    of the two thicknesses; ``connected`` whether the two pieces share nodes (a
+    junction whose patches touch without shared nodes is still open for FEA).
     """
 
     group_a: int
     group_b: int
     size: float
     thickness: float
+    connected: bool = False
 
     def __iter__(self):  # unpack as (group_a, group_b, size)
         return iter((self.group_a, self.group_b, self.size))
@@ -227,7 +233,8 @@ class ShellModel:
     group_id : int array [m]
         Index of the group (in the order given) each triangle comes from.
     gaps : tuple of Gap
-        Junctions left open (see the module docstring); empty when all closed.
+        Junctions left open: pieces that share no node (touching or not) or whose
+        boundaries stay more than ``gap_tol * t`` apart; empty when all are closed.
     junctions : tuple of Gap
         Every junction found, open or closed (``size`` 0 when they share nodes).
     n_components : int
@@ -856,7 +863,7 @@ def build_midsurface(
         nodes = _extend(nodes, normals, tris, tri_piece, node_piece, piece_t, pairs, config, h)
         nodes, tris, tri_piece, thick = _weld_and_stitch(nodes, tris, tri_piece, thick, config.weld_tol * t_min)
     junctions = _junction_gaps(nodes, tris, tri_piece, pieces, piece_t, pairs, config, h)
-    gaps = tuple(g for g in junctions if g.size > config.gap_tol * g.thickness)
+    gaps = tuple(g for g in junctions if not g.connected or g.size > config.gap_tol * g.thickness)
     nodes, tris = _compact(nodes, tris)
     group_id = np.array([pieces[p].group for p in tri_piece], dtype=np.int64)
     n_comp = int(connected_components(_node_graph(tris, len(nodes)), directed=False)[0])
@@ -918,6 +925,23 @@ def _group_patch(model, rays, gm, side_faces, own, other, cos_max):
     n /= np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
     tris = np.concatenate(tris_all)
     ok, dist, fid, prim = _see(rays, model, p, n, own, other, cos_max)
+    if not ok.all():
+        # a node on an edge of its face can shoot exactly through an edge of the other
+        # side (a flange meeting a bend at the tangent line); retry from just inside
+        centre = np.zeros_like(p)
+        count = np.zeros(len(p))
+        tc = p[tris].mean(axis=1)
+        for c in range(3):
+            np.add.at(centre, tris[:, c], tc)
+            np.add.at(count, tris[:, c], 1)
+        bad = np.flatnonzero(~ok & (count > 0))
+        if len(bad):
+            inward = centre[bad] / count[bad, None] - p[bad]
+            o2 = p[bad] + 1e-3 * inward
+            ok2, dist2, fid2, _ = _see(rays, model, o2, n[bad], own, other, cos_max)
+            ok[bad[ok2]] = True
+            dist[bad[ok2]] = dist2[ok2] + np.einsum("ij,ij->i", o2[ok2] - p[bad[ok2]], -n[bad[ok2]])
+            fid[bad[ok2]] = fid2[ok2]
     dist = _refine_distance(model, gm, p, -n, dist, fid, ok, rays)
     ok &= np.isfinite(dist) & (dist > 0)
     t = np.where(ok, dist, 0.0)
@@ -986,12 +1010,22 @@ def _junction_candidates(model, groups, pieces) -> set:
                 if g not in grouped:  # through a lateral face
                     r |= nbr[g]
         reach.append(r)
-    out = set()
-    for i in range(len(pieces)):
-        for j in range(i + 1, len(pieces)):
-            if reach[i] & pieces[j].faces:
-                out.add((i, j))
-    return out
+    n = len(pieces)
+    direct = np.zeros((n, n), dtype=bool)
+    lateral = np.zeros((n, n), dtype=bool)
+    for i in range(n):
+        near = set(pieces[i].faces)
+        for f in pieces[i].faces:
+            near |= nbr[f]
+        for j in range(n):
+            if j != i and near & pieces[j].faces:
+                direct[i, j] = True
+            elif j != i and reach[i] & pieces[j].faces:
+                lateral[i, j] = True
+    # through a lateral face only when no third piece already links the two directly
+    two_step = (direct.astype(int) @ direct.astype(int)) > 0
+    pair = direct | (lateral & ~two_step)
+    return {(i, j) for i in range(n) for j in range(i + 1, n) if pair[i, j] or pair[j, i]}
 
 
 def _edge_directions(nodes, tris, be, owner):
@@ -1020,12 +1054,17 @@ def _extend(nodes, normals, tris, tri_piece, node_piece, piece_t, pairs, config,
     for i, j in pairs:
         partners[i].add(j)
         partners[j].add(i)
-    trees = {}
-    for p in partners:
-        idx = np.flatnonzero(node_piece == p)
-        trees[p] = (cKDTree(nodes[idx]), idx)
     be, owner = _boundary_edges(tris)
     d, m = _edge_directions(nodes, tris, be, owner)
+    # planes of a neighbour are taken at its boundary nodes: a tangent neighbour (a bend
+    # after a flange) is parallel there and is left to welding
+    trees = {}
+    bpiece = tri_piece[owner]
+    for p in partners:
+        idx = np.unique(be[bpiece == p])
+        if len(idx):
+            trees[p] = (cKDTree(nodes[idx]), idx)
+    weld = config.weld_tol * float(np.min(piece_t))
     sin_min = math.sin(math.radians(config.min_join_angle_deg))
     # per boundary edge: the plane (piece, point, normal) it extends to
     node_planes: dict[int, list] = defaultdict(list)
@@ -1033,10 +1072,12 @@ def _extend(nodes, normals, tris, tri_piece, node_piece, piece_t, pairs, config,
         p = int(tri_piece[owner[e]])
         best = None
         for q in partners.get(p, ()):
+            if q not in trees:
+                continue
             reach = config.join_reach * max(piece_t[p], piece_t[q])
             tree, idx = trees[q]
             dist, j = tree.query(m[e])
-            if dist > reach + h:
+            if dist > reach + h or dist <= weld:
                 continue
             qpt, qn = nodes[idx[j]], normals[idx[j]]
             s = None
@@ -1219,13 +1260,14 @@ def _junction_gaps(nodes, tris, tri_piece, pieces, piece_t, pairs, config, h):
     for i, j in sorted(pairs):
         t = float(max(piece_t[i], piece_t[j]))
         reach = config.join_reach * t + h
-        if piece_nodes[i] & piece_nodes[j]:
+        connected = bool(piece_nodes[i] & piece_nodes[j])
+        if connected:
             gap = 0.0
         else:
             gap = min(_boundary_distance(nodes, be[ep == i], be[ep == j]), _boundary_distance(nodes, be[ep == j], be[ep == i]))
         if gap > 2 * reach:  # not close in space: no junction between these pieces
             continue
-        out.append(Gap(pieces[i].group, pieces[j].group, float(gap), t))
+        out.append(Gap(pieces[i].group, pieces[j].group, float(gap), t, connected))
     return out
 
 

@@ -1,0 +1,332 @@
+"""Mid-surfaces: position (alpha), trimming, thickness, curvature, junctions, gaps, exports.
+
+Test parts are cadquery solids; their opposing face groups are derived by construction
+(planar faces with opposite normals facing each other across the wall, plus named
+cylinder pairs), so the tests do not depend on a scorer or on the synthetic generator.
+"""
+
+from __future__ import annotations
+
+import math
+
+import meshio
+import numpy as np
+import pytest
+
+from midsurf_lib.brep import model_from_shape
+from midsurf_lib.compose import Composition, compose
+from midsurf_lib.errors import MidSurfError
+from midsurf_lib.midsurface import MidSurfaceConfig, build_midsurface, thickness_classes
+
+T = 2.0  # wall thickness of the parts below [mm]
+
+
+# ------------------------------------------------------------------------- helpers
+
+
+def planar_groups(model, t_max: float) -> Composition:
+    """Support relations of planar walls by construction: opposite normals, facing each
+    other across at most ``t_max``, overlapping footprints; composed into groups."""
+    pairs = []
+    normals = model.sample_normals.mean(axis=1)
+    for i in range(model.n_faces):
+        for j in range(i + 1, model.n_faces):
+            ni, nj = normals[i], normals[j]
+            if model.surface_type[i] or model.surface_type[j] or ni @ nj > -0.99:
+                continue
+            gap = (model.centroid[j] - model.centroid[i]) @ ni  # j lies behind i
+            if not (-t_max - 1e-6 <= gap < 0):
+                continue
+            lo = np.maximum(model.bbox[i, 0], model.bbox[j, 0])
+            hi = np.minimum(model.bbox[i, 1], model.bbox[j, 1])
+            ext = hi - lo
+            ext[np.abs(ni) > 0.9] = 1.0
+            if (ext > 1e-6).all():
+                pairs.append((i, j))
+    return compose(pairs)
+
+
+def cylinder_faces(model):
+    return [i for i in range(model.n_faces) if model.surface_type[i] == 1]
+
+
+def shared_nodes(shell, g1, g2):
+    """Nodes used by triangles of both groups."""
+    a = np.unique(shell.triangles[shell.group_id == g1])
+    b = np.unique(shell.triangles[shell.group_id == g2])
+    return shell.nodes[np.intersect1d(a, b)]
+
+
+def solid(wp):
+    return wp.solids().val()
+
+
+# ------------------------------------------------------------------------ fixtures
+
+
+@pytest.fixture(scope="module")
+def plate(cq):
+    m = model_from_shape(solid(cq.Workplane().box(100, 60, T)), name="plate")
+    top = int(np.argmax(m.centroid[:, 2]))
+    bottom = int(np.argmin(m.centroid[:, 2]))
+    return m, ((top,), (bottom,))
+
+
+@pytest.fixture(scope="module")
+def l_bracket(cq):
+    # flanges 50 x 30 (horizontal) and 40 x 30 (vertical), both 2 mm, meeting at x=z=0
+    prof = [(0, 0), (50, 0), (50, T), (T, T), (T, 40), (0, 40)]
+    m = model_from_shape(solid(cq.Workplane("XZ").polyline(prof).close().extrude(30)), name="l_bracket")
+    return m, planar_groups(m, T + 0.1)
+
+
+@pytest.fixture(scope="module")
+def l_shells(l_bracket):
+    m, comp = l_bracket
+    return build_midsurface(m, comp), build_midsurface(m, comp, join=False)
+
+
+@pytest.fixture(scope="module")
+def open_box(cq):
+    m = model_from_shape(solid(cq.Workplane().box(80, 60, 40).faces(">Z").shell(-T)), name="open_box")
+    comp = planar_groups(m, T + 0.1)
+    return m, comp, build_midsurface(m, comp)
+
+
+@pytest.fixture(scope="module")
+def stepped(cq):
+    thin = cq.Workplane().box(50, 60, 2).translate((25, 0, 1))
+    thick = cq.Workplane().box(50, 60, 4).translate((75, 0, 2))
+    m = model_from_shape(solid(thin.union(thick)), name="stepped_plate")
+    comp = planar_groups(m, 4.1)
+    return m, comp, build_midsurface(m, comp)
+
+
+# --------------------------------------------------------------------------- tests
+
+
+def test_plate_is_one_planar_patch_at_mid_thickness(plate):
+    m, group = plate
+    s = build_midsurface(m, [group])
+    assert s.n_components == 1 and s.gaps == () and s.joined
+    assert np.allclose(s.nodes[:, 2], 0.0, atol=1e-9)
+    assert s.area() == pytest.approx(100 * 60, rel=1e-9)
+    assert np.allclose(s.thickness, T, atol=1e-9)
+    assert s.volume() == pytest.approx(m.volume, rel=1e-9)
+    # element size follows the thickness; triangles are well shaped
+    assert s.element_size == pytest.approx(T)
+    e = s.nodes[s.triangles]
+    lengths = np.linalg.norm(e - np.roll(e, 1, axis=1), axis=2)
+    assert lengths.max() < 1.6 * T
+    assert np.all(s.group_id == 0)
+    # the normal of every triangle points towards side A (the top)
+    nz = np.cross(e[:, 1] - e[:, 0], e[:, 2] - e[:, 0])[:, 2]
+    assert np.all(nz > 0)
+
+
+@pytest.mark.parametrize("alpha, z", [(0.0, 1.0), (0.25, 0.5), (1.0, -1.0)])
+def test_alpha_moves_the_surface_between_the_sides(plate, alpha, z):
+    m, group = plate  # side A is the top face (z = +1), side B the bottom (z = -1)
+    s = build_midsurface(m, [group], alpha=alpha, config=MidSurfaceConfig(element_size=10.0))
+    assert np.allclose(s.nodes[:, 2], z, atol=1e-9)
+    assert np.allclose(s.thickness, T)
+    swapped = build_midsurface(m, [group[::-1]], alpha=1.0 - alpha, config=MidSurfaceConfig(element_size=10.0))
+    assert np.allclose(swapped.nodes[:, 2], z, atol=1e-9)
+
+
+def test_l_bracket_is_joined_on_the_mid_plane_intersection(l_bracket, l_shells):
+    m, comp = l_bracket
+    joined, _ = l_shells
+    assert len(comp.groups) == 2
+    assert joined.n_components == 1
+    assert joined.gaps == ()
+    assert all(j.size <= 0.05 * T for j in joined.junctions) and len(joined.junctions) == 1
+    line = shared_nodes(joined, 0, 1)
+    assert len(line) >= 30 / joined.element_size  # a conforming seam along the whole 30 mm
+    assert np.allclose(line[:, [0, 2]], T / 2, atol=1e-9)  # on x = z = t/2
+    assert np.ptp(line[:, 1]) == pytest.approx(30.0)
+    # extended to the intersection line: mid-surface areas 30 x (50 - 1) + 30 x (40 - 1)
+    assert joined.area() == pytest.approx(30 * (49 + 39), rel=1e-9)
+    assert joined.to_shell_mesh().n_triangles == joined.n_triangles if _has_fea() else True
+
+
+def test_l_bracket_without_joining_reports_the_gap(l_shells):
+    _, open_ = l_shells
+    assert not open_.joined
+    assert open_.n_components == 2
+    assert len(open_.gaps) == 1
+    a, b, size = open_.gaps[0]
+    assert {a, b} == {0, 1}
+    # each flange stops t/2 short of the other mid-plane: the two edges are t/sqrt(2) apart
+    assert size == pytest.approx(T / math.sqrt(2), rel=1e-6)
+    assert open_.max_gap == pytest.approx(size)
+    assert "GAP" in open_.summary()
+
+
+def test_open_box_is_one_structure(open_box):
+    m, comp, s = open_box
+    assert len(comp.groups) == 5 and comp.is_valid
+    assert s.n_components == 1
+    assert s.gaps == ()
+    assert len(s.junctions) == 8  # 4 bottom edges + 4 vertical corners
+    assert all(j.size == 0.0 for j in s.junctions)
+    # bottom 78 x 58 plus walls 2 x (78 + 58) x 39 on the mid-planes
+    assert s.area() == pytest.approx(78 * 58 + 2 * (78 + 58) * 39, rel=1e-9)
+    # the three mid-planes of a corner meet in one node
+    corner = np.array([39.0, 29.0, -19.0])
+    assert np.min(np.linalg.norm(s.nodes - corner, axis=1)) < 1e-9
+
+
+def test_tube_follows_the_curvature(cq):
+    m = model_from_shape(solid(cq.Workplane().circle(20).circle(18).extrude(30)), name="tube")
+    cyl = cylinder_faces(m)
+    outer, inner = sorted(cyl, key=lambda i: -m.area[i])
+    s = build_midsurface(m, [((outer,), (inner,))])
+    r = np.hypot(s.nodes[:, 0], s.nodes[:, 1])
+    assert np.allclose(r, 19.0, atol=1e-6)
+    assert np.allclose(s.thickness, 2.0, atol=1e-6)
+    assert s.n_components == 1
+    assert s.area() == pytest.approx(2 * math.pi * 19 * 30, rel=0.01)
+
+
+def test_bent_sheet_bend_follows_the_arc_and_joins_the_flanges(cq):
+    # L-bracket with a bend: inner radius 3, outer radius 5 around the axis (5, y, 5)
+    wp = cq.Workplane("XZ").polyline([(0, 0), (50, 0), (50, T), (T, T), (T, 40), (0, 40)]).close().extrude(30)
+    wp = wp.edges("|Y").edges(cq.selectors.NearestToPointSelector((T, -15, T))).fillet(3.0)
+    wp = wp.edges("|Y").edges(cq.selectors.NearestToPointSelector((0, -15, 0))).fillet(5.0)
+    m = model_from_shape(solid(wp), name="bent_sheet")
+    comp = planar_groups(m, T + 0.1)
+    cyl = cylinder_faces(m)
+    outer, inner = sorted(cyl, key=lambda i: -m.area[i])
+    groups = list(comp.groups) + [((outer,), (inner,))]
+    s = build_midsurface(m, groups)
+    assert s.n_components == 1 and s.gaps == ()
+    bend = np.unique(s.triangles[s.group_id == len(groups) - 1])
+    r = np.hypot(s.nodes[bend, 0] - 5.0, s.nodes[bend, 2] - 5.0)
+    assert np.allclose(r, 4.0, atol=1e-6)
+    assert np.allclose(s.thickness, T, atol=1e-6)
+
+
+def test_t_junction_is_conforming(cq):
+    plate_ = cq.Workplane().box(100, 60, T).translate((0, 0, T / 2))
+    rib = cq.Workplane().box(T, 60, 30).translate((0, 0, T + 15))
+    m = model_from_shape(solid(plate_.union(rib)), name="t_rib")
+    comp = planar_groups(m, T + 0.1)
+    s = build_midsurface(m, comp)
+    assert s.n_components == 1 and s.gaps == ()
+    rib_group = [k for k, (a, b) in enumerate(comp.groups) if abs(m.sample_normals[a[0]].mean(0)[0]) > 0.9][0]
+    plate_group = 1 - rib_group
+    line = shared_nodes(s, rib_group, plate_group)
+    assert np.allclose(line[:, 0], 0.0, atol=1e-9) and np.allclose(line[:, 2], T / 2, atol=1e-9)
+    # the seam is shared by both plate halves and the rib: every seam edge has 3 triangles
+    e = np.sort(np.concatenate([s.triangles[:, [0, 1]], s.triangles[:, [1, 2]], s.triangles[:, [2, 0]]]), axis=1)
+    _, count = np.unique(e, axis=0, return_counts=True)
+    assert np.sum(count == 3) >= 30 / s.element_size
+    opened = build_midsurface(m, comp, join=False)
+    assert opened.n_components == 3 and len(opened.gaps) == 3
+
+
+def test_stepped_plate_carries_both_thicknesses(stepped):
+    m, comp, s = stepped
+    assert len(comp.groups) == 1  # one bottom face opposite both top faces
+    assert s.n_components == 1
+    t = s.thickness
+    assert np.all((np.abs(t - 2.0) < 1e-9) | (np.abs(t - 4.0) < 1e-9))
+    assert 0.3 < np.mean(np.abs(t - 2.0) < 1e-9) < 0.7
+    # the mid-surface sits at half the local thickness
+    x = s.nodes[:, 0]
+    assert np.allclose(s.nodes[x < 48, 2], 1.0) and np.allclose(s.nodes[x > 52, 2], 2.0)
+    assert s.volume() == pytest.approx(m.volume, rel=0.02)
+    cls, values = thickness_classes(t, 0.01)
+    assert values.tolist() == [2.0, 4.0]
+
+
+def test_exports_read_back(stepped, tmp_path):
+    _, _, s = stepped
+    vtu = s.to_vtu(tmp_path / "shell.vtu")
+    back = meshio.read(vtu)
+    assert len(back.cells_dict["triangle"]) == s.n_triangles
+    assert np.allclose(back.cell_data_dict["thickness"]["triangle"], s.thickness)
+    assert np.array_equal(back.cell_data_dict["group_id"]["triangle"], s.group_id)
+
+    inp = s.to_inp(tmp_path / "shell.inp")
+    back = meshio.read(inp)
+    assert sum(len(c.data) for c in back.cells) == s.n_triangles
+    assert back.points.shape == (s.n_nodes, 3)
+    text = inp.read_text()
+    sections = [line for line in text.splitlines() if line.startswith("*SHELL SECTION")]
+    assert len(sections) == 2
+    sizes = {name: sum(len(x) for x in back.cell_sets[name]) for name in ("T1", "T2")}
+    assert sizes["T1"] == np.sum(np.isclose(s.thickness, 2.0))
+    assert sizes["T2"] == np.sum(np.isclose(s.thickness, 4.0))
+
+    bdf = s.to_bdf(tmp_path / "shell.bdf")
+    back = meshio.read(bdf)
+    assert len(back.cells_dict["triangle"]) == s.n_triangles
+    assert np.allclose(back.points, s.nodes, atol=1e-8)
+    pid = back.cell_data_dict["nastran:ref"]["triangle"]
+    pshell = {
+        int(line[8:16]): float(line[24:32])
+        for line in bdf.read_text().splitlines()
+        if line.startswith("PSHELL")
+    }
+    assert pshell == {1: 2.0, 2: 4.0}
+    assert np.allclose([pshell[p] for p in pid], s.thickness)
+    assert not list(tmp_path.glob("*.tmp")) and len(list(tmp_path.iterdir())) == 3
+
+
+def _has_fea() -> bool:
+    try:
+        import midsurf_lib.fea.shell  # noqa: F401
+    except Exception:
+        return False
+    return True
+
+
+def test_to_shell_mesh(open_box):
+    if not _has_fea():
+        pytest.skip("midsurf_lib.fea.shell not importable")
+    _, _, s = open_box
+    mesh = s.to_shell_mesh()
+    assert mesh.n_triangles == s.n_triangles
+    assert mesh.volume_mm3() == pytest.approx(s.volume())
+
+
+def test_composition_input_skips_non_bipartite(l_bracket):
+    m, comp = l_bracket
+    a, b = comp.groups[0]
+    bad = Composition(groups=comp.groups[:1], non_bipartite=((3, 4, 5),))
+    s = build_midsurface(m, bad)
+    assert s.skipped == ((3, 4, 5),) and len(s.groups) == 1
+    assert s.groups == ((a, b),)
+
+
+@pytest.mark.parametrize(
+    "groups, kwargs, message",
+    [
+        ([((0,), (99,))], {}, "out of range"),
+        ([((0,), ())], {}, "empty side"),
+        ([((float("nan"),), (1,))], {}, "not an integer"),
+        ([], {}, "no face groups"),
+        ([((0,), (2,)), ((2,), (3,))], {}, "appears in group"),
+        ([((0,), (2,))], {"alpha": float("nan")}, "alpha"),
+        ([((0,), (2,))], {"alpha": 1.5}, "alpha"),
+        ("nonsense", {}, "group 0"),
+    ],
+)
+def test_bad_input_raises(l_bracket, groups, kwargs, message):
+    m, _ = l_bracket
+    with pytest.raises(MidSurfError, match=message):
+        build_midsurface(m, groups, **kwargs)
+
+
+def test_bad_config_and_non_opposing_sides(l_bracket):
+    m, _ = l_bracket
+    with pytest.raises(MidSurfError, match="element_size"):
+        MidSurfaceConfig(element_size=float("nan"))
+    with pytest.raises(MidSurfError, match="weld_tol"):
+        MidSurfaceConfig(weld_tol=-1.0)
+    z = m.centroid[:, 2]
+    ends = (int(np.argmax(m.centroid[:, 0])),), (int(np.argmax(z)),)  # x=50 end and z=40 end
+    with pytest.raises(MidSurfError, match="do not oppose"):
+        build_midsurface(m, [ends])
