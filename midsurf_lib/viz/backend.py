@@ -26,7 +26,7 @@ import importlib.util
 import os
 import warnings
 
-__all__ = ["BACKENDS", "fast_mode", "trame_available", "resolve", "configure", "current"]
+__all__ = ["BACKENDS", "fast_mode", "trame_available", "resolve", "configure", "current", "headless_vtk"]
 
 BACKENDS = ("trame", "static")
 
@@ -45,6 +45,17 @@ def fast_mode() -> bool:
 def trame_available() -> bool:
     """True when the pyvista trame integration (``trame_pyvista``) can be imported."""
     return all(importlib.util.find_spec(m) is not None for m in ("trame", "trame_vtk", "trame_pyvista"))
+
+
+def headless_vtk() -> None:
+    """Without a display, make VTK open its EGL window directly.
+
+    VTK's Linux wheels try X first and print "bad X server connection" before falling
+    back to EGL; naming the EGL window skips the attempt. Must run before the first
+    render window exists; harmless when ``DISPLAY`` is set or the variable is already.
+    """
+    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+        os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
 
 def resolve(backend: str | None = None) -> str:
@@ -70,6 +81,7 @@ def configure(backend: str | None = None) -> str:
     global _current
     import pyvista
 
+    headless_vtk()
     name = resolve(backend)
     if name == "static":
         pyvista.OFF_SCREEN = True

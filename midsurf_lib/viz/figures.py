@@ -26,6 +26,7 @@ from matplotlib.figure import Figure
 
 __all__ = [
     "save_figure",
+    "figure_png",
     "score_heatmap",
     "threshold_sweep",
     "completion_by_kind",
@@ -36,6 +37,7 @@ __all__ = [
     "learning_curves",
     "grouping_panel",
     "criteria_scatter",
+    "support_graph",
 ]
 
 #: Face-count bins of the breakdowns (DESIGN.md): [3,21) [21,50) [50,100) [100,150) [150,200) [200,250].
@@ -60,6 +62,13 @@ def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 150) -> Path:
         if os.path.exists(tmp):
             os.unlink(tmp)
     return path
+
+
+def figure_png(fig: Figure, dpi: int = 110) -> bytes:
+    """PNG bytes of a figure (for ``ipywidgets.Image`` and ``IPython.display.Image``)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
 
 
 # ------------------------------------------------------------------------- pair level
@@ -415,4 +424,65 @@ def grouping_panel(
     for ax in axes:
         ax.axis("off")
     fig.suptitle(title)
+    return fig
+
+
+# ------------------------------------------------------------------------- composition
+
+
+def support_graph(
+    edges,
+    composition=None,
+    n_faces: int | None = None,
+    *,
+    show_lateral: bool = True,
+    title: str = "support graph",
+) -> Figure:
+    """The support graph drawn by its composition (Algorithm 1).
+
+    Each group ``(A_k, B_k)`` is a column pair (side A left, light shade; side B right,
+    dark shade); each non-bipartite component is a red ring with its edges; lateral
+    faces (when ``n_faces`` is given) sit in a grey row at the bottom. Node labels are
+    face ids.
+    """
+    from midsurf_lib.compose import compose
+    from midsurf_lib.viz.scene import face_colors
+
+    edges = np.asarray(list(edges) if not isinstance(edges, np.ndarray) else edges, dtype=int).reshape(-1, 2)
+    comp = composition if composition is not None else compose(edges)
+    n = n_faces if n_faces is not None else (int(edges.max()) + 1 if len(edges) else 0)
+    rgb = face_colors(comp, max(n, 1))
+    pos: dict[int, tuple[float, float]] = {}
+    x = 0.0
+    for a, b in comp.groups:
+        for col, side in enumerate((a, b)):
+            for r, f in enumerate(side):
+                pos[f] = (x + 1.2 * col, -float(r))
+        x += 2.6
+    for c in comp.non_bipartite:
+        ang = np.linspace(0, 2 * np.pi, len(c), endpoint=False) + np.pi / 2
+        rad = 0.35 * len(c) ** 0.5 + 0.4
+        for f, t in zip(c, ang):
+            pos[f] = (x + rad + rad * np.cos(t), -rad + rad * np.sin(t))
+        x += 2 * rad + 1.2
+    lateral = [f for f in range(n) if f not in pos] if show_lateral else []
+    depth = min((p[1] for p in pos.values()), default=0.0)
+    for k, f in enumerate(lateral):
+        pos[f] = (0.9 * k, depth - 1.6)
+    width = max(x, 0.9 * len(lateral), 2.0)
+    fig = _fig(min(1.5 + 0.6 * width, 10.0), min(1.5 + 0.6 * (2.6 - depth), 6.0))
+    ax = fig.add_subplot()
+    for i, j in edges:
+        if i in pos and j in pos:
+            (x0, y0), (x1, y1) = pos[int(i)], pos[int(j)]
+            ax.plot([x0, x1], [y0, y1], color="0.35", lw=1.2, zorder=1)
+    for f, (px, py) in pos.items():
+        ax.scatter([px], [py], s=300, color=rgb[f] if f < len(rgb) else "0.7", edgecolors="k", linewidths=0.6, zorder=2)
+        c = rgb[f] if f < len(rgb) else (0.7, 0.7, 0.7)
+        light = 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2] > 0.5
+        ax.annotate(str(f), (px, py), ha="center", va="center", fontsize=8, zorder=3, color="k" if light else "w")
+    ax.set_title(title + f" ({len(comp.groups)} groups, {len(comp.non_bipartite)} non-bipartite)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.margins(0.15)
+    ax.axis("off")
     return fig

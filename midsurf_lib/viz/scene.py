@@ -6,7 +6,8 @@ Inputs are plain: a :class:`midsurf_lib.brep.Model` (only ``tri_vertices``,
 ``P [N, N]`` and a mid-surface triangle mesh.
 
 Colours (:func:`face_colors`)
-    group ``k`` gets one hue (golden-ratio steps, the red band skipped); side 0 is a
+    a group gets one hue (golden-ratio steps over its smallest face id, so a group keeps
+    its colour when other groups change; the red band skipped); side 0 is a
     light shade and side 1 a dark shade of it; lateral faces are grey; faces of a
     non-bipartite component are red and outlined in red.
 
@@ -57,7 +58,7 @@ _GOLDEN = 0.618033988749895
 
 
 def group_hue(k: int) -> float:
-    """Hue in [0, 1) of group ``k``: golden-ratio steps, avoiding the red band of failures."""
+    """Hue in [0, 1) for key ``k``: golden-ratio steps, avoiding the red band of failures."""
     h = (0.10 + k * _GOLDEN) % 1.0
     # squeeze into [0.06, 0.92] so no group is mistaken for a non-bipartite (red) face
     return 0.06 + 0.86 * h
@@ -71,8 +72,8 @@ def _shade(h: float, side: int) -> tuple:
 def face_colors(composition: Composition, n_faces: int) -> np.ndarray:
     """RGB per face ``[N, 3]`` in ``[0, 1]`` (see the module docstring for the scheme)."""
     out = np.tile(np.array(LATERAL_RGB), (n_faces, 1))
-    for k, sides in enumerate(composition.groups):
-        h = group_hue(k)
+    for sides in composition.groups:
+        h = group_hue(sides[0][0])  # keyed by the group's smallest face: stable across edits
         for side, faces in enumerate(sides):
             out[list(faces)] = _shade(h, side)
     for comp in composition.non_bipartite:
@@ -194,6 +195,9 @@ class PairScene:
     ):
         import pyvista as pv
 
+        from midsurf_lib.viz.backend import headless_vtk
+
+        headless_vtk()
         self.model = model
         self.n_faces = int(model.n_faces)
         self.composition = composition if composition is not None else Composition((), ())

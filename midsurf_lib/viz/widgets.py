@@ -34,7 +34,15 @@ from midsurf_lib.viz import backend as _backend
 from midsurf_lib.viz.scene import PairScene
 from midsurf_lib.viz.state import PairViewerState
 
-__all__ = ["PairViewer", "pair_viewer", "partner_table_html", "summary_html"]
+__all__ = [
+    "PairViewer",
+    "pair_viewer",
+    "partner_table_html",
+    "summary_html",
+    "fixed_threshold_rule",
+    "rule_report",
+    "threshold_explorer",
+]
 
 
 def partner_table_html(face: int | None, partners, limit: int = 12) -> str:
@@ -254,3 +262,101 @@ class PairViewer:
 def pair_viewer(model, scores=None, **kw) -> PairViewer:
     """Build a :class:`PairViewer` (keywords as in the class)."""
     return PairViewer(model, scores, **kw)
+
+
+# ---------------------------------------------------------------------- fixed thresholds
+
+
+def fixed_threshold_rule(criteria: np.ndarray, diag: float, d_max: float, n_max: float, o_min: float) -> np.ndarray:
+    """The classical acceptance test of Sec. 3.2 applied to a criterion matrix.
+
+    A pair is accepted when ``d_ij <= d_max`` (model units), ``n_ij <= n_max`` (normal
+    cosine; opposing walls are near -1) and ``min(o_ij, o_ji) >= o_min``.
+
+    Parameters
+    ----------
+    criteria : float [P, 4]
+        ``PairFeatures.criteria`` (distance over ``L``, normal cosine, min / max overlap).
+    diag : float
+        ``L``, to turn ``d / L`` back into model units.
+
+    Returns
+    -------
+    bool [P]
+    """
+    from midsurf_lib.features.bundle import CRIT_DIST, CRIT_NORMAL, CRIT_OVERLAP_MIN
+
+    c = np.asarray(criteria, dtype=float)
+    return (c[:, CRIT_DIST] * diag <= d_max) & (c[:, CRIT_NORMAL] <= n_max) & (c[:, CRIT_OVERLAP_MIN] >= o_min)
+
+
+def rule_report(parts, d_max: float, n_max: float, o_min: float) -> list[dict]:
+    """Per part: accepted pairs and, where labels exist, precision / recall / F1 of the rule.
+
+    ``parts`` maps a name to ``{"criteria": [P, 4], "diag": L, "positive": bool [P] or None}``.
+    """
+    rows = []
+    for name, part in parts.items():
+        keep = fixed_threshold_rule(part["criteria"], part["diag"], d_max, n_max, o_min)
+        row = {"part": name, "accepted": int(keep.sum())}
+        pos = part.get("positive")
+        if pos is not None:
+            pos = np.asarray(pos, bool)
+            tp = int((keep & pos).sum())
+            p = tp / max(int(keep.sum()), 1)
+            r = tp / max(int(pos.sum()), 1)
+            row.update(labelled=int(pos.sum()), precision=p, recall=r, f1=2 * p * r / (p + r) if p + r else 0.0)
+        rows.append(row)
+    return rows
+
+
+def _report_html(rows: list[dict]) -> str:
+    head = "<tr><th>part</th><th>accepted</th><th>labelled</th><th>precision</th><th>recall</th><th>F1</th></tr>"
+    body = "".join(
+        f"<tr><td>{html.escape(r['part'])}</td><td>{r['accepted']}</td><td>{r.get('labelled', '')}</td>"
+        + "".join(f"<td>{r[k]:.2f}</td>" if k in r else "<td></td>" for k in ("precision", "recall", "f1"))
+        + "</tr>"
+        for r in rows
+    )
+    return f"<table class='midsurf-rule'>{head}{body}</table>"
+
+
+def threshold_explorer(parts, d_max: float = 3.0, n_max: float = -0.9, o_min: float = 0.5, d_range=(0.0, 10.0)):
+    """Sliders for the three fixed thresholds and the rule's result on every part.
+
+    The scatter shows distance against normal cosine of every pair of the first labelled
+    part (support relations red) with the thresholds as lines: a multi-thickness part
+    needs a distance threshold above its thickest wall, which also admits lateral pairs.
+    Returns an ``ipywidgets.VBox``; ``.report`` holds the latest :func:`rule_report`.
+    """
+    import ipywidgets as w
+
+    from midsurf_lib.features.bundle import CRIT_DIST, CRIT_NORMAL
+    from midsurf_lib.viz.figures import criteria_scatter, figure_png
+
+    sd = w.FloatSlider(value=d_max, min=d_range[0], max=d_range[1], step=0.05, description="d max",
+                       continuous_update=False)
+    sn = w.FloatSlider(value=n_max, min=-1.0, max=1.0, step=0.01, description="cos max", continuous_update=False)
+    so = w.FloatSlider(value=o_min, min=0.0, max=1.0, step=0.01, description="overlap min", continuous_update=False)
+    table = w.HTML()
+    image = w.Image(format="png")
+    shown = next((k for k, v in parts.items() if v.get("positive") is not None), next(iter(parts), None))
+    box = w.VBox([w.HBox([sd, sn, so]), table, image])
+
+    def redraw(_=None):
+        box.report = rule_report(parts, sd.value, sn.value, so.value)
+        table.value = _report_html(box.report)
+        if shown is not None:
+            part = parts[shown]
+            c = np.asarray(part["criteria"])
+            pos = part.get("positive")
+            fig = criteria_scatter(c[:, CRIT_DIST] * part["diag"], c[:, CRIT_NORMAL],
+                                   np.zeros(len(c), bool) if pos is None else pos,
+                                   xlabel="distance [mm]", x_threshold=sd.value, y_threshold=sn.value, title=shown)
+            fig.axes[0].set_xlim(d_range)
+            image.value = figure_png(fig)
+
+    for sl in (sd, sn, so):
+        sl.observe(redraw, names="value")
+    redraw()
+    return box
