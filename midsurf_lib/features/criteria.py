@@ -1,0 +1,418 @@
+"""The criterion vector ``c_ij = [d_ij / L, n_ij, min(o_ij, o_ji), max(o_ij, o_ji)]``.
+
+The three classical pairing measurements of the paper (Sec. 3.2), computed for *every*
+ordered pair of faces at once, without a loop over pairs.
+
+Overlap ``o_ij``
+    The fraction of ``f_i``'s area whose inward-normal ray first meets ``f_j``. Rays
+    start on area-stratified points of ``f_i``'s triangles
+    (:func:`~midsurf_lib.features.raycast.stratified_ray_origins`, about
+    ``rays_per_face`` per face, each weighted by the area it stands for), a distance
+    ``ray_eps * L`` inside the solid, go along ``-outward normal`` and are cast in one
+    batched Embree call against the tessellation of the *whole* solid, so a face hidden
+    behind a nearer face gets no overlap. ``o_ij = (area of f_i's rays whose first hit is
+    on f_j) / area(f_i)``. Self hits (a face seeing itself across the solid) are not
+    counted, so the diagonal is 0. The quadrature error for a face whose visible region
+    has a straight boundary is well below 1 % at the default 512 rays per face.
+
+Normal cosine ``n_ij``
+    The mean of ``nu_a . nu_b`` over the rays exchanged by the two faces, where ``nu_a``
+    is the outward normal at the ray origin on one face and ``nu_b`` the outward normal of
+    the triangle it first hits on the other; the mean is area weighted and pools the rays
+    of *both* directions (``i -> j`` and ``j -> i``), so it is symmetric by construction.
+    It compares normals at points that face each other, so it stays at ``-1`` for the
+    two sides of a curved wall (concentric cylinders of a tube, spherical shells), where
+    the cosine of mean normals would be meaningless. Pairs that exchange no ray fall
+    back to the cosine of the dihedral angle for adjacent faces (the normals at their
+    shared edge, ``Model.adj_dihedral``) and otherwise to the cosine between the normals
+    at the closest pair of coarse samples (the points that realise the coarse distance).
+
+Distance ``d_ij``
+    Minimum distance between the two faces, computed on the tessellation:
+    ``d_hat = min( min_{q in Q_i} dist(q, T_j), min_{q in Q_j} dist(q, T_i), t_ij )``,
+    where ``Q_i`` holds ``f_i``'s area samples (``Model.sample_points``) and its
+    tessellation vertices (boundary vertices included), ``T_j`` is ``f_j``'s triangle
+    set, ``dist`` is the exact point-to-triangle distance and ``t_ij`` the shortest ray
+    path exchanged by the two faces. Adjacent faces get exactly 0. Every term is the
+    distance of a point of one face to the other face, so ``d_hat`` never
+    under-estimates; *error bound*:
+    ``0 <= d_hat - d_tess <= min(h_i, h_j)`` for refined pairs, where ``h_i`` is the
+    covering radius of ``Q_i`` on ``f_i`` (the largest distance from a point of the face
+    to its nearest query point; the bound is reached only when the closest points lie
+    inside two boundary edges), and ``|d_tess - d| <=`` the chordal deflection of the
+    tessellation (``SampleConfig``: ``min(1e-3 L, 0.05 mm)`` by default). For opposing
+    walls the ray term makes ``d_hat`` exact up to the deflection. Pairs whose coarse
+    lower bound exceeds ``refine_radius * L`` are not refined: their value is the
+    distance between coarse sample subsets (``coarse_points`` per face), with error at
+    most ``rho_i + rho_j + min(h_i, h_j)`` (``rho`` = covering radius of the coarse subset
+    over ``Q``); such pairs are far apart compared with the refinement radius.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from midsurf_lib.features.raycast import first_hits, stratified_ray_origins, triangle_normals
+
+__all__ = [
+    "RayStats",
+    "cast_inward_rays",
+    "min_face_distance",
+    "normal_cosine",
+    "criteria_matrices",
+    "point_triangle_distance",
+]
+
+
+@dataclass(frozen=True)
+class RayStats:
+    """Directional results of the inward ray cast, as dense ``[N, N]`` matrices.
+
+    Attributes
+    ----------
+    overlap : float [N, N]
+        ``o_ij``: area fraction of face i whose first hit is face j (diagonal 0).
+    hit_area : float [N, N]
+        Area of face i (model units squared) whose first hit is face j.
+    cos_area : float [N, N]
+        Sum over those rays of ``weight * (nu_origin . nu_hit)``.
+    path_min : float [N, N]
+        Shortest ray path from face i to face j (``inf`` where no ray), from the face
+        itself (the start offset is added back).
+    n_rays : int
+    """
+
+    overlap: np.ndarray
+    hit_area: np.ndarray
+    cos_area: np.ndarray
+    path_min: np.ndarray
+    n_rays: int
+
+
+def cast_inward_rays(model, rays_per_face: int = 512, ray_eps: float = 1e-5, backend: str = "embree") -> RayStats:
+    """Cast one inward ray per stratified origin of every face, in one batched call.
+
+    Parameters
+    ----------
+    model : Model
+    rays_per_face : int
+        Target number of rays per face (see :func:`stratified_ray_origins`).
+    ray_eps : float
+        Start offset inside the solid, as a fraction of the diagonal ``L``.
+    backend : {"embree", "numpy"}
+
+    Returns
+    -------
+    RayStats
+        All matrices ``[N, N]``; see the module docstring for the definitions.
+    """
+    n = model.n_faces
+    verts, tris, fid = model.tri_vertices, model.tri_faces, model.tri_face_id
+    pts, nrm, w, owner = stratified_ray_origins(verts, tris, fid, n, rays_per_face)
+    eps = ray_eps * model.diag
+    prim, tfar = first_hits(verts, tris, pts - eps * nrm, -nrm, backend=backend)
+    tri_n, _ = triangle_normals(verts, tris)
+    hit = prim >= 0
+    src, dst = owner[hit], fid[prim[hit]]
+    other = src != dst
+    src, dst = src[other], dst[other]
+    wh = w[hit][other]
+    cos = np.einsum("rk,rk->r", nrm[hit][other], tri_n[prim[hit][other]])
+    key = src * n + dst
+    hit_area = np.bincount(key, weights=wh, minlength=n * n).reshape(n, n)
+    cos_area = np.bincount(key, weights=wh * cos, minlength=n * n).reshape(n, n)
+    face_area = np.bincount(owner, weights=w, minlength=n)
+    overlap = hit_area / np.maximum(face_area, 1e-300)[:, None]
+    path = np.full(n * n, np.inf)
+    np.minimum.at(path, key, tfar[hit][other] + eps)
+    return RayStats(
+        overlap=np.clip(overlap, 0.0, 1.0),
+        hit_area=hit_area,
+        cos_area=cos_area,
+        path_min=path.reshape(n, n),
+        n_rays=int(len(pts)),
+    )
+
+
+# ---------------------------------------------------------------------------- distance
+
+
+def point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Exact Euclidean distance from points to triangles, row by row.
+
+    Shapes
+    ------
+    p, a, b, c [M, 3] -> [M]
+
+    >>> tri = np.eye(3)[None]
+    >>> float(point_triangle_distance(np.zeros((1, 3)), tri[:, 0], tri[:, 1], tri[:, 2])[0]) ** 2
+    0.3333333333333333
+    """
+    v0, v1, v2 = b - a, c - a, p - a
+    d00 = np.einsum("mk,mk->m", v0, v0)
+    d01 = np.einsum("mk,mk->m", v0, v1)
+    d11 = np.einsum("mk,mk->m", v1, v1)
+    d20 = np.einsum("mk,mk->m", v2, v0)
+    d21 = np.einsum("mk,mk->m", v2, v1)
+    denom = d00 * d11 - d01 * d01
+    good = denom > 1e-300
+    safe = np.where(good, denom, 1.0)
+    bv = (d11 * d20 - d01 * d21) / safe
+    bw = (d00 * d21 - d01 * d20) / safe
+    inside = good & (bv >= 0) & (bw >= 0) & (bv + bw <= 1)
+    proj = a + bv[:, None] * v0 + bw[:, None] * v1
+    d_in = np.linalg.norm(p - proj, axis=1)
+    d_edge = np.minimum(np.minimum(_point_segment(p, a, b), _point_segment(p, b, c)), _point_segment(p, c, a))
+    return np.where(inside, d_in, d_edge)
+
+
+def _point_segment(p, a, b):
+    ab = b - a
+    ll = np.einsum("mk,mk->m", ab, ab)
+    t = np.clip(np.einsum("mk,mk->m", p - a, ab) / np.maximum(ll, 1e-300), 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+
+
+def _csr_expand(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Row index and within-row offset for a ragged expansion with ``counts`` per row."""
+    rows = np.repeat(np.arange(len(counts)), counts)
+    starts = np.cumsum(counts) - counts
+    return rows, np.arange(counts.sum()) - starts[rows]
+
+
+def _coarse_cloud_distance(pts: np.ndarray, nrm: np.ndarray, budget: float = 2e7):
+    """Minimum distance between the coarse clouds of all face pairs, and the normal
+    cosine at the minimising sample pair.
+
+    Shapes
+    ------
+    pts, nrm [N, K, 3] -> dist [N, N], cos [N, N]
+    """
+    n, k, _ = pts.shape
+    x = pts.reshape(-1, 3)
+    xn = nrm.reshape(-1, 3)
+    sq = np.einsum("mk,mk->m", x, x)
+    dist = np.empty((n, n))
+    cos = np.empty((n, n))
+    step = max(1, int(budget // (n * k * k)))
+    cols = np.arange(n)[None, :]
+    for s in range(0, n, step):
+        e = min(n, s + step)
+        d2 = sq[s * k : e * k, None] + sq[None, :] - 2.0 * (x[s * k : e * k] @ x.T)
+        d2 = d2.reshape((e - s) * k, n, k)
+        b = np.argmin(d2, axis=2)  # [c*k, n] best column sample per row sample
+        dmin = np.take_along_axis(d2, b[..., None], 2)[..., 0].reshape(e - s, k, n)
+        a = np.argmin(dmin, axis=1)  # [c, n] best row sample
+        dist[s:e] = np.sqrt(np.maximum(np.take_along_axis(dmin, a[:, None, :], 1)[:, 0], 0.0))
+        rows = np.arange(s, e)[:, None] * k + a
+        bb = np.take_along_axis(b.reshape(e - s, k, n), a[:, None, :], 1)[:, 0]
+        cos[s:e] = np.einsum("ijk,ijk->ij", xn[rows], xn[cols * k + bb])
+    dist = np.minimum(dist, dist.T)
+    return dist, 0.5 * (cos + cos.T)
+
+
+def min_face_distance(
+    model,
+    path_min: np.ndarray | None = None,
+    coarse_points: int = 16,
+    refine_radius: float = 0.1,
+    refine_points: int = 4,
+    chunk_rows: int = 1_000_000,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum distance between every two faces (see the module docstring for the
+    definition and its error bound).
+
+    Three passes, none of them a loop over pairs:
+
+    1. *coarse*, all pairs: distance between ``coarse_points`` samples per face (one
+       matrix product per chunk of faces), with the covering radius ``rho_i`` of those
+       samples over ``Q_i`` giving the lower bound ``coarse_ij - rho_i - rho_j``;
+    2. *cloud*, pairs whose lower bound is below ``refine_radius * L``: the exact
+       distance between the query clouds ``Q_i`` and ``Q_j`` (one KD-tree per face,
+       queried once with the points of all its candidate partners);
+    3. *exact*, the same pairs: point-to-triangle distances from the ``refine_points``
+       points of ``Q_i`` nearest to ``Q_j`` to every triangle of ``f_j``, both ways.
+
+    Parameters
+    ----------
+    model : Model
+    path_min : float [N, N], optional
+        Shortest exchanged ray paths (:attr:`RayStats.path_min`), used as upper bounds.
+    coarse_points : int
+        Samples per face in the coarse pass (a subset of ``sample_points``).
+    refine_radius : float
+        Refinement radius as a fraction of the diagonal ``L``.
+    refine_points : int
+        Points per face and partner that get exact point-to-triangle distances.
+    chunk_rows : int
+        Memory bound of the exact pass (point-triangle rows per chunk).
+
+    Returns
+    -------
+    dist : float [N, N]
+        Symmetric, zero diagonal, zero for adjacent faces (model units).
+    closest_cos : float [N, N]
+        Cosine between the outward normals at the closest coarse sample pair.
+    """
+    from scipy.spatial import cKDTree
+
+    n = model.n_faces
+    samples, snormals = model.sample_points, model.sample_normals
+    k = min(coarse_points, samples.shape[1])
+    coarse, closest_cos = _coarse_cloud_distance(samples[:, :k], snormals[:, :k])
+
+    # Query points Q_i: all area samples, then the face's tessellation vertices.
+    vface = np.full(len(model.tri_vertices), -1, dtype=np.int64)
+    vface[model.tri_faces.ravel()] = np.repeat(model.tri_face_id, 3)
+    used = np.flatnonzero(vface >= 0)
+    q_owner = np.concatenate([np.repeat(np.arange(n), samples.shape[1]), vface[used]])
+    q_pts = np.concatenate([samples.reshape(-1, 3), model.tri_vertices[used]])
+    order = np.argsort(q_owner, kind="stable")
+    q_owner, q_pts = q_owner[order], q_pts[order]
+    q_count = np.bincount(q_owner, minlength=n)
+    q_start = np.cumsum(q_count) - q_count
+
+    # Covering radius rho_i of the coarse subset over Q_i: coarse - rho_i - rho_j <= cloud(Q).
+    gap = np.min(np.linalg.norm(q_pts[:, None, :] - samples[:, :k][q_owner], axis=2), axis=1)
+    rho = np.zeros(n)
+    np.maximum.at(rho, q_owner, gap)
+
+    best = coarse.copy()
+    if path_min is not None:
+        best = np.minimum(best, np.minimum(path_min, path_min.T))
+    adjacent = np.zeros((n, n), dtype=bool)
+    if len(model.adj_edges):
+        adjacent[model.adj_edges[:, 0], model.adj_edges[:, 1]] = True
+        adjacent |= adjacent.T
+    lower = coarse - rho[:, None] - rho[None, :]
+    iu, ju = np.triu_indices(n, 1)
+    cand = (lower[iu, ju] < refine_radius * model.diag) & ~adjacent[iu, ju]
+    src = np.concatenate([iu[cand], ju[cand]])  # directed pairs: points of src
+    dst = np.concatenate([ju[cand], iu[cand]])  # against the surface of dst
+    if len(src):
+        cloud, rows, qi, delta = _cloud_pass(
+            cKDTree, q_pts, q_start, q_count, src, dst, n, model.bbox, best[src, dst]
+        )
+        np.minimum.at(best, (src, dst), cloud)
+        # keep the refine_points points of Q_src nearest to Q_dst for each directed pair
+        o = np.lexsort((delta, rows))
+        rows, qi = rows[o], qi[o]
+        first = np.searchsorted(rows, np.arange(len(src)))
+        keep = (np.arange(len(rows)) - first[rows]) < refine_points
+        bound = np.minimum(best[src, dst], cloud)
+        exact = _exact_pass(model, q_pts, rows[keep], qi[keep], dst, bound, chunk_rows)
+        np.minimum.at(best, (src, dst), exact)
+    best = np.minimum(best, best.T)
+    best[adjacent] = 0.0
+    np.fill_diagonal(best, 0.0)
+    return best, closest_cos
+
+
+def _cloud_pass(tree_cls, q_pts, q_start, q_count, src, dst, n, bbox, upper):
+    """Exact cloud distance ``min |Q_src - Q_dst|`` per directed pair (``inf`` where no
+    point of ``Q_src`` is within ``upper`` of ``dst``'s box), plus the surviving
+    (pair, point) rows with their nearest-neighbour distances."""
+    order = np.argsort(dst, kind="stable")
+    rows, off = _csr_expand(q_count[src[order]])
+    rows = order[rows]
+    qi = q_start[src][rows] + off
+    p = q_pts[qi]
+    lo, hi = bbox[dst[rows], 0], bbox[dst[rows], 1]
+    gap = np.linalg.norm(np.maximum(0.0, np.maximum(lo - p, p - hi)), axis=1)
+    near = gap <= upper[rows] * (1 + 1e-9) + 1e-12
+    rows, qi = rows[near], qi[near]
+    delta = np.empty(len(rows))
+    row_dst = dst[rows]
+    bounds = np.searchsorted(row_dst, np.arange(n + 1))
+    for j in np.unique(dst):
+        a, b = bounds[j], bounds[j + 1]
+        if a == b:
+            continue
+        tree = tree_cls(q_pts[q_start[j] : q_start[j] + q_count[j]])
+        delta[a:b] = tree.query(q_pts[qi[a:b]], k=1)[0]
+    cloud = np.full(len(src), np.inf)
+    np.minimum.at(cloud, rows, delta)
+    return cloud, rows, qi, delta
+
+
+def _exact_pass(model, q_pts, rows, qi, dst, bound, chunk_rows):
+    """Exact point-to-triangle distance of the kept points to the triangles of dst that
+    can beat ``bound`` (bounding-sphere test)."""
+    out = np.asarray(bound, dtype=float).copy()
+    tri_order = np.argsort(model.tri_face_id, kind="stable")
+    tri = model.tri_faces[tri_order]
+    corner = model.tri_vertices[tri]  # [T, 3, 3]
+    centre = corner.mean(axis=1)
+    radius = np.linalg.norm(corner - centre[:, None], axis=2).max(axis=1)
+    t_count = np.bincount(model.tri_face_id, minlength=model.n_faces)
+    t_start = np.cumsum(t_count) - t_count
+    per_point = t_count[dst[rows]]
+    ends = np.cumsum(per_point)
+    start = 0
+    while start < len(rows):
+        stop = int(np.searchsorted(ends, ends[start] - per_point[start] + chunk_rows, side="right"))
+        stop = max(stop, start + 1)
+        sub, toff = _csr_expand(per_point[start:stop])
+        pr = rows[start:stop][sub]
+        ti = t_start[dst[pr]] + toff
+        p = q_pts[qi[start:stop]][sub]
+        near = np.linalg.norm(p - centre[ti], axis=1) - radius[ti] <= out[pr] * (1 + 1e-9) + 1e-12
+        pr, ti, p = pr[near], ti[near], p[near]
+        d = point_triangle_distance(p, corner[ti, 0], corner[ti, 1], corner[ti, 2])
+        np.minimum.at(out, pr, d)
+        start = stop
+    return out
+
+
+# ----------------------------------------------------------------------- normal / all
+
+
+def normal_cosine(rays: RayStats, closest_cos: np.ndarray, adj_edges: np.ndarray, adj_dihedral: np.ndarray) -> np.ndarray:
+    """Symmetric normal cosine ``n_ij`` (module docstring); diagonal 1.
+
+    Shapes
+    ------
+    -> float [N, N]
+    """
+    w = rays.hit_area + rays.hit_area.T
+    s = rays.cos_area + rays.cos_area.T
+    fallback = closest_cos.copy()
+    if len(adj_edges):
+        cd = np.cos(adj_dihedral)
+        fallback[adj_edges[:, 0], adj_edges[:, 1]] = cd
+        fallback[adj_edges[:, 1], adj_edges[:, 0]] = cd
+    out = np.where(w > 0, s / np.where(w > 0, w, 1.0), fallback)
+    out = np.clip(out, -1.0, 1.0)
+    np.fill_diagonal(out, 1.0)
+    return out
+
+
+def criteria_matrices(
+    model,
+    rays_per_face: int = 512,
+    ray_eps: float = 1e-5,
+    coarse_points: int = 16,
+    refine_radius: float = 0.1,
+    refine_points: int = 4,
+    backend: str = "embree",
+) -> dict:
+    """All criterion ingredients of one model as dense matrices.
+
+    Returns
+    -------
+    dict with ``overlap`` [N, N] (directional), ``min_dist`` [N, N], ``normal`` [N, N]
+    and ``criteria`` [P, 4] in :func:`~midsurf_lib.features.bundle.pair_index` order.
+    """
+    rays = cast_inward_rays(model, rays_per_face, ray_eps, backend)
+    dist, closest_cos = min_face_distance(model, rays.path_min, coarse_points, refine_radius, refine_points)
+    normal = normal_cosine(rays, closest_cos, model.adj_edges, model.adj_dihedral)
+    n = model.n_faces
+    i, j = np.triu_indices(n, 1)
+    o = rays.overlap
+    crit = np.stack(
+        [dist[i, j] / model.diag, normal[i, j], np.minimum(o[i, j], o[j, i]), np.maximum(o[i, j], o[j, i])],
+        axis=1,
+    )
+    return {"overlap": o, "min_dist": dist, "normal": normal, "criteria": crit, "n_rays": rays.n_rays}
