@@ -585,31 +585,54 @@ class _Rays:
 # ----------------------------------------------------------------------------- gmsh
 
 
+_GMSH_NUMBERS = (
+    "General.Terminal",
+    "Mesh.MeshSizeMax",
+    "Mesh.MeshSizeMin",
+    "Mesh.MeshSizeFromCurvature",
+    "Mesh.MeshSizeExtendFromBoundary",
+    "Mesh.Algorithm",
+    "Mesh.MeshOnlyVisible",
+)
+_GMSH_STRINGS = ("Geometry.OCCTargetUnit",)
+
+
+def _write_brep(shape, path: Path) -> Path:
+    """The solid as an OCCT ``.brep`` file for gmsh (exact geometry, no unit conversion,
+    no STEP translator); the module's only Open CASCADE call."""
+    from OCP.BRepTools import BRepTools
+
+    if not BRepTools.Write_s(shape, str(path)):
+        raise MidSurfError(f"could not write the solid to {path}")
+    return path
+
+
 class _Gmsh:
     """The chosen sides meshed with gmsh on the exact surfaces; one model per build."""
 
     def __init__(self, model, faces: Sequence[int], h: float):
         import gmsh
 
-        from midsurf_lib.brep import save_step
-
         self.gmsh = gmsh
         self._own = not gmsh.isInitialized()
         if self._own:
             gmsh.initialize(readConfigFiles=False)
-        gmsh.option.setNumber("General.Terminal", 0)
         self._prev_model = None
         try:
             self._prev_model = gmsh.model.getCurrent()
         except Exception:
             self._prev_model = None
         self.name = f"midsurf_{id(self)}"
+        # options this builder sets are restored on close (gmsh state is global)
+        self._saved_num = {k: gmsh.option.getNumber(k) for k in _GMSH_NUMBERS}
+        self._saved_str = {k: gmsh.option.getString(k) for k in _GMSH_STRINGS}
+        gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add(self.name)
         try:
             with tempfile.TemporaryDirectory() as tmp:
-                step = save_step(model.shape, Path(tmp) / "solid.step")
+                path = _write_brep(model.shape, Path(tmp) / "solid.brep")
                 gmsh.option.setString("Geometry.OCCTargetUnit", "")
-                gmsh.model.occ.importShapes(str(step))
+                gmsh.model.occ.importShapes(str(path))
             gmsh.model.occ.synchronize()
             self.tag = self._match_faces(model)
             keep = {self.tag[f] for f in faces}
@@ -677,6 +700,10 @@ class _Gmsh:
             gmsh.model.remove()
         except Exception:
             pass
+        for k, v in self._saved_num.items():
+            gmsh.option.setNumber(k, v)
+        for k, v in self._saved_str.items():
+            gmsh.option.setString(k, v)
         if self._own:
             try:
                 gmsh.finalize()
@@ -862,6 +889,7 @@ def build_midsurface(
     if join:
         nodes = _extend(nodes, normals, tris, tri_piece, node_piece, piece_t, pairs, config, h)
         nodes, tris, tri_piece, thick = _weld_and_stitch(nodes, tris, tri_piece, thick, config.weld_tol * t_min)
+        tris, tri_piece, thick = _bridge(nodes, tris, tri_piece, thick, pieces, piece_t, pairs, config)
     junctions = _junction_gaps(nodes, tris, tri_piece, pieces, piece_t, pairs, config, h)
     gaps = tuple(g for g in junctions if not g.connected or g.size > config.gap_tol * g.thickness)
     nodes, tris = _compact(nodes, tris)
@@ -1242,6 +1270,123 @@ def _stitch(nodes, tris, tri_piece, thick, tol):
     tri_piece = np.concatenate([tri_piece[~drop], np.array(new_p, dtype=tri_piece.dtype)])
     thick = np.concatenate([thick[~drop], np.array(new_th, dtype=float)])
     return nodes, tris, tri_piece, thick, len(by_tri)
+
+
+def _bridge(nodes, tris, tri_piece, thick, pieces, piece_t, pairs, config):
+    """Close junctions between parallel, offset pieces with a strip of triangles.
+
+    Walls that continue with an offset (a joggle, a stepped plate made of separate
+    walls) have parallel mid-surfaces that no extension can reach. When two junction
+    pieces still share no node, the parts of their boundaries that face each other
+    (nodes within ``1.25 * d + weld_tol * t`` of the other boundary, ``d`` the smallest
+    distance, and ``d <= join_reach * t``) are zipped into a ruled strip. The strip's
+    elements carry the smaller of the two thicknesses.
+    """
+    if not pairs:
+        return tris, tri_piece, thick
+    new_t, new_p, new_th = [], [], []
+    for i, j in sorted(pairs):
+        be, owner = _boundary_edges(tris)
+        ep = tri_piece[owner]
+        ni = set(np.unique(tris[tri_piece == i]).tolist())
+        nj = set(np.unique(tris[tri_piece == j]).tolist())
+        if ni & nj:
+            continue
+        ei, ej = be[ep == i], be[ep == j]
+        if len(ei) == 0 or len(ej) == 0:
+            continue
+        t = float(min(piece_t[i], piece_t[j]))
+        d = min(_boundary_distance(nodes, ei, ej), _boundary_distance(nodes, ej, ei))
+        if not (d <= config.join_reach * max(piece_t[i], piece_t[j])):
+            continue
+        lim = 1.25 * d + config.weld_tol * t
+        ci = _facing_chain(nodes, ei, ej, lim)
+        cj = _facing_chain(nodes, ej, ei, lim)
+        if ci is None or cj is None:
+            continue
+        strip = _zip_chains(nodes, ci, cj)
+        if not strip:
+            continue
+        new_t += strip
+        new_p += [i] * len(strip)
+        new_th += [t] * len(strip)
+    if not new_t:
+        return tris, tri_piece, thick
+    tris = np.concatenate([tris, np.array(new_t, dtype=np.int64)])
+    tri_piece = np.concatenate([tri_piece, np.array(new_p, dtype=tri_piece.dtype)])
+    thick = np.concatenate([thick, np.array(new_th, dtype=float)])
+    _, tris, tri_piece, thick = _clean(nodes, tris, tri_piece, thick)
+    return tris, tri_piece, thick
+
+
+def _facing_chain(nodes, e1, e2, lim):
+    """Longest chain of boundary edges ``e1`` whose two nodes lie within ``lim`` of ``e2``."""
+    near = {}
+    for v in np.unique(e1):
+        near[int(v)] = _boundary_distance(nodes, np.array([[v, v]]), e2) <= lim
+    sel = [tuple(map(int, e)) for e in e1 if near[int(e[0])] and near[int(e[1])]]
+    if not sel:
+        return None
+    nbr: dict[int, list] = defaultdict(list)
+    for a, b in sel:
+        nbr[a].append(b)
+        nbr[b].append(a)
+    seen, best = set(), None
+    for start in nbr:
+        if start in seen:
+            continue
+        # walk a component; start from an end (degree 1) when there is one
+        comp, stack = [], [start]
+        while stack:
+            v = stack.pop()
+            if v in seen:
+                continue
+            seen.add(v)
+            comp.append(v)
+            stack += nbr[v]
+        ends = [v for v in comp if len(nbr[v]) == 1]
+        v = ends[0] if ends else comp[0]
+        chain, prev = [v], None
+        while True:
+            nxt = [w for w in nbr[v] if w != prev and w not in chain]
+            if not nxt:
+                break
+            prev, v = v, nxt[0]
+            chain.append(v)
+        if len(chain) >= 2 and (best is None or len(chain) > len(best)):
+            best = chain
+    return best
+
+
+def _zip_chains(nodes, ci, cj):
+    """Triangles of a ruled strip between two polylines (advancing-front zipper)."""
+    pi, pj = nodes[ci], nodes[cj]
+    # arc-length parameter of chain i; chain j projected onto it
+    seg = np.linalg.norm(np.diff(pi, axis=0), axis=1)
+    si = np.concatenate([[0.0], np.cumsum(seg)])
+    sj = np.empty(len(cj))
+    for k, x in enumerate(pj):
+        a, b = pi[:-1], pi[1:]
+        ab = b - a
+        u = np.clip(np.einsum("ij,ij->i", x - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0, 1)
+        dist = np.linalg.norm(a + u[:, None] * ab - x, axis=1)
+        m = int(np.argmin(dist))
+        sj[k] = si[m] + u[m] * seg[m]
+    if sj[0] > sj[-1]:
+        cj, sj = cj[::-1], sj[::-1]
+    if np.any(np.diff(sj) < -1e-9):
+        return []
+    out = []
+    a, b = 0, 0
+    while a < len(ci) - 1 or b < len(cj) - 1:
+        adv_i = b == len(cj) - 1 or (a < len(ci) - 1 and si[a + 1] <= sj[b + 1])
+        if adv_i:
+            out.append((ci[a], ci[a + 1], cj[b]))
+            a += 1
+        else:
+            out.append((ci[a], cj[b + 1], cj[b]))
+            b += 1
+    return out
 
 
 # ------------------------------------------------------------------------------ gaps

@@ -205,6 +205,10 @@ def test_bent_sheet_bend_follows_the_arc_and_joins_the_flanges(cq):
     r = np.hypot(s.nodes[bend, 0] - 5.0, s.nodes[bend, 2] - 5.0)
     assert np.allclose(r, 4.0, atol=1e-6)
     assert np.allclose(s.thickness, T, atol=1e-6)
+    # unjoined, the tangent junctions touch but share no node: still reported as open
+    opened = build_midsurface(m, groups, join=False)
+    assert opened.n_components == 3 and len(opened.gaps) == 2
+    assert all(g.size < 1e-6 and not g.connected for g in opened.gaps)
 
 
 def test_t_junction_is_conforming(cq):
@@ -330,3 +334,19 @@ def test_bad_config_and_non_opposing_sides(l_bracket):
     ends = (int(np.argmax(m.centroid[:, 0])),), (int(np.argmax(z)),)  # x=50 end and z=40 end
     with pytest.raises(MidSurfError, match="do not oppose"):
         build_midsurface(m, [ends])
+
+
+def test_offset_walls_are_bridged(cq):
+    # a joggle: two 2 mm plates whose mid-planes are 1 mm apart, overlapping at x = 50
+    left = cq.Workplane().box(50, 40, T).translate((25, 0, T / 2))
+    right = cq.Workplane().box(50, 40, T).translate((75, 0, T / 2 + 1.0))
+    m = model_from_shape(solid(left.union(right)), name="joggle")
+    comp = planar_groups(m, T + 0.1)
+    assert len(comp.groups) == 2
+    opened = build_midsurface(m, comp, join=False)
+    assert opened.n_components == 2
+    assert [round(g.size, 9) for g in opened.gaps] == [1.0]
+    s = build_midsurface(m, comp)
+    assert s.n_components == 1 and s.gaps == ()
+    strip = s.nodes[np.unique(s.triangles[np.abs(s.nodes[s.triangles][:, :, 0] - 50).max(axis=1) < 1e-9])]
+    assert np.ptp(strip[:, 2]) == pytest.approx(1.0)  # a vertical strip joins z = 1 and z = 2
