@@ -228,7 +228,8 @@ def _check_merge(owner: str, merge) -> None:
 class ThicknessConfig:
     """Automatic wall-thickness detection (MidSurfer-style, also used by Woo-style).
 
-    Candidate pairs are non-adjacent pairs at positive distance with near-antiparallel
+    Candidate pairs are non-adjacent pairs at positive distance, not farther apart than
+    ``cand_max_rel * L`` (a wall is thin compared with the part), with near-antiparallel
     normals (``cand_tau_n`` degrees) and some overlap (``max(o_ij, o_ji) >= cand_overlap``).
     Their distances go into a histogram with logarithmic bins of relative width
     ``bin_rel``; each mode is the weighted mean distance of a peak bin and its two
@@ -240,6 +241,7 @@ class ThicknessConfig:
     cand_tau_n : float
         Degrees.
     cand_overlap : float
+    cand_max_rel : float
     bin_rel : float
     weight : {"area", "count"}
         ``"area"`` weights a pair by its opposing area ``(o_ij A_i + o_ji A_j) / 2``.
@@ -248,6 +250,7 @@ class ThicknessConfig:
 
     cand_tau_n: float = 30.0
     cand_overlap: float = 0.1
+    cand_max_rel: float = 0.1
     bin_rel: float = 0.05
     weight: str = "area"
     min_fraction: float = 0.05
@@ -256,6 +259,7 @@ class ThicknessConfig:
         o = "ThicknessConfig"
         _check_range(o, "cand_tau_n", self.cand_tau_n, 0.0, 90.0)
         _check_range(o, "cand_overlap", self.cand_overlap, 0.0, 1.0)
+        _check_range(o, "cand_max_rel", self.cand_max_rel, 0.0, lo_open=True)
         _check_range(o, "bin_rel", self.bin_rel, 0.0, 1.0, lo_open=True)
         _check_range(o, "min_fraction", self.min_fraction, 0.0, 1.0)
         if self.weight not in ("area", "count"):
@@ -371,7 +375,10 @@ class WooConfig:
         Within a cell, two face pieces pair when their distance is within ``tol * t``
         of the thickness ...
     tau_n : float
-        ... and the faces' normal cosine is within ``tau_n`` degrees of antiparallel.
+        ... and the faces' normal cosine is within ``tau_n`` degrees of antiparallel ...
+    tau_o : float
+        ... and the faces see each other: ``max(o_ij, o_ji) >= tau_o`` (a weak
+        opposition test; Woo et al. rely on the cells being simple instead).
     tool_size : float
         Half size of the splitting planes, relative to the diagonal ``L``.
     max_tools, max_cells : int
@@ -389,6 +396,7 @@ class WooConfig:
     thickness: ThicknessConfig = ThicknessConfig()
     tol: float = 0.15
     tau_n: float = 15.0
+    tau_o: float = 0.05
     tool_size: float = 1.0
     max_tools: int = 64
     max_cells: int = 400
@@ -406,6 +414,7 @@ class WooConfig:
             raise MidSurfError(f"{o}: thickness must be a ThicknessConfig")
         _check_range(o, "tol", self.tol, 0.0, 1.0)
         _check_range(o, "tau_n", self.tau_n, 0.0, 90.0)
+        _check_range(o, "tau_o", self.tau_o, 0.0, 1.0)
         _check_range(o, "tool_size", self.tool_size, 0.0, lo_open=True)
         _check_range(o, "max_tools", self.max_tools, 0)
         _check_range(o, "max_cells", self.max_cells, 1)
@@ -535,7 +544,7 @@ def _detect(x: _Inputs, cfg: ThicknessConfig) -> ThicknessModes:
     i, j = x.iu
     d = x.d[i, j]
     eps = 1e-9 * max(x.diag, 1e-300)
-    cand = (d > eps) & (x.hops[i, j] != 1) & _antiparallel(x.cos[i, j], cfg.cand_tau_n) & (x.omax[i, j] >= cfg.cand_overlap)
+    cand = (d > eps) & (d <= cfg.cand_max_rel * x.diag) & (x.hops[i, j] != 1) & _antiparallel(x.cos[i, j], cfg.cand_tau_n) & (x.omax[i, j] >= cfg.cand_overlap)
     ci, cj, cd = i[cand], j[cand], d[cand]
     if cfg.weight == "area":
         w = 0.5 * (x.o[ci, cj] * x.area[ci] + x.o[cj, ci] * x.area[cj])
@@ -889,22 +898,10 @@ def run_midsurfer(model, features: PairFeatures, config: MidSurferConfig = MidSu
 # ----------------------------------------------------------------------- Woo
 
 
-def run_woo(model, features: PairFeatures, config: WooConfig = WooConfig()) -> RuleResult:
-    """Woo-style divide-and-conquer pipeline (paper Sec. 6.4.1, after Woo et al. 2014).
-
-    The solid is split into cells at its concave edges (OCCT ``BRepAlgoAPI_Splitter``
-    with the extended surfaces of the faces meeting at concave edges as tools, see
-    :func:`midsurf_lib.baselines.woo.split_cells`); within each cell, two face pieces
-    coming from different original faces pair when their distance is within
-    ``tol * t`` of the single constant thickness ``t`` and their faces' normals are
-    antiparallel within ``tau_n``. Pairs are mapped back to the original face ids and
-    greedily merged. A splitter failure, too many tools or cells, or the time limit
-    gives ``failed=True`` and no pairs.
-    """
+def _woo_pairs(model, x: _Inputs, config: WooConfig, t0: float):
+    """Split, pair within cells; ``(pairs [K, 2], info, failed, reason)`` (no merge)."""
     from midsurf_lib.baselines import woo
 
-    t0 = time.perf_counter()
-    x = _inputs(model, features)
     info: dict = {}
     if config.t_const is not None:
         t = float(config.t_const)
@@ -916,18 +913,52 @@ def run_woo(model, features: PairFeatures, config: WooConfig = WooConfig()) -> R
     empty = np.zeros((0, 2), dtype=np.int64)
     if t is None:
         info["note"] = "no thickness mode"
-        return _pack("woo", model, x, empty, np.zeros(0, dtype=bool), [], t0, None, info, config)
+        return empty, info, False, ""
+    deadline = t0 + config.time_limit_s
     try:
-        cells = woo.split_cells(model, config, deadline=t0 + config.time_limit_s)
+        cells = woo.split_cells(model, config, deadline=deadline)
         info.update(n_tools=cells.n_tools, n_cells=len(cells.cells), split_seconds=cells.seconds)
-        normal_ok = _antiparallel(x.cos, config.tau_n)
-        upper = x.d <= t * (1.0 + config.tol) + 1e-9 * x.diag
-        found = woo.pair_cells(cells, t, config.tol, normal_ok & upper, deadline=t0 + config.time_limit_s)
+        allowed = (
+            _antiparallel(x.cos, config.tau_n)
+            & (x.omax >= config.tau_o)
+            & (x.d <= t * (1.0 + config.tol) + 1e-9 * x.diag)
+        )
+        found = woo.pair_cells(cells, t, config.tol, allowed, face_dist=x.d, deadline=deadline)
     except woo.WooFailure as exc:
         info["failure"] = str(exc)
-        return _pack("woo", model, x, empty, np.zeros(0, dtype=bool), [], t0, None, info, config, failed=True, reason=str(exc))
+        return empty, info, True, str(exc)
     pairs = np.array(sorted(found), dtype=np.int64).reshape(-1, 2)
     info["n_pairs"] = len(pairs)
+    return pairs, info, False, ""
+
+
+def run_woo(model, features: PairFeatures, config: WooConfig = WooConfig(), _cache: dict | None = None) -> RuleResult:
+    """Woo-style divide-and-conquer pipeline (paper Sec. 6.4.1, after Woo et al. 2014).
+
+    The solid is split into cells at its concave edges (OCCT ``BRepAlgoAPI_Splitter``
+    with the extended surfaces of the faces meeting at concave edges as tools, see
+    :func:`midsurf_lib.baselines.woo.split_cells`); within each cell, two face pieces
+    coming from different original faces pair when their distance is within
+    ``tol * t`` of the single constant thickness ``t``, their faces' normals are
+    antiparallel within ``tau_n`` and they see each other (``tau_o``). Pairs are mapped
+    back to the original face ids and greedily merged. A splitter failure, too many
+    tools or cells, or the time limit gives ``failed=True`` and no pairs.
+
+    Surfaces that cannot be extended (B-splines are kept within their own parameter
+    bounds) cut little or nothing; ``info`` reports the tools and cells.
+    """
+    t0 = time.perf_counter()
+    x = _inputs(model, features)
+    key = replace(config, order="id", seed=0, merge="reject")
+    if _cache is not None and key in _cache:
+        pairs, info, failed, reason = _cache[key]
+        info = dict(info, cached=True)
+    else:
+        pairs, info, failed, reason = _woo_pairs(model, x, config, t0)
+        if _cache is not None:
+            _cache[key] = (pairs, info, failed, reason)
+    if failed or not len(pairs):
+        return _pack("woo", model, x, pairs, np.zeros(len(pairs), dtype=bool), [], t0, None, info, config, failed=failed, reason=reason)
     pairs, accepted, groups, _ = _merge(x, pairs, config)
     return _pack("woo", model, x, pairs, accepted, groups, t0, None, info, config)
 
@@ -1027,13 +1058,17 @@ def grouping_outcomes(
     if not grid or not orders:
         raise MidSurfError("grouping_outcomes: needs at least one order and one setting")
     tally: dict = {}
+    woo_cache: dict = {}  # the split and cell pairing do not depend on the order
     for cfg in grid:
         if isinstance(cfg, Mapping):
             cfg = ClassicalConfig(**cfg)
         if type(cfg) not in _RUNNERS:
             raise MidSurfError(f"grouping_outcomes: unknown setting {cfg!r}")
         for order in orders:
-            r = run(model, features, replace(cfg, order=order))
+            if isinstance(cfg, WooConfig):
+                r = run_woo(model, features, replace(cfg, order=order), _cache=woo_cache)
+            else:
+                r = run(model, features, replace(cfg, order=order))
             key = (r.failed, canonical_groups(r.groups))
             tally.setdefault(key, []).append((r.pipeline, order, _settings(cfg)))
     out = [GroupingOutcome(groups=g, count=len(runs), failed=f, runs=tuple(runs)) for (f, g), runs in tally.items()]

@@ -65,8 +65,9 @@ class Cells:
 
     Attributes
     ----------
-    cells : list of list of (TopoDS_Face, int)
-        Per cell, its faces and the original face id each is a piece of (-1: cut face).
+    cells : list of list of (TopoDS_Face, int, bool)
+        Per cell, its faces, the original face id each is a piece of (-1: cut face) and
+        whether the piece is the whole, unsplit original face.
     n_tools : int
     seconds : float
         Splitter wall time.
@@ -154,7 +155,7 @@ def split_cells(model, config, deadline: float | None = None) -> Cells:
     if len(tools) > config.max_tools:
         raise WooFailure(f"{model.name}: {len(tools)} faces at concave edges exceed max_tools={config.max_tools} (split would explode)")
     if not tools:
-        return Cells(cells=[[(f, i) for i, f in enumerate(originals)]], n_tools=0, seconds=0.0, diag=float(model.diag))
+        return Cells(cells=[[(f, i, True) for i, f in enumerate(originals)]], n_tools=0, seconds=0.0, diag=float(model.diag))
     args = TopTools_ListOfShape()
     args.Append(model.shape)
     tl = TopTools_ListOfShape()
@@ -221,7 +222,8 @@ def split_cells(model, config, deadline: float | None = None) -> Cells:
         while fexp.More():
             face = TopoDS.Face_s(fexp.Current())
             fexp.Next()
-            cell.append((face, locate(face)))
+            i = locate(face)
+            cell.append((face, i, i >= 0 and face.IsSame(originals[i])))
         cells.append(cell)
         if deadline is not None and time.perf_counter() > deadline:
             raise WooFailure(f"{model.name}: time limit exceeded while mapping cells")
@@ -230,7 +232,14 @@ def split_cells(model, config, deadline: float | None = None) -> Cells:
     return Cells(cells=cells, n_tools=len(tools), seconds=seconds, diag=float(model.diag))
 
 
-def pair_cells(cells: Cells, t: float, tol: float, allowed: np.ndarray, deadline: float | None = None) -> dict:
+def pair_cells(
+    cells: Cells,
+    t: float,
+    tol: float,
+    allowed: np.ndarray,
+    face_dist: np.ndarray | None = None,
+    deadline: float | None = None,
+) -> dict:
     """Pairs of original faces whose pieces oppose at thickness ``t`` within one cell.
 
     Parameters
@@ -242,6 +251,9 @@ def pair_cells(cells: Cells, t: float, tol: float, allowed: np.ndarray, deadline
         Relative tolerance on ``t``.
     allowed : bool [N, N]
         Face pairs worth testing (antiparallel normals, face distance not above the band).
+    face_dist : float [N, N], optional
+        Face distances to use for two *unsplit* faces instead of an exact extrema call
+        (the feature bundle's ``min_dist``); pieces of split faces always get the exact one.
     deadline : float, optional
 
     Returns
@@ -252,8 +264,8 @@ def pair_cells(cells: Cells, t: float, tol: float, allowed: np.ndarray, deadline
     found: dict = {}
     lo, hi = t * (1.0 - tol), t * (1.0 + tol)
     for cell in cells.cells:
-        items = [(f, i) for f, i in cell if i >= 0]
-        boxes = [_box(f) for f, _ in items]
+        items = [(f, i, whole) for f, i, whole in cell if i >= 0]
+        boxes = [_box(f) for f, _, _ in items]
         for a in range(len(items)):
             for b in range(a + 1, len(items)):
                 i, j = items[a][1], items[b][1]
@@ -263,10 +275,13 @@ def pair_cells(cells: Cells, t: float, tol: float, allowed: np.ndarray, deadline
                     continue
                 if deadline is not None and time.perf_counter() > deadline:
                     raise WooFailure("time limit exceeded while pairing cells")
-                ext = BRepExtrema_DistShapeShape(items[a][0], items[b][0])
-                if not ext.IsDone():
-                    continue
-                dist = float(ext.Value())
+                if face_dist is not None and items[a][2] and items[b][2]:
+                    dist = float(face_dist[i, j])
+                else:
+                    ext = BRepExtrema_DistShapeShape(items[a][0], items[b][0])
+                    if not ext.IsDone():
+                        continue
+                    dist = float(ext.Value())
                 if lo <= dist <= hi:
                     key = (min(i, j), max(i, j))
                     found[key] = min(dist, found.get(key, np.inf))
