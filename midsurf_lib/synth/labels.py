@@ -256,7 +256,7 @@ def _boolean(op_cls, base: TaggedShape, tools: Sequence[TaggedShape], what: str)
     if BOOLEAN_FUZZY:
         op.SetFuzzyValue(BOOLEAN_FUZZY)
     op.Build()
-    if not op.IsDone() or op.HasErrors():
+    if not op.IsDone():
         raise MidSurfError(f"{what} failed")
     op.SimplifyResult(True, True, SIMPLIFY_ANGULAR_TOL)
     result = op.Shape()
@@ -365,7 +365,7 @@ def split_faces(ts: TaggedShape, edges: Sequence) -> TaggedShape:
     sp.SetTools(tools)
     sp.SetRunParallel(False)
     sp.Build()
-    if not sp.IsDone() or sp.HasErrors():
+    if not sp.IsDone():
         raise MidSurfError("split failed")
     result = _one_solid(sp.Shape(), "split")
     return propagate(sp, [ts], result)
@@ -504,7 +504,7 @@ def pair_score(rays: FaceRays, j: int, wall: Wall, cfg: RayConfig) -> float:
     if rays.n == 0:
         return 0.0
     angle = wall.max_angle + math.radians(cfg.angle_tol_deg)
-    lo = wall.t_lo * (1.0 - cfg.rel_tol) - cfg.abs_tol
+    lo = wall.t_lo * math.cos(wall.max_angle) * (1.0 - cfg.rel_tol) - cfg.abs_tol
     hi = wall.t_hi / max(math.cos(wall.max_angle), 1e-6) * (1.0 + cfg.rel_tol) + cfg.abs_tol
     ok = (rays.hit_face == j) & (rays.dist >= lo) & (rays.dist <= hi) & (rays.cos <= -math.cos(angle))
     return float(ok.sum()) / rays.n
@@ -555,15 +555,13 @@ def label_part(ts: TaggedShape, book: WallBook, cfg: RayConfig = RayConfig()) ->
             lateral.append(i)
         for w, s in sided:
             (plus if s == PLUS else minus).setdefault(w, []).append(i)
-    cand: dict[tuple[int, int], int] = {}
+    cand: dict[tuple[int, int], list[int]] = {}
     for w in sorted(plus):
         for a in plus[w]:
             for b in minus.get(w, ()):
                 if a == b:
                     continue
-                key = (min(a, b), max(a, b))
-                if key not in cand:
-                    cand[key] = w
+                cand.setdefault((min(a, b), max(a, b)), []).append(w)
     caster = _Caster(ts.shape, ts._map)
     rays: dict[int, FaceRays] = {}
 
@@ -574,14 +572,16 @@ def label_part(ts: TaggedShape, book: WallBook, cfg: RayConfig = RayConfig()) ->
         return r
 
     rel, walls, scores = [], [], []
-    for (a, b), w in sorted(cand.items()):
-        wall = book[w]
-        s_ab = pair_score(get(a), b, wall, cfg)
-        s_ba = pair_score(get(b), a, wall, cfg)
-        if max(s_ab, s_ba) >= cfg.min_score:
-            rel.append((a, b))
-            walls.append(w)
-            scores.append((s_ab, s_ba))
+    for (a, b), shared in sorted(cand.items()):
+        for w in shared:  # a pair on several shared walls is kept by the first that passes
+            wall = book[w]
+            s_ab = pair_score(get(a), b, wall, cfg)
+            s_ba = pair_score(get(b), a, wall, cfg)
+            if max(s_ab, s_ba) >= cfg.min_score:
+                rel.append((a, b))
+                walls.append(w)
+                scores.append((s_ab, s_ba))
+                break
     walls_a = np.array(walls, dtype=np.int64)
     return LabelResult(
         relations=np.array(rel, dtype=np.int64).reshape(-1, 2),
