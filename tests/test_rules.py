@@ -1,10 +1,10 @@
 """Rule-based pipelines: classical, MidSurfer-style, Woo-style; greedy-merge stability.
 
-Until ``midsurf_lib.features.compute_features`` exists, the feature bundles are built
-here from the model's own arrays (:func:`toy_features`): exact for the axis-aligned,
-rectangle-faced toy parts used below (box distances between face boxes, face-normal
-cosines, overlap by first-hit ray casting from the area-weighted samples). A last test
-runs the pipelines on the real feature extractor when it is importable.
+Every toy-part test runs twice: on feature bundles built here from the model's own
+arrays (:func:`toy_features`, exact for the axis-aligned, rectangle-faced toy parts:
+box distances between face boxes, face-normal cosines, overlap by first-hit ray casting
+from the area-weighted samples) and on the kit's extractor
+(``midsurf_lib.features.compute_features``, skipped while it is unavailable).
 """
 
 from __future__ import annotations
@@ -115,8 +115,20 @@ def _profile(cq, pts, depth=30.0):
     return cq.Workplane("XZ").polyline(pts).close().extrude(depth)
 
 
-@pytest.fixture(scope="module")
-def toys(cq):
+def _real_features(model):
+    """The kit's feature extractor, or a skip while it is not there yet."""
+    try:
+        from midsurf_lib.features import FeatureConfig, compute_features
+
+        return compute_features(model, FeatureConfig())
+    except ImportError as exc:
+        pytest.skip(f"midsurf_lib.features.compute_features is not available: {exc}")
+
+
+@pytest.fixture(scope="module", params=["toy", "real"])
+def toys(cq, request):
+    """Toy parts with hand-built (``toy``) or extracted (``real``) feature bundles."""
+    build = toy_features if request.param == "toy" else _real_features
     shapes = {
         "plate": cq.Workplane().box(100, 60, 2),
         "shelled_box": cq.Workplane().box(80, 60, 40).faces(">Z").shell(-2),
@@ -128,7 +140,7 @@ def toys(cq):
     out = {}
     for name, wp in shapes.items():
         m = model_from_shape(wp.val().wrapped, name=name)
-        out[name] = (m, toy_features(m))
+        out[name] = (m, build(m))
     return out
 
 
@@ -370,19 +382,13 @@ def test_no_thickness_candidates_gives_an_empty_result(toys):
 # ----------------------------------------------------------------------------- real features
 
 
-def test_pipelines_on_real_features(parts):
-    try:
-        from midsurf_lib.features import FeatureConfig, compute_features
-    except ImportError:
-        pytest.skip("midsurf_lib.features.compute_features is not there yet")
-    for name in ("plate", "shelled_box", "l_bracket", "tube"):
-        m = model_from_shape(parts[name].val().wrapped, name=name)
-        try:
-            f = compute_features(m, FeatureConfig())
-        except ImportError as exc:  # the feature package is still being written
-            pytest.skip(f"compute_features is incomplete: {exc}")
-        for cfg in PIPELINES:
-            r = run(m, f, cfg)
-            assert r.edges.shape[1] == 2 and np.all(r.edges[:, 0] < r.edges[:, 1])
-            if name in ("plate", "shelled_box", "l_bracket"):
-                assert not r.failed and len(r.accepted_edges) >= 1, (name, type(cfg).__name__)
+@pytest.mark.parametrize("name, n_pairs", [("l_bracket", 2), ("tube", 1), ("filleted_housing", 9), ("plate_with_holes", 1)])
+def test_pipelines_on_real_features(parts, name, n_pairs):
+    m = model_from_shape(parts[name].val().wrapped, name=name)
+    f = _real_features(m)
+    results = [run(m, f, cfg) for cfg in PIPELINES]
+    for r in results:
+        assert not r.failed, r.reason
+        assert r.edges.shape == (n_pairs, 2) and np.all(r.edges[:, 0] < r.edges[:, 1]) and r.accepted.all()
+        assert to_composition(r).groups == compose(r.edges).groups
+    assert all(np.array_equal(r.edges, results[0].edges) for r in results)
