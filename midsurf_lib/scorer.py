@@ -529,6 +529,32 @@ def route_max_index(tokens: Tensor, dist: Tensor, edge_index: Tensor, rows: Tens
     return _decode_keys(key, n).view(rows.numel(), n, d)
 
 
+def _route_mean(t: Tensor, dist: Tensor, pi: Tensor, pj: Tensor, i0: int, i1: int) -> Tensor:
+    r"""Mean token over :math:`\mathcal P_{ij}` for the pairs of rows ``[i0, i1)``.
+
+    ``M[c, k] = [D_ik + D_kj = D_ij]`` always contains both endpoints (and only them for
+    adjacent or cross-component pairs), so one product ``M @ [t | 1]`` gives the sum
+    and the count, and the endpoints are removed analytically:
+    ``mean = (sum - t_i - t_j) / (count - 2)``, zero when ``count = 2``. The mask is
+    built row by row with broadcasting in int16/int32 (no gathers of distance rows).
+    """
+    n, d = t.shape
+    dt = torch.int16 if 2 * n < torch.iinfo(torch.int16).max else torch.int32
+    dd = dist.to(dt)
+    mask = torch.empty((pi.numel(), n), dtype=torch.bool)
+    r0 = 0
+    for i in range(i0, i1):
+        r1 = r0 + n - 1 - i
+        torch.eq(dd[i + 1 :] + dd[i], dd[i, i + 1 :, None], out=mask[r0:r1])
+        r0 = r1
+    aug = torch.cat([t, t.new_ones(n, 1)], dim=1)
+    acc = mask.to(t.dtype) @ aug
+    cnt = acc[:, d] - 2.0
+    total = acc[:, :d] - t[pi] - t[pj]
+    keep = (cnt > 0.5).to(t.dtype)
+    return total * (keep / cnt.clamp(min=1.0))[:, None]
+
+
 # ---------------------------------------------------------------------------- model
 
 
@@ -637,15 +663,8 @@ class MidSurfNet(nn.Module):
             ti, tj = t[pi], t[pj]
             parts += [ti + tj, (ti - tj).abs(), ti * tj]
         if cfg.use_route:
+            parts.append(_route_mean(t, inp.dist, pi, pj, i0, i1))
             dist = inp.dist
-            dij = dist[pi, pj]
-            mask = (dist[pi] + dist[pj]) == dij[:, None]
-            mask &= (dij < n)[:, None]
-            ar = torch.arange(pi.numel())
-            mask[ar, pi] = False
-            mask[ar, pj] = False
-            cnt = mask.sum(dim=1, keepdim=True).clamp(min=1).to(t.dtype)
-            parts.append((mask.to(t.dtype) @ t) / cnt)
             keys = _route_max_keys(t.detach(), dist, inp.edge_index, rows)  # [J * N, d]
             sel = _decode_keys(keys.index_select(0, (pi - i0) * n + pj), n)  # [C, d]
             parts.append(torch.gather(t_pad, 0, sel))
