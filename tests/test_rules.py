@@ -353,6 +353,15 @@ def test_bad_input_errors(toys):
     for cfg in PIPELINES:
         with pytest.raises(MidSurfError, match="NaN"):
             run(box, nan, cfg)
+    for key, value, msg in (("min_dist", -1.0, "negative"), ("overlap", 1.5, "outside")):
+        bad = dataclasses.replace(fbox)
+        arr = getattr(bad, key).copy()
+        arr[1, 2] = value
+        object.__setattr__(bad, key, arr)
+        with pytest.raises(MidSurfError, match=msg):
+            run(box, bad, MidSurferConfig())
+    with pytest.raises(MidSurfError, match="expected a Model"):
+        run(object(), f)
     with pytest.raises(MidSurfError):
         run(m, "not a bundle")
     with pytest.raises(MidSurfError):

@@ -3,6 +3,7 @@
 from midsurf_lib.baselines.rules import (
     MERGE_RULES,
     ORDERS,
+    SUPPORTED_CATEGORIES,
     ClassicalConfig,
     GroupingOutcome,
     MidSurferConfig,
@@ -26,6 +27,7 @@ from midsurf_lib.baselines.rules import (
 __all__ = [
     "MERGE_RULES",
     "ORDERS",
+    "SUPPORTED_CATEGORIES",
     "ClassicalConfig",
     "GroupingOutcome",
     "MidSurferConfig",

@@ -77,6 +77,7 @@ from midsurf_lib.features.bundle import CRIT_NORMAL, PairFeatures
 __all__ = [
     "ORDERS",
     "MERGE_RULES",
+    "SUPPORTED_CATEGORIES",
     "RuleResult",
     "ThicknessConfig",
     "ThicknessModes",
@@ -101,6 +102,14 @@ __all__ = [
 ORDERS = ("distance", "id", "reverse-id", "overlap", "random")
 #: What the greedy merge does with a pair whose faces lie in two different groups.
 MERGE_RULES = ("reject", "merge")
+#: Model categories each pipeline is designed for. The pipelines still run on every
+#: model; a comparison table marks the other categories as unsupported ("--", as in the
+#: paper's Table) while reporting the measured numbers.
+SUPPORTED_CATEGORIES = {
+    "classical": ("constant", "variable", "multi_wall"),  # one t_wall bounds every wall
+    "midsurfer": ("constant", "variable"),  # a single thickness mode
+    "woo": ("constant",),  # a single constant thickness
+}
 
 
 # ----------------------------------------------------------------------------- result
@@ -445,6 +454,8 @@ class _Inputs:
 
 def _inputs(model, features) -> _Inputs:
     name = getattr(model, "name", "model")
+    if not all(hasattr(model, a) for a in ("n_faces", "area", "adj_edges", "diag")):
+        raise MidSurfError(f"rule-based pipeline: expected a Model, got {type(model).__name__}")
     if not isinstance(features, PairFeatures):
         raise MidSurfError(f"{name}: features must be a PairFeatures bundle, got {type(features).__name__}")
     n = int(model.n_faces)
@@ -467,6 +478,11 @@ def _inputs(model, features) -> _Inputs:
         if not np.all(np.isfinite(arr)):
             bad = int((~np.isfinite(arr)).sum())
             raise MidSurfError(f"{name}: features '{key}' contain {bad} NaN/inf value(s)")
+    if np.any(np.asarray(features.min_dist) < 0):
+        raise MidSurfError(f"{name}: features 'min_dist' hold negative distances")
+    o_arr = np.asarray(features.overlap)
+    if np.any(o_arr < -1e-6) or np.any(o_arr > 1 + 1e-6):
+        raise MidSurfError(f"{name}: features 'overlap' hold values outside [0, 1]")
     area = np.asarray(model.area, dtype=float)
     if area.shape != (n,) or not np.all(np.isfinite(area)):
         raise MidSurfError(f"{name}: model face areas are missing or not finite")
@@ -917,7 +933,7 @@ def _woo_pairs(model, x: _Inputs, config: WooConfig, t0: float):
     deadline = t0 + config.time_limit_s
     try:
         cells = woo.split_cells(model, config, deadline=deadline)
-        info.update(n_tools=cells.n_tools, n_cells=len(cells.cells), split_seconds=cells.seconds)
+        info.update(n_tools=cells.n_tools, n_unextended=cells.n_skipped, n_cells=len(cells.cells), split_seconds=cells.seconds)
         allowed = (
             _antiparallel(x.cos, config.tau_n)
             & (x.omax >= config.tau_o)

@@ -69,6 +69,8 @@ class Cells:
         Per cell, its faces, the original face id each is a piece of (-1: cut face) and
         whether the piece is the whole, unsplit original face.
     n_tools : int
+    n_skipped : int
+        Faces at concave edges that gave no tool (surface not extendable).
     seconds : float
         Splitter wall time.
     diag : float
@@ -76,12 +78,17 @@ class Cells:
 
     cells: list
     n_tools: int
+    n_skipped: int
     seconds: float
     diag: float
 
 
 def _extended_face(face, centre: np.ndarray, half: float):
-    """The face's surface extended as a splitting tool (see the module docstring)."""
+    """The face's surface extended as a splitting tool (see the module docstring).
+
+    None when the surface cannot be extended beyond the face (a B-spline patch that
+    fills its own parameter domain): the face itself would cut nothing.
+    """
     surf = BRepAdaptor_Surface(face)
     if surf.GetType() == GeomAbs_Plane:
         pln = surf.Plane()
@@ -98,23 +105,43 @@ def _extended_face(face, centre: np.ndarray, half: float):
 
     u0, u1 = extend(umin, umax, ga.FirstUParameter(), ga.LastUParameter(), ga.IsUPeriodic(), ga.UPeriod() if ga.IsUPeriodic() else 0.0)
     v0, v1 = extend(vmin, vmax, ga.FirstVParameter(), ga.LastVParameter(), ga.IsVPeriodic(), ga.VPeriod() if ga.IsVPeriodic() else 0.0)
+    span = max(umax - umin, vmax - vmin, 1e-12)
+    if max(umin - u0, u1 - umax, vmin - v0, v1 - vmax) <= 1e-6 * span:
+        return None
     try:
         mk = BRepBuilderAPI_MakeFace(geom, u0, u1, v0, v1, 1e-7)
         if mk.IsDone():
             return mk.Face()
     except Exception:  # noqa: BLE001 - OCCT raises Standard_Failure subclasses
         pass
-    return face
+    return None
 
 
-def tool_faces(model, tool_size: float = 1.0) -> tuple[list, list[int]]:
-    """Extended surfaces of the faces at concave edges, and those faces' ids."""
+def tool_faces(model, tool_size: float = 1.0) -> tuple[list, list[int], list[int]]:
+    """Splitting tools of a model.
+
+    Returns
+    -------
+    tools : list of TopoDS_Face
+        Extended surfaces of the faces at concave edges.
+    ids : list of int
+        The face each tool extends.
+    skipped : list of int
+        Faces at concave edges whose surface could not be extended (no tool).
+    """
     conc = np.asarray(model.adj_edges)[np.asarray(model.adj_convexity) == -1]
-    ids = sorted(set(int(f) for f in conc.ravel()))
     fmap = face_map(model.shape)
     centre = np.asarray(model.bounds).mean(axis=0)
     half = tool_size * float(model.diag)
-    return [_extended_face(TopoDS.Face_s(fmap.FindKey(i + 1)), centre, half) for i in ids], ids
+    tools, ids, skipped = [], [], []
+    for i in sorted(set(int(f) for f in conc.ravel())):
+        tool = _extended_face(TopoDS.Face_s(fmap.FindKey(i + 1)), centre, half)
+        if tool is None:
+            skipped.append(i)
+        else:
+            tools.append(tool)
+            ids.append(i)
+    return tools, ids, skipped
 
 
 def _centroid(face) -> gp_Pnt:
@@ -149,13 +176,13 @@ def split_cells(model, config, deadline: float | None = None) -> Cells:
     originals = [TopoDS.Face_s(fmap.FindKey(i + 1)) for i in range(n)]
     t0 = time.perf_counter()
     try:
-        tools, _ = tool_faces(model, config.tool_size)
+        tools, _, skipped = tool_faces(model, config.tool_size)
     except Exception as exc:  # noqa: BLE001
         raise WooFailure(f"{model.name}: building the splitting tools failed ({exc})") from None
     if len(tools) > config.max_tools:
         raise WooFailure(f"{model.name}: {len(tools)} faces at concave edges exceed max_tools={config.max_tools} (split would explode)")
     if not tools:
-        return Cells(cells=[[(f, i, True) for i, f in enumerate(originals)]], n_tools=0, seconds=0.0, diag=float(model.diag))
+        return Cells(cells=[[(f, i, True) for i, f in enumerate(originals)]], n_tools=0, n_skipped=len(skipped), seconds=0.0, diag=float(model.diag))
     args = TopTools_ListOfShape()
     args.Append(model.shape)
     tl = TopTools_ListOfShape()
@@ -229,7 +256,7 @@ def split_cells(model, config, deadline: float | None = None) -> Cells:
             raise WooFailure(f"{model.name}: time limit exceeded while mapping cells")
     if not cells:
         raise WooFailure(f"{model.name}: the splitter returned no cell")
-    return Cells(cells=cells, n_tools=len(tools), seconds=seconds, diag=float(model.diag))
+    return Cells(cells=cells, n_tools=len(tools), n_skipped=len(skipped), seconds=seconds, diag=float(model.diag))
 
 
 def pair_cells(
