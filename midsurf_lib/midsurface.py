@@ -70,6 +70,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+import time
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -250,6 +251,8 @@ class ShellModel:
         Non-bipartite components of the composition (no surface built for them).
     element_size : float
         The element size used [mm].
+    timings : dict
+        Seconds spent per stage (side choice, gmsh meshing, projection, joining, gaps).
     """
 
     nodes: np.ndarray
@@ -266,6 +269,7 @@ class ShellModel:
     group_info: tuple
     skipped: tuple = ()
     element_size: float = 0.0
+    timings: dict = field(default_factory=dict, compare=False)
 
     @property
     def n_nodes(self) -> int:
@@ -801,6 +805,14 @@ def build_midsurface(
     if not np.isfinite(model.tri_vertices).all() or not np.isfinite(model.sample_points).all():
         raise MidSurfError(f"{model.name}: the model's tessellation contains NaN or infinite coordinates")
     groups, skipped = _normalise_groups(model, groups)
+    clock = [time.perf_counter()]
+    timings: dict = {}
+
+    def lap(name):
+        now = time.perf_counter()
+        timings[name] = now - clock[0]
+        clock[0] = now
+
     rays = _Rays(model)
     cos_max = math.cos(math.radians(config.max_normal_angle_deg))
     n_faces = model.n_faces
@@ -839,7 +851,9 @@ def build_midsurface(
     h = max(h, math.sqrt(2.31 * mesh_area / int(config.max_elements)))
 
     # 2-3. remesh chosen sides, project, trim
+    lap("rays_setup_and_side_choice")
     gm = _Gmsh(model, mesh_faces, h)
+    lap("gmsh_mesh")
     try:
         pieces, infos = [], []
         for k, ((a, b), (side, cov, cov_o, t_med, masks, _)) in enumerate(zip(groups, choice)):
@@ -876,6 +890,7 @@ def build_midsurface(
     finally:
         gm.close()
 
+    lap("project_and_trim")
     # 4. join, 5. gaps
     nodes = np.concatenate([pc.nodes for pc in pieces])
     normals = np.concatenate([pc.normals for pc in pieces])
@@ -890,11 +905,14 @@ def build_midsurface(
         nodes = _extend(nodes, normals, tris, tri_piece, node_piece, piece_t, pairs, config, h)
         nodes, tris, tri_piece, thick = _weld_and_stitch(nodes, tris, tri_piece, thick, config.weld_tol * t_min)
         tris, tri_piece, thick = _bridge(nodes, tris, tri_piece, thick, pieces, piece_t, pairs, config)
+    lap("join")
     junctions = _junction_gaps(nodes, tris, tri_piece, pieces, piece_t, pairs, config, h)
     gaps = tuple(g for g in junctions if not g.connected or g.size > config.gap_tol * g.thickness)
     nodes, tris = _compact(nodes, tris)
     group_id = np.array([pieces[p].group for p in tri_piece], dtype=np.int64)
     n_comp = int(connected_components(_node_graph(tris, len(nodes)), directed=False)[0])
+    lap("gaps")
+    timings["total"] = sum(timings.values())
     return ShellModel(
         nodes=_ro(nodes),
         triangles=_ro(tris),
@@ -910,6 +928,7 @@ def build_midsurface(
         group_info=tuple(infos),
         skipped=skipped,
         element_size=float(h),
+        timings=timings,
     )
 
 
