@@ -12,7 +12,9 @@ Per-face descriptors (all from :class:`~midsurf_lib.brep.Model` arrays):
     Fractions of the face's valid UV-grid points (``uv_mask``) whose Gaussian curvature
     ``K`` satisfies ``K * L**2 > curvature_tol`` (resp. ``< -curvature_tol``). A plane or
     a cylinder gives (0, 0), a sphere (1, 0), a saddle (0, 1). The grid is uniform in
-    the parameter domain; the fractions are parameter-area fractions.
+    the parameter domain; the fractions are parameter-area fractions. ``Model`` writes
+    ``K = 0.0`` where the curvature is undefined (the poles of a sphere), so on a face
+    that is curved somewhere, points with exactly ``K == 0.0`` are left out.
 ``boundary``
     Outer-wire curve-type fractions (``outer_edge_types / n_outer_edges``), number of
     outer edges and outer-wire length.
@@ -63,6 +65,10 @@ def face_shape_descriptors(model, curvature_tol: float = 1e-6, min_valid_uv: int
     n = model.n_faces
     mask = model.uv_mask.reshape(n, -1)
     k = model.uv_gauss.reshape(n, -1) * model.diag**2
+    # Model stores 0.0 where the curvature is undefined (e.g. sphere poles); on a face
+    # that is curved somewhere, exact zeros are such points and are left out.
+    curved = ((np.abs(k) > curvature_tol) & mask).any(1)
+    mask = mask & ~(curved[:, None] & (k == 0.0))
     valid = mask.sum(1)
     denom = np.maximum(valid, 1)
     gauss_pos = ((k > curvature_tol) & mask).sum(1) / denom
