@@ -183,7 +183,9 @@ class PairViewer:
              w.HBox(list(self.layer_boxes.values())), w.HTML("<b>annotation</b>"), annotate],
             layout=w.Layout(min_width="360px"),
         )
-        self.widget = w.HBox([self._view, controls])
+        width, height = self.scene.plotter.window_size
+        self._view.layout = w.Layout(width=f"{width}px", min_width=f"{min(width, 360)}px", flex="0 0 auto")
+        self.widget = w.HBox([self._view, controls], layout=w.Layout(flex_flow="row wrap", align_items="flex-start"))
         self.widget.add_class("midsurf-pair-viewer")
 
     def _enable_picking(self) -> None:

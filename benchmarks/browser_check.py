@@ -1,0 +1,212 @@
+"""Browser check: notebook 00 in a real JupyterLab, driven by headless Chromium.
+
+What it does, in one run:
+
+1. copies ``notebooks/00_quick_start.ipynb`` into a scratch folder and starts JupyterLab
+   there headless (random free port, random token), with the interactive ``trame``
+   3D backend (``MIDSURF_3D_BACKEND=trame``);
+2. opens the notebook in headless Chromium (Debian's ``/usr/bin/chromium`` driven by the
+   Playwright Python package; no browser download), runs all cells from the Run menu
+   and waits for the last cell's "all results present";
+3. takes a screenshot of the face-pair viewer's 3D view (the trame iframe of the last
+   viewer) and measures the fraction of non-background pixels (the view renders);
+4. types a new threshold into the viewer's theta slider, waits, and records the summary
+   line (edges, groups, non-bipartite components) and a second screenshot: the slider
+   must change the groups (the summary) and the picture.
+
+Writes ``build/browser_check/result.json`` and the screenshots, prints a summary and
+exits 0 on pass, 1 on fail. Run it with ``make browser-check``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import secrets
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+NOTEBOOK = REPO / "notebooks" / "00_quick_start.ipynb"
+CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_lab(root: Path, port: int, token: str, log) -> subprocess.Popen:
+    env = dict(os.environ)
+    env.update(MIDSURF_3D_BACKEND="trame", PYVISTA_OFF_SCREEN="false", MPLBACKEND="Agg")
+    env.pop("MIDSURF_FAST", None)
+    cmd = [
+        sys.executable, "-m", "jupyter", "lab", "--no-browser", f"--port={port}", "--ip=127.0.0.1",
+        f"--ServerApp.root_dir={root}", f"--IdentityProvider.token={token}",
+        "--ServerApp.disable_check_xsrf=True", "--allow-root", "--LabApp.extension_manager=readonly",
+        "--LabApp.news_url=", "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
+    ]
+    proc = subprocess.Popen(cmd, cwd=root, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    url = f"http://127.0.0.1:{port}/api/status?token={token}"
+    for _ in range(120):
+        if proc.poll() is not None:
+            raise RuntimeError("JupyterLab exited early; see jupyterlab.log")
+        try:
+            with urllib.request.urlopen(url, timeout=2) as r:
+                if r.status == 200:
+                    return proc
+        except OSError:
+            time.sleep(0.5)
+    raise RuntimeError("JupyterLab did not start within 60 s")
+
+
+def nonblank(png_path: Path) -> float:
+    from PIL import Image
+
+    from midsurf_lib.viz.scene import nonblank_fraction
+
+    return nonblank_fraction(np.asarray(Image.open(png_path).convert("RGB")))
+
+
+def changed_fraction(a: Path, b: Path) -> float:
+    from PIL import Image
+
+    ia = np.asarray(Image.open(a).convert("RGB")).astype(int)
+    ib = np.asarray(Image.open(b).convert("RGB")).astype(int)
+    if ia.shape != ib.shape:
+        return 1.0
+    return float((np.abs(ia - ib).sum(axis=2) > 30).mean())
+
+
+def run_check(out: Path, timeout_s: float, new_theta: float, log) -> dict:
+    from playwright.sync_api import sync_playwright
+
+    result: dict = {"pass": False, "chromium": CHROMIUM, "notebook": "notebooks/00_quick_start.ipynb"}
+    work = Path(tempfile.mkdtemp(prefix="midsurf_browser_"))
+    shutil.copy(NOTEBOOK, work / NOTEBOOK.name)
+    port, token = free_port(), secrets.token_hex(16)
+    t0 = time.perf_counter()
+    lab = start_lab(work, port, token, log)
+    result["lab_start_s"] = round(time.perf_counter() - t0, 1)
+    try:
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+            page = browser.new_page(viewport={"width": 1500, "height": 1000})
+            page.on("console", lambda m: log.write(f"[console] {m.type}: {m.text}\n".encode()))
+            page.goto(f"http://127.0.0.1:{port}/lab/tree/{NOTEBOOK.name}?token={token}", timeout=120_000)
+            page.wait_for_selector(".jp-NotebookPanel .jp-Cell", timeout=120_000)
+            page.wait_for_selector(".jp-Notebook-ExecutionIndicator, .jp-Toolbar-kernelName", timeout=60_000)
+            time.sleep(3)  # let the kernel come up
+            no_news = page.get_by_role("button", name="No", exact=True)
+            if no_news.count():
+                no_news.first.click()
+            t1 = time.perf_counter()
+            page.get_by_role("menuitem", name="Run", exact=True).click()
+            page.get_by_text("Run All Cells", exact=True).click()
+            # the printed line in an output area (the cell's source contains the same words)
+            page.locator(".jp-OutputArea-output", has_text="all results present").first.wait_for(timeout=timeout_s * 1000)
+            result["run_all_s"] = round(time.perf_counter() - t1, 1)
+            viewers = page.locator(".midsurf-pair-viewer")
+            result["viewers"] = viewers.count()
+            viewer = viewers.last
+            viewer.scroll_into_view_if_needed()
+            frame_el = viewer.locator("iframe").first
+            frame_el.wait_for(timeout=60_000)
+            frame = frame_el.content_frame
+            # the trame app draws into an <img> (server rendering) or a <canvas> (client)
+            frame.locator("img, canvas").first.wait_for(timeout=90_000)
+            time.sleep(6)  # first frames arrive over the websocket
+            summary = viewer.locator(".midsurf-summary")
+            before_txt = summary.inner_text()
+            shot0 = out / "view_before.png"
+            frame_el.screenshot(path=str(shot0))
+            page.screenshot(path=str(out / "page_before.png"))
+            result["summary_before"] = before_txt
+            result["nonblank_before"] = round(nonblank(shot0), 4)
+            # move the slider: type the value into its editable readout
+            readout = viewer.locator(".widget-slider .widget-readout").first
+            readout.click()
+            page.keyboard.press("Control+A")
+            page.keyboard.type(f"{new_theta:.2f}")
+            page.keyboard.press("Enter")
+            deadline = time.time() + 30
+            while time.time() < deadline and summary.inner_text() == before_txt:
+                time.sleep(0.5)
+            time.sleep(5)  # the new frame reaches the iframe
+            after_txt = summary.inner_text()
+            shot1 = out / "view_after.png"
+            frame_el.screenshot(path=str(shot1))
+            page.screenshot(path=str(out / "page_after.png"))
+            # select a face: its partners and scores are listed
+            face_box = viewer.locator(".widget-inline-hbox", has_text="face").locator("input").first
+            face_box.fill("0")
+            face_box.press("Enter")
+            try:
+                viewer.locator(".midsurf-partners").first.wait_for(timeout=15_000)
+                result["partners_shown"] = viewer.locator(".midsurf-partners tr").count() - 1
+            except Exception:
+                result["partners_shown"] = 0
+            result["theta_set"] = new_theta
+            result["summary_after"] = after_txt
+            result["nonblank_after"] = round(nonblank(shot1), 4)
+            result["view_changed_fraction"] = round(changed_fraction(shot0, shot1), 4)
+            result["groups_changed"] = after_txt != before_txt
+            result["pass"] = bool(
+                result["nonblank_before"] > 0.05 and result["groups_changed"] and result["view_changed_fraction"] > 0.002
+            )
+            browser.close()
+    finally:
+        os.killpg(lab.pid, 15)
+        try:
+            lab.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(lab.pid, 9)
+        shutil.rmtree(work, ignore_errors=True)
+    result["total_s"] = round(time.perf_counter() - t0, 1)
+    return result
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", default=str(REPO / "build" / "browser_check"))
+    ap.add_argument("--timeout", type=float, default=300, help="seconds for Run All to finish")
+    ap.add_argument("--theta", type=float, default=0.95, help="threshold typed into the slider")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if not Path(CHROMIUM).exists():
+        print(f"browser check: {CHROMIUM} not found (apt-get install -y chromium)", file=sys.stderr)
+        return 2
+    with open(out / "jupyterlab.log", "wb") as log:
+        try:
+            result = run_check(out, args.timeout, args.theta, log)
+        except Exception as exc:  # report, do not hide
+            result = {"pass": False, "error": f"{type(exc).__name__}: {exc}"}
+    (out / "result.json").write_text(json.dumps(result, indent=1) + "\n")
+    print(json.dumps(result, indent=1))
+    print(f"browser check: {'PASS' if result['pass'] else 'FAIL'} (details in {out})")
+    return 0 if result["pass"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
