@@ -1031,11 +1031,26 @@ def _boundary_edges(tris: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Edges used by exactly one triangle ``[b, 2]`` (as wound) and that triangle's index."""
     e = np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]])
     owner = np.tile(np.arange(len(tris)), 3)
-    key = np.sort(e, axis=1)
-    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    inv = inv.reshape(-1)
-    sel = cnt[inv] == 1
+    lo, hi = e.min(axis=1), e.max(axis=1)
+    key = lo * (int(e.max(initial=0)) + 1) + hi
+    _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+    sel = cnt[inv.reshape(-1)] == 1
     return e[sel], owner[sel]
+
+
+def _first_unique_rows(a: np.ndarray) -> np.ndarray:
+    """Sorted indices of the first occurrence of each distinct row of an int array."""
+    if len(a) == 0:
+        return np.zeros(0, dtype=np.int64)
+    order = np.lexsort(a.T[::-1])
+    sa = a[order]
+    new = np.ones(len(a), dtype=bool)
+    new[1:] = np.any(sa[1:] != sa[:-1], axis=1)
+    # first occurrence in the original order within each run of equal rows
+    run = np.cumsum(new) - 1
+    first = np.full(run[-1] + 1, len(a))
+    np.minimum.at(first, run, order)
+    return np.sort(first)
 
 
 # --------------------------------------------------------------------------- joining
@@ -1113,40 +1128,46 @@ def _extend(nodes, normals, tris, tri_piece, node_piece, piece_t, pairs, config,
             trees[p] = (cKDTree(nodes[idx]), idx)
     weld = config.weld_tol * float(np.min(piece_t))
     sin_min = math.sin(math.radians(config.min_join_angle_deg))
-    # per boundary edge: the plane (piece, point, normal) it extends to
+    # per boundary edge: the plane (piece, point, normal) it extends to, found for all
+    # edges of a piece against one neighbour at a time; the nearest plane wins
     node_planes: dict[int, list] = defaultdict(list)
-    for e in range(len(be)):
-        p = int(tri_piece[owner[e]])
-        best = None
-        for q in partners.get(p, ()):
+    for p in np.unique(bpiece):
+        edges = np.flatnonzero(bpiece == p)
+        best_s = np.full(len(edges), np.inf)
+        best_q = np.full(len(edges), -1)
+        best_pt = np.zeros((len(edges), 3))
+        best_n = np.zeros((len(edges), 3))
+        me, de = m[edges], d[edges]
+        for q in partners.get(int(p), ()):
             if q not in trees:
                 continue
             reach = config.join_reach * max(piece_t[p], piece_t[q])
             tree, idx = trees[q]
-            dist, j = tree.query(m[e])
-            if dist > reach + h or dist <= weld:
+            dist, j = tree.query(me)
+            ok = (dist <= reach + h) & (dist > weld)
+            if not ok.any():
                 continue
             qpt, qn = nodes[idx[j]], normals[idx[j]]
-            s = None
+            sv = np.full(len(edges), np.inf)
             for _ in range(2):  # re-linearise at the landing point once (curved neighbours)
-                den = float(d[e] @ qn)
-                if abs(den) < sin_min:
-                    s = None
-                    break
-                s = float((qpt - m[e]) @ qn) / den
-                if abs(s) > reach:
-                    s = None
-                    break
-                dist2, j2 = tree.query(m[e] + s * d[e])
-                if dist2 > reach + h:
-                    s = None
-                    break
+                den = np.einsum("ij,ij->i", de, qn)
+                ok &= np.abs(den) >= sin_min
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    sv = np.where(ok, np.einsum("ij,ij->i", qpt - me, qn) / den, np.inf)
+                ok &= np.abs(sv) <= reach
+                land = me + np.where(ok, sv, 0.0)[:, None] * de
+                dist2, j2 = tree.query(land)
+                ok &= dist2 <= reach + h
                 qpt, qn = nodes[idx[j2]], normals[idx[j2]]
-            if s is not None and (best is None or abs(s) < abs(best[0])):
-                best = (s, q, qpt.copy(), qn.copy())
-        if best is not None:
+            better = ok & (np.abs(sv) < np.abs(best_s))
+            best_s[better] = sv[better]
+            best_q[better] = q
+            best_pt[better] = qpt[better]
+            best_n[better] = qn[better]
+        for k in np.flatnonzero(best_q >= 0):
+            e = edges[k]
             for v in be[e]:
-                node_planes[int(v)].append((best[1], best[2], best[3], d[e]))
+                node_planes[int(v)].append((int(best_q[k]), best_pt[k], best_n[k], d[e]))
     moved = nodes.copy()
     for v, planes in node_planes.items():
         # one plane per neighbouring piece and direction (merge near-parallel planes)
@@ -1224,9 +1245,7 @@ def _clean(nodes, tris, tri_piece, thick):
     ok &= a2 > 1e-10 * scale**2
     tris, tri_piece, thick = tris[ok], tri_piece[ok], thick[ok]
     # identical triangles from overlapping pieces: keep one
-    key = np.sort(tris, axis=1)
-    _, first = np.unique(key, axis=0, return_index=True)
-    first = np.sort(first)
+    first = _first_unique_rows(np.sort(tris, axis=1))
     return nodes, tris[first], tri_piece[first], thick[first]
 
 
@@ -1304,12 +1323,11 @@ def _bridge(nodes, tris, tri_piece, thick, pieces, piece_t, pairs, config):
     if not pairs:
         return tris, tri_piece, thick
     new_t, new_p, new_th = [], [], []
+    be, owner = _boundary_edges(tris)
+    ep = tri_piece[owner]
+    piece_nodes = [set(np.unique(tris[tri_piece == p]).tolist()) for p in range(len(pieces))]
     for i, j in sorted(pairs):
-        be, owner = _boundary_edges(tris)
-        ep = tri_piece[owner]
-        ni = set(np.unique(tris[tri_piece == i]).tolist())
-        nj = set(np.unique(tris[tri_piece == j]).tolist())
-        if ni & nj:
+        if piece_nodes[i] & piece_nodes[j]:
             continue
         ei, ej = be[ep == i], be[ep == j]
         if len(ei) == 0 or len(ej) == 0:
@@ -1329,6 +1347,9 @@ def _bridge(nodes, tris, tri_piece, thick, pieces, piece_t, pairs, config):
         new_t += strip
         new_p += [i] * len(strip)
         new_th += [t] * len(strip)
+        used = {v for tri in strip for v in tri}
+        piece_nodes[i] |= used
+        piece_nodes[j] |= used
     if not new_t:
         return tris, tri_piece, thick
     tris = np.concatenate([tris, np.array(new_t, dtype=np.int64)])
