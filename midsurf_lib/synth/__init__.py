@@ -7,13 +7,9 @@ generation, dedup, stratified split), :mod:`audit` (invariants and renders) and
 :mod:`cli` (``midsurf data generate`` / ``midsurf data audit``).
 """
 
-from midsurf_lib.synth.generate import (
-    FAMILIES,
-    GenerateConfig,
-    build_model,
-    generate,
-    make_samples,
-)
+from midsurf_lib.synth.generate import FAMILIES, GenerateConfig, build_model, make_samples
+from midsurf_lib.synth.generate import generate as generate_dataset
 from midsurf_lib.synth.ribbed_panel import make_large_part
 
-__all__ = ["FAMILIES", "GenerateConfig", "build_model", "generate", "make_samples", "make_large_part"]
+# ``midsurf_lib.synth.generate`` stays the module; the function is ``generate_dataset``.
+__all__ = ["FAMILIES", "GenerateConfig", "build_model", "generate_dataset", "make_samples", "make_large_part"]

@@ -78,14 +78,14 @@ FAMILY_KINDS = {
 }
 #: Relative frequency of each family (the large families carry the face-count mean).
 FAMILY_WEIGHTS = {
-    "housing": 4.0,
-    "sheet_metal": 1.5,
-    "ribbed_panel": 3.0,
-    "stepped_plate": 0.8,
-    "tapered": 1.0,
-    "profiles": 0.8,
-    "revolved": 0.7,
-    "blocks": 2.0,
+    "housing": 5.0,
+    "sheet_metal": 1.6,
+    "ribbed_panel": 3.5,
+    "stepped_plate": 0.7,
+    "tapered": 0.8,
+    "profiles": 0.6,
+    "revolved": 0.6,
+    "blocks": 2.5,
 }
 #: Kind probabilities (the paper's Table 1: 26.3% constant, 9.0% multi-wall, rest variable).
 KIND_PROBS = {"constant": 0.263, "variable": 0.647, "multi-wall": 0.090}

@@ -76,7 +76,7 @@ def sample(rng: np.random.Generator, kind: str, small: bool = False) -> HousingP
         ribs_x = 1
     inner_l = length - 2 * t_wall - 2 * fill_v
     inner_w = width - 2 * t_wall - 2 * fill_v
-    n_boss = int(rng.integers(0, 1 + round(6 * scale)))
+    n_boss = int(rng.integers(0, 1 + round(8 * scale)))
     hole_r = uniform(rng, 1.0, 2.5)
     bosses = []
     for _ in range(n_boss):

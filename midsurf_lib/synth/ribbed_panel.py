@@ -51,7 +51,7 @@ def sample(rng: np.random.Generator, kind: str, small: bool = False) -> RibbedPa
     scale = 0.4 if small else 1.0
     rx = int(rng.integers(1, 1 + round(4 * scale)))
     ry = int(rng.integers(0, 1 + round(5 * scale)))
-    hpc = int(rng.integers(1, 7)) if not small else int(rng.integers(0, 2))
+    hpc = int(rng.integers(2, 8)) if not small else int(rng.integers(0, 2))
     cell = min(length / (ry + 1), width / (rx + 1))
     hr = uniform(rng, 0.05, 0.15) * cell
     return RibbedPanelParams(
