@@ -992,7 +992,75 @@ def _group_patch(model, rays, gm, side_faces, own, other, cos_max):
     dist = _refine_distance(model, gm, p, -n, dist, fid, ok, rays)
     ok &= np.isfinite(dist) & (dist > 0)
     t = np.where(ok, dist, 0.0)
-    return p, n, tris, t, ok, set(np.unique(fid[ok]).tolist())
+    hit = set(np.unique(fid[ok]).tolist())
+    p, n, tris, t, ok = _clip_to_opposition(model, rays, gm, p, n, tris, t, ok, own, other, cos_max)
+    return p, n, tris, t, ok, hit
+
+
+def _clip_to_opposition(model, rays, gm, p, n, tris, t, ok, own, other, cos_max, steps: int = 8, snap: float = 0.15):
+    """Cut triangles that straddle the trim line instead of dropping them.
+
+    On every mesh edge from a node that sees the other side to one that does not, the
+    crossing is found by bisection with rays (``steps`` halvings, from interpolated
+    points and normals); crossings closer than ``snap`` (fraction of the edge) to the
+    seeing node are snapped onto it. Each straddling triangle is then clipped to its
+    seeing part (a triangle or a quadrilateral split in two), sharing the crossing nodes
+    with its neighbours, so the patch boundary follows the trim line within
+    ``2**-steps`` of an element instead of a staircase of whole triangles.
+    """
+    cnt = ok[tris].sum(axis=1)
+    partial = np.flatnonzero((cnt > 0) & (cnt < 3))
+    if len(partial) == 0:
+        return p, n, tris, t, ok
+    e = np.concatenate([tris[partial][:, [0, 1]], tris[partial][:, [1, 2]], tris[partial][:, [2, 0]]])
+    e = e[ok[e[:, 0]] != ok[e[:, 1]]]
+    e = np.where(ok[e[:, 0]][:, None], e, e[:, ::-1])  # (seeing, blind)
+    e = np.unique(e, axis=0)
+    v, w = e[:, 0], e[:, 1]
+    lo = np.zeros(len(e))
+    hi = np.ones(len(e))
+    t_lo = t[v].copy()
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        q = (1 - mid)[:, None] * p[v] + mid[:, None] * p[w]
+        nq = (1 - mid)[:, None] * n[v] + mid[:, None] * n[w]
+        nq /= np.maximum(np.linalg.norm(nq, axis=1), 1e-300)[:, None]
+        sees, dist, _, _ = _see(rays, model, q, nq, own, other, cos_max)
+        sees &= np.isfinite(dist)
+        lo = np.where(sees, mid, lo)
+        hi = np.where(sees, hi, mid)
+        t_lo = np.where(sees, dist, t_lo)
+    snapped = lo < snap
+    new = np.flatnonzero(~snapped)
+    q = (1 - lo[new])[:, None] * p[v[new]] + lo[new][:, None] * p[w[new]]
+    nq = (1 - lo[new])[:, None] * n[v[new]] + lo[new][:, None] * n[w[new]]
+    nq /= np.maximum(np.linalg.norm(nq, axis=1), 1e-300)[:, None]
+    base = len(p)
+    cross = {}
+    for k, (a, b) in enumerate(e):
+        cross[(int(a), int(b))] = int(a) if snapped[k] else None
+    for r, k in enumerate(new):
+        cross[(int(e[k, 0]), int(e[k, 1]))] = base + r
+    p = np.concatenate([p, q])
+    n = np.concatenate([n, nq])
+    t = np.concatenate([t, t_lo[new]])
+    ok = np.concatenate([ok, np.ones(len(new), bool)])
+    out = []
+    for tri in tris[partial]:
+        poly = []
+        for u, x in ((tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0])):
+            u, x = int(u), int(x)
+            if ok[u]:
+                poly.append(u)
+            if ok[u] != ok[x]:
+                poly.append(cross[(u, x)] if ok[u] else cross[(x, u)])
+        clean = [a for k, a in enumerate(poly) if a != poly[k - 1]] if len(poly) > 1 else poly
+        for k in range(1, len(clean) - 1):
+            out.append((clean[0], clean[k], clean[k + 1]))
+    keep = np.setdiff1d(np.arange(len(tris)), partial)
+    tris = np.concatenate([tris[keep], np.array(out, dtype=np.int64).reshape(-1, 3)])
+    tris = tris[(tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])]
+    return p, n, tris, t, ok
 
 
 def _refine_distance(model, gm, o, d, dist, fid, ok, rays):

@@ -350,3 +350,16 @@ def test_offset_walls_are_bridged(cq):
     assert s.n_components == 1 and s.gaps == ()
     strip = s.nodes[np.unique(s.triangles[np.abs(s.nodes[s.triangles][:, :, 0] - 50).max(axis=1) < 1e-9])]
     assert np.ptp(strip[:, 2]) == pytest.approx(1.0)  # a vertical strip joins z = 1 and z = 2
+
+
+def test_patch_is_trimmed_to_where_the_sides_oppose(cq):
+    # a sheared plate: bottom x in [0, 50], top x in [2, 52]; they oppose on [2, 50]
+    wp = cq.Workplane("XZ").polyline([(0, 0), (50, 0), (52, T), (2, T)]).close().extrude(30)
+    m = model_from_shape(solid(wp), name="sheared_plate")
+    bottom, top = int(np.argmin(m.centroid[:, 2])), int(np.argmax(m.centroid[:, 2]))
+    s = build_midsurface(m, [((top,), (bottom,))])
+    assert s.group_info[0].coverage < 0.99 and s.group_info[0].coverage_other < 0.99  # both sides partial
+    assert s.nodes[:, 0].min() == pytest.approx(2.0, abs=0.01)
+    assert s.nodes[:, 0].max() == pytest.approx(50.0, abs=0.01)
+    assert s.area() == pytest.approx(48 * 30, rel=1e-3)  # straight trim lines, no staircase
+    assert np.allclose(s.nodes[:, 2], 1.0) and np.allclose(s.thickness, T)
