@@ -9,7 +9,8 @@ Measures, in one run:
   Beta(1.5, 1.385) on [3, 250] (mean 131.5), with step times interpolated
   log-log between the measured sizes;
 * inference time (no gradients) and peak resident memory at N = 250 and N = 2000,
-  each in a fresh subprocess so that ``ru_maxrss`` is that run's peak.
+  each in a fresh subprocess; the peak is ``VmHWM`` after resetting it just before the
+  forward (``/proc/self/clear_refs``), next to the RSS held before the forward (inputs).
 
 Usage::
 
@@ -23,7 +24,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import time
@@ -68,6 +68,24 @@ def table1_face_counts(n_models: int = 1102, lo: int = 3, hi: int = 250, a: floa
     return np.clip(np.rint(lo + (hi - lo) * beta.ppf(q, a, b)), lo, hi).astype(int)
 
 
+def _proc_status_mb(field: str) -> float:
+    """A memory line of ``/proc/self/status`` in MB (Linux)."""
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith(field + ":"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def _reset_peak() -> None:
+    """Reset the process's peak RSS (``VmHWM``) so it measures the forward alone."""
+    try:
+        with open("/proc/self/clear_refs", "w") as fh:
+            fh.write("5")
+    except OSError:
+        pass
+
+
 def _inference_child(n: int, threads: int) -> None:
     torch.set_num_threads(threads)
     feats, _ = synthetic_model(n, seed=n)
@@ -75,12 +93,13 @@ def _inference_child(n: int, threads: int) -> None:
     del feats
     torch.manual_seed(0)
     net = MidSurfNet(ScorerConfig(node_attr_dim=inp.node_attr.shape[1])).eval()
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    before = _proc_status_mb("VmRSS")
+    _reset_peak()
     t0 = time.perf_counter()
     with torch.no_grad():
         s = net(inp).s
     dt = time.perf_counter() - t0
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    peak = _proc_status_mb("VmHWM")
     print(json.dumps({"n": n, "pairs": int(s.numel()), "seconds": dt, "peak_mb": peak, "before_mb": before}))
 
 
@@ -119,7 +138,7 @@ def main(argv=None):
     print("\n| N | pairs | train step (ms) |\n|---|---|---|")
     for n in REPORT_SIZES:
         print(f"| {n} | {n * (n - 1) // 2} | {steps[n] * 1e3:.0f} |")
-    print("\n| N | pairs | inference (s) | peak RSS (MB) | RSS before forward (MB) |\n|---|---|---|---|---|")
+    print("\n| N | pairs | inference (s) | peak RSS during forward (MB) | RSS before forward (MB) |\n|---|---|---|---|---|")
     for r in inf:
         print(f"| {r['n']} | {r['pairs']} | {r['seconds']:.2f} | {r['peak_mb']:.0f} | {r['before_mb']:.0f} |")
     print(f"\nratio step(250)/step(50) = {steps[250] / steps[50]:.1f} (pairs ratio {31125 / 1225:.1f}); "

@@ -250,3 +250,36 @@ def test_checkpoint_rejects_bad_files(tmp_path, data, capsys):
     assert "unpickled!" not in capsys.readouterr().out
     with pytest.raises(MidSurfError, match="not found"):
         load_checkpoint(tmp_path / "absent.pt")
+
+
+# ------------------------------------------------------------------- data loading
+
+
+def test_load_split_uses_the_feature_cache(tmp_path, monkeypatch):
+    import json
+
+    import midsurf_lib.features as features
+    from midsurf_lib.train import load_split, synthetic_model
+
+    root = tmp_path / "ds"
+    root.mkdir()
+    made = {}
+    for k, name in enumerate(["a", "b", "c"]):
+        f, rel = synthetic_model(6 + k, seed=k, name=name)
+        made[name] = f
+        (root / f"{name}.step").write_text("ISO-10303-21;\n")
+        (root / f"{name}.txt").write_text("".join(f"{i} {j}\n" for i, j in rel))
+        (root / f"{name}.json").write_text(json.dumps({"category": "constant", "n_faces": f.n_faces}))
+    (root / "split.json").write_text(json.dumps({"train": ["a", "c"], "val": ["b"], "test": []}))
+    calls = []
+
+    def fake(step_path, cache_dir, config=None):
+        calls.append((step_path.stem, cache_dir, config))
+        return made[step_path.stem]
+
+    monkeypatch.setattr(features, "load_or_compute", fake, raising=False)
+    items = load_split(root, "train", tmp_path / "cache")
+    assert [f.name for f, _ in items] == ["a", "c"] and [c[0] for c in calls] == ["a", "c"]
+    assert items[1][1].shape[1] == 2
+    load_split(root, "val", tmp_path / "cache", feature_config="cfg")
+    assert calls[-1] == ("b", tmp_path / "cache", "cfg")
