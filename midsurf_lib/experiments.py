@@ -452,10 +452,56 @@ def run_suite(cfg: SuiteConfig, command: str = "") -> dict:
     return {k: summary_row(info["method"], recs) for k, (recs, info) in suite.results.items()}
 
 
+def _wall_so_far(out: Path, this_call: float) -> float:
+    """Wall time of every stage recorded under ``out`` (resumed calls included)."""
+    stages = sum(json.loads(p.read_text())["info"].get("wall_s", 0.0) for p in out.glob("**/records.json"))
+    return max(stages, this_call)
+
+
 def _total_wall(suite: _Suite, this_call: float) -> float:
     """Wall time of all stages, including those run by earlier (resumed) calls."""
     stages = sum(info.get("wall_s", 0.0) for _, info in suite.results.values())
     return max(stages, this_call)
+
+
+def regenerate_figures(cfg: SuiteConfig, command: str = "midsurf figures") -> list[str]:
+    """Rewrite every table and figure from the artifacts of earlier suite runs (no training).
+
+    Stages without ``records.json`` are left out; returns the stages found.
+    """
+    suite = _Suite(cfg, command)
+    found = []
+    for rec in sorted(Path(cfg.out).glob("**/records.json")):
+        stage = str(rec.parent.relative_to(cfg.out))
+        got = _load_stage(rec.parent)
+        suite.results[stage] = got
+        found.append(stage)
+    if not found:
+        raise MidSurfError(f"{cfg.out}: no experiment artifacts (run `midsurf experiments run --suite paper` first)")
+    # the recorded provenance is that of the run that produced the records
+    info = json.loads((Path(cfg.out) / "suite.json").read_text()) if (Path(cfg.out) / "suite.json").exists() else {}
+    suite.command = info.get("command", command)
+    write_tables(suite, info.get("wall_s", _total_wall(suite, 0.0)))
+    write_panels(suite)
+    write_grouping_stability(suite)
+    if "realdata" in cfg.stages:
+        write_realdata(suite)
+    return found
+
+
+def cmd_figures(args) -> int:
+    d = SuiteConfig()
+    cfg = SuiteConfig(data=args.data, cache=args.cache, out=args.out, figures=args.figures,
+                      realdata=args.realdata if args.realdata else None,
+                      stages=d.stages if args.realdata else tuple(s for s in d.stages if s != "realdata"))  # fmt: skip
+    found = regenerate_figures(cfg)
+    print(f"regenerated tables and figures in {cfg.figures}/ from {len(found)} stage(s): {', '.join(found)}")
+    try:
+        from midsurf_lib.fea.case_study import regenerate as fea_regenerate
+    except ImportError:
+        return 0
+    fea_regenerate(Path(cfg.out) / "fea_case", Path(cfg.figures))
+    return 0
 
 
 def cmd_run(args) -> int:
@@ -467,7 +513,11 @@ def cmd_run(args) -> int:
                       xgb_rounds=args.xgb_rounds, threads=args.threads, max_models=args.max_models,
                       realdata=args.realdata, stages=stages)  # fmt: skip
     command = "midsurf experiments " + " ".join(shlex.quote(a) for a in sys.argv[2:])
+    t0 = time.perf_counter()
     rows = run_suite(cfg, command)
+    atomic_write_text(Path(cfg.out) / "suite.json", json.dumps(
+        {"command": command, "wall_s": _wall_so_far(Path(cfg.out), time.perf_counter() - t0), "config": dataclasses.asdict(cfg)},
+        indent=1) + "\n")  # fmt: skip
     print(markdown_table(list(rows.values()), PAIR_COLS + COMPLETION_COLS))
     return 0
 
@@ -491,3 +541,11 @@ def register(sub) -> None:
     p.add_argument("--realdata", default=d.realdata)
     p.add_argument("--stages", default=None, help="comma list of: " + ",".join(d.stages))
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("figures", help="regenerate every table and figure in figures/ from experiment artifacts")
+    p.add_argument("--data", default=d.data)
+    p.add_argument("--cache", default=d.cache)
+    p.add_argument("--out", default=d.out)
+    p.add_argument("--figures", default=d.figures)
+    p.add_argument("--realdata", default=None, help="also redo the real-part table from this folder")
+    p.set_defaults(func=cmd_figures)
