@@ -251,6 +251,9 @@ class ShellModel:
         Non-bipartite components of the composition (no surface built for them).
     element_size : float
         The element size used [mm].
+    unmeshed_faces : tuple of int
+        Faces of a meshed side that gmsh returned no triangles for (their area is
+        missing from the shell; listed so the loss is visible).
     timings : dict
         Seconds spent per stage (side choice, gmsh meshing, projection, joining, gaps).
     """
@@ -269,6 +272,7 @@ class ShellModel:
     group_info: tuple
     skipped: tuple = ()
     element_size: float = 0.0
+    unmeshed_faces: tuple = ()
     timings: dict = field(default_factory=dict, compare=False)
 
     @property
@@ -314,6 +318,8 @@ class ShellModel:
             lines.append(f"  GAP between groups {g.group_a} and {g.group_b}: {g.size:.4g} mm ({g.size / g.thickness:.3g} t)")
         if self.skipped:
             lines.append(f"  skipped non-bipartite components: {list(self.skipped)}")
+        if self.unmeshed_faces:
+            lines.append(f"  faces gmsh did not mesh (missing from the shell): {list(self.unmeshed_faces)}")
         return "\n".join(lines)
 
     # ---------------------------------------------------------------- conversions
@@ -856,6 +862,7 @@ def build_midsurface(
     lap("gmsh_mesh")
     try:
         pieces, infos = [], []
+        gm.unmeshed = []
         for k, ((a, b), (side, cov, cov_o, t_med, masks, _)) in enumerate(zip(groups, choice)):
             own, other = masks[side], masks[1 - side]
             gp = _group_patch(model, rays, gm, (a, b)[side], own, other, cos_max)
@@ -887,6 +894,7 @@ def build_midsurface(
                 )
                 n_p += 1
             infos.append(GroupInfo(side, cov, cov_o, float(np.median(thick)), int(len(tris)), n_p))
+        unmeshed = tuple(gm.unmeshed)
     finally:
         gm.close()
 
@@ -927,6 +935,7 @@ def build_midsurface(
         groups=groups,
         group_info=tuple(infos),
         skipped=skipped,
+        unmeshed_faces=unmeshed,
         element_size=float(h),
         timings=timings,
     )
@@ -939,6 +948,7 @@ def _group_patch(model, rays, gm, side_faces, own, other, cos_max):
     for f in side_faces:
         ntags, xyz, nrm, tris = gm.face_mesh(f)
         if len(tris) == 0:
+            gm.unmeshed.append(int(f))
             continue
         # orient the surface normals outward with the model's outward-wound tessellation
         sel = rays.face_id == f
