@@ -9,7 +9,7 @@ with ``torch.load(path, weights_only=True)``::
 
 The JSON text (also written next to it as ``NAME.json`` for people to read) holds the
 :class:`~midsurf_lib.scorer.ScorerConfig`, the operating threshold ``theta``, the node
-attribute names, the validation metrics, the training command and any extra fields.
+attribute names and their number, the validation metrics, the training command and any extra fields.
 :func:`load_checkpoint` reads only the ``.pt`` file, always with ``weights_only=True``
 (never unpickling arbitrary objects), and reports anything that is not such a file as a
 :class:`~midsurf_lib.errors.MidSurfError`.
@@ -98,6 +98,7 @@ def save_checkpoint(
         "scorer_config": model.config.to_dict(),
         "theta": float(theta),
         "node_attr_names": list(names),
+        "node_attr_dim": int(model.config.node_attr_dim),
         "metrics": _jsonable(metrics or {}),
         "command": str(command),
         **_jsonable(extra or {}),
@@ -156,6 +157,9 @@ def load_checkpoint(path) -> Checkpoint:
         theta = float(meta["theta"])
     except (MidSurfError, TypeError, ValueError) as exc:
         raise MidSurfError(f"{path}: {exc}") from None
+    names = meta["node_attr_names"]
+    if not isinstance(names, list) or (config.topology_stream and len(names) != config.node_attr_dim):
+        raise MidSurfError(f"{path}: node_attr_names do not match node_attr_dim={config.node_attr_dim}")
     state = obj["state_dict"]
     if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
         raise MidSurfError(f"{path}: 'state_dict' is not a mapping of tensors")

@@ -117,7 +117,9 @@ class ScorerConfig:
     Attributes
     ----------
     node_attr_dim : int
-        Number of node-attribute columns ``F`` (``PairFeatures.node_attr.shape[1]``).
+        Number of node-attribute columns ``F`` (``PairFeatures.node_attr.shape[1]``;
+        22 = ``len(features.topology.NODE_ATTR_NAMES)``, :func:`~midsurf_lib.train.fit`
+        takes it from the data).
     edge_attr_dim : int
         Edge-attribute columns (4: concave / smooth / convex one-hot, dihedral / pi).
     token_dim : int
@@ -155,7 +157,7 @@ class ScorerConfig:
         ``12 * token_dim`` bytes per entry).
     """
 
-    node_attr_dim: int = 16
+    node_attr_dim: int = 22
     edge_attr_dim: int = 4
     token_dim: int = 96
     gnn_layers: int = 3

@@ -342,3 +342,19 @@ def test_config_validation_and_round_trip():
         ScorerConfig.from_dict({"bogus": 1})
     for cfg in ABLATIONS.values():
         assert ScorerConfig.from_dict(cfg.to_dict()) == cfg
+
+
+def test_real_feature_bundle_contract():
+    """A bundle from the real feature pipeline scores with the default config."""
+    cq = pytest.importorskip("cadquery")
+    from midsurf_lib.brep import model_from_shape
+    from midsurf_lib.features import compute_features
+    from midsurf_lib.features.topology import NODE_ATTR_NAMES
+
+    assert ScorerConfig().node_attr_dim == len(NODE_ATTR_NAMES)
+    feats = compute_features(model_from_shape(cq.Workplane().box(40, 30, 2).faces(">Z").workplane().hole(8)))
+    net = _randomise(_model(ScorerConfig()), 0.2)
+    out = net(feats)
+    assert out.s.shape == (feats.n_pairs,) and torch.isfinite(out.s).all()
+    P, _ = predict(net, feats, 0.5)
+    assert np.allclose(P, P.T)
