@@ -17,13 +17,10 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "tests"))
 
 from midsurf_lib.brep import load_step, model_from_shape  # noqa: E402
-from midsurf_lib.compose import compose  # noqa: E402
 from midsurf_lib.midsurface import build_midsurface  # noqa: E402
 
 

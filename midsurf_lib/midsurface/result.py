@@ -1,0 +1,310 @@
+"""The shell model a build returns, its junction report and its exports (VTU, Abaqus, Nastran).
+
+Exports are atomic (temporary file in the same folder, then ``os.replace``) and are
+checked by reading them back with meshio in the tests.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from midsurf_lib.errors import MidSurfError
+from midsurf_lib.midsurface.config import MidSurfaceConfig
+
+__all__ = ["Gap", "GroupInfo", "ShellModel", "thickness_classes"]
+
+
+def _ro(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class Gap:
+    """An open junction: two pieces adjacent in the solid whose meshes do not meet.
+
+    ``group_a``/``group_b`` index the groups given to :func:`build_midsurface` (equal
+    when two pieces of one group fail to meet); ``size`` is the smallest distance
+    between the two boundaries [mm] (0 when they share nodes); ``thickness`` the larger
+    of the two thicknesses; ``connected`` whether the two pieces share nodes (a
+    junction whose patches touch without shared nodes is still open for FEA).
+    """
+
+    group_a: int
+    group_b: int
+    size: float
+    thickness: float
+    connected: bool = False
+
+    def __iter__(self):  # unpack as (group_a, group_b, size)
+        return iter((self.group_a, self.group_b, self.size))
+
+
+@dataclass(frozen=True)
+class GroupInfo:
+    """What happened to one group: which side was meshed and how much of it opposes.
+
+    ``side`` is 0 when side A was meshed, 1 for side B; ``coverage`` the fraction of the
+    meshed side's area that sees the other side; ``thickness`` the median thickness;
+    ``n_triangles`` and ``n_pieces`` describe the trimmed patch before joining.
+    """
+
+    side: int
+    coverage: float
+    coverage_other: float
+    thickness: float
+    n_triangles: int
+    n_pieces: int
+
+
+@dataclass(frozen=True, eq=False)
+class ShellModel:
+    """Triangulated mid-surface shell with per-element thickness (millimetres).
+
+    Attributes
+    ----------
+    nodes : float array [n, 3]
+    triangles : int array [m, 3]
+        Wound so the normal points from the mid-surface towards side A of its group.
+    thickness : float array [m]
+        Local wall thickness of each triangle (distance between the two sides).
+    group_id : int array [m]
+        Index of the group (in the order given) each triangle comes from.
+    gaps : tuple of Gap
+        Junctions left open: pieces that share no node (touching or not) or whose
+        boundaries stay more than ``gap_tol * t`` apart; empty when all are closed.
+    junctions : tuple of Gap
+        Every junction found, open or closed (``size`` 0 when they share nodes).
+    n_components : int
+        Connected components of the mesh.
+    alpha : float
+    config : MidSurfaceConfig
+    joined : bool
+        Whether junction joining ran.
+    groups : tuple
+        The groups built, ``((A, B), ...)``.
+    group_info : tuple of GroupInfo
+    skipped : tuple of tuple[int, ...]
+        Non-bipartite components of the composition (no surface built for them).
+    element_size : float
+        The element size used [mm].
+    unmeshed_faces : tuple of int
+        Faces of a meshed side that gmsh returned no triangles for (their area is
+        missing from the shell; listed so the loss is visible).
+    timings : dict
+        Seconds spent per stage (side choice, gmsh meshing, projection, joining, gaps).
+    """
+
+    nodes: np.ndarray
+    triangles: np.ndarray
+    thickness: np.ndarray
+    group_id: np.ndarray
+    gaps: tuple
+    junctions: tuple
+    n_components: int
+    alpha: float
+    config: MidSurfaceConfig
+    joined: bool
+    groups: tuple
+    group_info: tuple
+    skipped: tuple = ()
+    element_size: float = 0.0
+    unmeshed_faces: tuple = ()
+    timings: dict = field(default_factory=dict, compare=False)
+
+    @property
+    def n_nodes(self) -> int:
+        return int(len(self.nodes))
+
+    @property
+    def n_triangles(self) -> int:
+        return int(len(self.triangles))
+
+    @property
+    def max_gap(self) -> float:
+        """Largest open junction gap [mm] (0 when none)."""
+        return max((g.size for g in self.gaps), default=0.0)
+
+    def areas(self) -> np.ndarray:
+        """Triangle areas [mm^2], shape [m]."""
+        p, t = self.nodes, self.triangles
+        return 0.5 * np.linalg.norm(np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]]), axis=1)
+
+    def area(self) -> float:
+        return float(self.areas().sum())
+
+    def volume(self) -> float:
+        """Shell volume ``sum(area * thickness)`` [mm^3] (compare with the solid's)."""
+        return float(np.sum(self.areas() * self.thickness))
+
+    def summary(self) -> str:
+        lines = [
+            f"shell model: {self.n_nodes} nodes, {self.n_triangles} triangles, {len(self.groups)} groups, "
+            f"{self.n_components} component(s), alpha {self.alpha:g}, h {self.element_size:.3g} mm, "
+            f"{'joined' if self.joined else 'not joined'}",
+            f"  thickness {self.thickness.min():.4g}..{self.thickness.max():.4g} mm, area {self.area():.6g} mm^2, "
+            f"volume {self.volume():.6g} mm^3",
+        ]
+        for k, info in enumerate(self.group_info):
+            lines.append(
+                f"  group {k}: side {'AB'[info.side]} meshed, coverage {info.coverage:.3f} "
+                f"(other side {info.coverage_other:.3f}), t {info.thickness:.4g}, {info.n_triangles} tris, "
+                f"{info.n_pieces} piece(s)"
+            )
+        for g in self.gaps:
+            lines.append(f"  GAP between groups {g.group_a} and {g.group_b}: {g.size:.4g} mm ({g.size / g.thickness:.3g} t)")
+        if self.skipped:
+            lines.append(f"  skipped non-bipartite components: {list(self.skipped)}")
+        if self.unmeshed_faces:
+            lines.append(f"  faces gmsh did not mesh (missing from the shell): {list(self.unmeshed_faces)}")
+        return "\n".join(lines)
+
+    # ---------------------------------------------------------------- conversions
+
+    def to_shell_mesh(self):
+        """The :class:`midsurf_lib.fea.shell.ShellMesh` of this model (unused nodes dropped)."""
+        from midsurf_lib.fea.shell import ShellMesh
+
+        nodes, tris = _compact(self.nodes, self.triangles)
+        return ShellMesh(nodes=nodes, triangles=tris, thickness=np.asarray(self.thickness, dtype=float))
+
+    def to_meshio(self):
+        """A ``meshio.Mesh`` with cell data ``thickness`` and ``group_id``."""
+        import meshio
+
+        nodes, tris = _compact(self.nodes, self.triangles)
+        return meshio.Mesh(
+            nodes,
+            [("triangle", tris)],
+            cell_data={"thickness": [np.asarray(self.thickness, float)], "group_id": [np.asarray(self.group_id)]},
+        )
+
+    def to_pyvista(self):
+        """A ``pyvista.PolyData`` with cell data ``thickness`` and ``group_id``."""
+        import pyvista as pv
+
+        nodes, tris = _compact(self.nodes, self.triangles)
+        faces = np.column_stack([np.full(len(tris), 3), tris]).ravel()
+        mesh = pv.PolyData(nodes, faces)
+        mesh.cell_data["thickness"] = np.asarray(self.thickness, float)
+        mesh.cell_data["group_id"] = np.asarray(self.group_id)
+        return mesh
+
+    # -------------------------------------------------------------------- exports
+
+    def to_vtu(self, path: str | os.PathLike) -> Path:
+        """Write a VTU file (triangles, cell data ``thickness`` and ``group_id``), atomically."""
+        mesh = self.to_meshio()
+        return _atomic(path, lambda tmp: mesh.write(tmp, file_format="vtu"))
+
+    def to_inp(self, path: str | os.PathLike) -> Path:
+        """Write an Abaqus input file: S3 elements, one ELSET and ``*SHELL SECTION`` per
+        thickness class (thickness rounded to ``config.thickness_tol``), an elastic material."""
+        nodes, tris = _compact(self.nodes, self.triangles)
+        cls, values = thickness_classes(self.thickness, self.config.thickness_tol)
+        c = self.config
+        out = [
+            "*HEADING",
+            f"MidSurf Kit mid-surface shell model: {len(nodes)} nodes, {len(tris)} S3 elements, "
+            f"{len(values)} thickness classes, units mm N s",
+            "*NODE, NSET=NALL",
+        ]
+        out += [f"{i + 1}, {x:.12g}, {y:.12g}, {z:.12g}" for i, (x, y, z) in enumerate(nodes)]
+        eid = np.arange(1, len(tris) + 1)
+        for k in range(len(values)):
+            sel = np.flatnonzero(cls == k)
+            out.append(f"*ELEMENT, TYPE=S3, ELSET=T{k + 1}")
+            out += [f"{eid[e]}, {a + 1}, {b + 1}, {d + 1}" for e, (a, b, d) in zip(sel, tris[sel])]
+        out += [
+            "*MATERIAL, NAME=MAT1",
+            "*ELASTIC",
+            f"{c.youngs_modulus:.12g}, {c.poisson_ratio:.12g}",
+            "*DENSITY",
+            f"{c.density:.12g}",
+        ]
+        for k, v in enumerate(values):
+            out += [f"*SHELL SECTION, ELSET=T{k + 1}, MATERIAL=MAT1", f"{v:.12g}, 5"]
+        text = "\n".join(out) + "\n"
+        return _atomic(path, lambda tmp: Path(tmp).write_text(text))
+
+    def to_bdf(self, path: str | os.PathLike) -> Path:
+        """Write a Nastran bulk data file: large-field ``GRID*``, ``CTRIA3`` with the
+        ``PSHELL`` id of its thickness class, one ``PSHELL`` per class, ``MAT1``."""
+        nodes, tris = _compact(self.nodes, self.triangles)
+        cls, values = thickness_classes(self.thickness, self.config.thickness_tol)
+        c = self.config
+        out = [
+            "$ MidSurf Kit mid-surface shell model (units mm N s)",
+            "SOL 103",
+            "CEND",
+            "BEGIN BULK",
+            f"MAT1    1       {_f8(c.youngs_modulus)}        {_f8(c.poisson_ratio)}{_f8(c.density)}",
+        ]
+        for k, v in enumerate(values):
+            out.append(f"PSHELL  {k + 1:<8d}1       {_f8(v)}1               1")
+        for i, (x, y, z) in enumerate(nodes):
+            out.append(f"GRID*   {i + 1:<16d}{'':<16s}{_f16(x):>16s}{_f16(y):>16s}")
+            out.append(f"*       {_f16(z):>16s}")
+        for e, ((a, b, d), k) in enumerate(zip(tris, cls)):
+            out.append(f"CTRIA3  {e + 1:<8d}{k + 1:<8d}{a + 1:<8d}{b + 1:<8d}{d + 1:<8d}")
+        out.append("ENDDATA")
+        text = "\n".join(out) + "\n"
+        return _atomic(path, lambda tmp: Path(tmp).write_text(text))
+
+
+def thickness_classes(thickness: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Class index per element and class thickness: thickness rounded to ``tol``.
+
+    >>> thickness_classes(np.array([2.0, 2.001, 4.0]), 0.01)
+    (array([0, 0, 1]), array([2., 4.]))
+    """
+    t = np.asarray(thickness, dtype=float)
+    rounded = np.round(t / tol) * tol
+    values, cls = np.unique(np.round(rounded, 12), return_inverse=True)
+    return cls.reshape(-1), values
+
+
+def _f16(v: float) -> str:
+    return np.format_float_scientific(float(v), exp_digits=2, precision=9, unique=False).replace("e", "E")
+
+
+def _f8(v: float) -> str:
+    """A Nastran small-field real (at most 8 characters, with a decimal point)."""
+    v = float(v)
+    for prec in range(7, 0, -1):
+        s = f"{v:.{prec}g}"
+        if "e" in s:
+            mant, exp = s.split("e")
+            if "." not in mant:
+                mant += "."
+            s = f"{mant}{int(exp):+d}"
+        elif "." not in s:
+            s += "."
+        if len(s) <= 8:
+            return f"{s:<8s}"
+    raise MidSurfError(f"cannot write {v} in an 8-character Nastran field")
+
+
+def _atomic(path: str | os.PathLike, write) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.stem + ".", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def _compact(nodes: np.ndarray, tris: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    used, inv = np.unique(tris, return_inverse=True)
+    return np.asarray(nodes[used], dtype=float), inv.reshape(-1, 3).astype(np.int64)
