@@ -363,3 +363,23 @@ def test_patch_is_trimmed_to_where_the_sides_oppose(cq):
     assert s.nodes[:, 0].max() == pytest.approx(50.0, abs=0.01)
     assert s.area() == pytest.approx(48 * 30, rel=1e-3)  # straight trim lines, no staircase
     assert np.allclose(s.nodes[:, 2], 1.0) and np.allclose(s.thickness, T)
+
+
+def test_l_bracket_shell_modes_match_the_hand_built_mid_surface():
+    """Integration with ``midsurf_lib.fea``: the built shell of the FEA fixture's
+    L-bracket vibrates like the fixture's hand-built mid-surface (same spans), and the
+    shell left open is caught by the rigid-body check (more than six zero modes)."""
+    if not _has_fea():
+        pytest.skip("midsurf_lib.fea.shell not importable")
+    from midsurf_lib.fea import fixtures
+    from midsurf_lib.fea.shell import shell_modes
+
+    m = model_from_shape(fixtures.l_bracket_solid(100, 60, 60, T), name="fea_l_bracket")
+    comp = planar_groups(m, T + 0.1)
+    cfg = MidSurfaceConfig(element_size=4.0)
+    built = shell_modes(build_midsurface(m, comp, config=cfg).to_shell_mesh())
+    ref = shell_modes(fixtures.l_bracket_shell(100, 60, 60, T, 4.0))
+    rel = np.asarray(built.frequencies)[:5] / np.asarray(ref.frequencies)[:5] - 1
+    assert np.all(np.abs(rel) < 0.005)
+    with pytest.raises(MidSurfError, match="rigid-body"):
+        shell_modes(build_midsurface(m, comp, join=False, config=cfg).to_shell_mesh())
