@@ -91,10 +91,12 @@ try:  # the full pairing chain (midsurf_lib.pipeline)
     result = pair_model(model, load_scorer())
     scores, theta, method = result.scores, result.theta, result.method
 except (ImportError, MidSurfError) as exc:
-    from midsurf_lib.features.criteria import criteria_matrices
+    from midsurf_lib.features import CRIT_OVERLAP_MIN, FeatureConfig, compute_features
+    from midsurf_lib.viz.state import scores_from_pairs
     print(f"learned scorer not available ({exc}); scoring pairs by min(o_ij, o_ji)")
-    overlap = criteria_matrices(model, rays_per_face=128 if FAST else 512)["overlap"]
-    scores, theta, method = np.minimum(overlap, overlap.T), 0.5, "overlap criterion"
+    features = compute_features(model, FeatureConfig(rays_per_face=128 if FAST else 512))
+    scores = scores_from_pairs(features.criteria[:, CRIT_OVERLAP_MIN], model.n_faces)
+    theta, method = 0.5, "overlap criterion"
 
 # %%
 from IPython.display import Image

@@ -98,9 +98,11 @@ def _face_normals(model) -> np.ndarray:
 
 
 def load_example(name: str | None = None, max_faces: int | None = None) -> Example:
-    """A labelled example: ``name`` from the samples, or the smallest one, else :func:`shelled_box`.
+    """A labelled example: ``name`` from the samples, else the most telling one, else :func:`shelled_box`.
 
-    ``max_faces`` skips larger samples (fast mode uses it).
+    Without a name: a multi-wall part before a variable one before a constant one, then
+    the most support relations, then the fewest faces; ``max_faces`` skips larger samples
+    (fast mode uses it).
     """
     root = samples_dir()
     if root is None:
@@ -110,16 +112,20 @@ def load_example(name: str | None = None, max_faces: int | None = None) -> Examp
     ds = Dataset(root)
     names = ds.names()
     if name is None:
-        metas = {n: ds.meta(n) for n in names}
-        sized = sorted(names, key=lambda n: (metas[n].n_faces or 10**9, n))
-        if max_faces is not None:
-            sized = [n for n in sized if (metas[n].n_faces or 0) <= max_faces] or sized[:1]
-        # prefer a variable-thickness part: it shows more than a constant one
-        pick = [n for n in sized if metas[n].category == "variable"] or sized
-        name = pick[0]
+        name = _pick(ds, names, max_faces)
     sample = ds.sample(name)
     model = sample.load_model()
     return Example(name, model, sample.relations, sample.meta.kind, "data/samples", tuple(sample.meta.thicknesses))
+
+
+def _pick(ds, names, max_faces):
+    """The most telling sample: multi-wall before variable before constant, then the most
+    support relations, then the fewest faces (within ``max_faces`` when possible)."""
+    metas = {n: ds.meta(n) for n in names}
+    fits = [n for n in names if max_faces is None or (metas[n].n_faces or 0) <= max_faces] or names
+    rank = {"multi-wall": 0, "variable": 1, "constant": 2}
+    n_rel = {n: len(ds.sample(n).relations) for n in fits}
+    return min(fits, key=lambda n: (rank.get(metas[n].kind, 3), -n_rel[n], metas[n].n_faces or 0, n))
 
 
 def real_parts(max_faces: int | None = None) -> list[Path]:

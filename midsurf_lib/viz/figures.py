@@ -127,9 +127,10 @@ def threshold_sweep(
     f1: np.ndarray | None = None,
     *,
     selected: float | None = None,
+    xlabel: str = r"threshold $\theta$",
     title: str = "threshold sweep",
 ) -> Figure:
-    """Precision, recall and F1 against the threshold; ``selected`` marks the operating point."""
+    """Precision, recall and F1 against a threshold; ``selected`` marks the operating point."""
     thetas, precision, recall = (np.asarray(a, dtype=float) for a in (thetas, precision, recall))
     if f1 is None:
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -140,10 +141,10 @@ def threshold_sweep(
     ax.plot(thetas, recall, label="recall")
     ax.plot(thetas, f1, label="F1", lw=2)
     if selected is not None:
-        ax.axvline(selected, color="k", ls="--", lw=1, label=f"theta = {selected:.3f}")
+        ax.axvline(selected, color="k", ls="--", lw=1, label=f"selected {selected:.3g}")
     ax.set_xlim(float(np.min(thetas)), float(np.max(thetas)))
     ax.set_ylim(0, 1.02)
-    ax.set_xlabel(r"threshold $\theta$")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel("score")
     ax.set_title(title)
     ax.legend(fontsize=8)
