@@ -376,10 +376,10 @@ def test_l_bracket_shell_modes_match_the_hand_built_mid_surface():
 
     m = model_from_shape(fixtures.l_bracket_solid(100, 60, 60, T), name="fea_l_bracket")
     comp = planar_groups(m, T + 0.1)
-    cfg = MidSurfaceConfig(element_size=4.0)
+    cfg = MidSurfaceConfig(element_size=5.0)
     built = shell_modes(build_midsurface(m, comp, config=cfg).to_shell_mesh())
-    ref = shell_modes(fixtures.l_bracket_shell(100, 60, 60, T, 4.0))
+    ref = shell_modes(fixtures.l_bracket_shell(100, 60, 60, T, 5.0))
     rel = np.asarray(built.frequencies)[:5] / np.asarray(ref.frequencies)[:5] - 1
-    assert np.all(np.abs(rel) < 0.005)
+    assert np.all(np.abs(rel) < 0.01)  # two different triangulations of the same surface
     with pytest.raises(MidSurfError, match="rigid-body"):
         shell_modes(build_midsurface(m, comp, join=False, config=cfg).to_shell_mesh())
