@@ -99,7 +99,8 @@ from IPython.display import Image
 from midsurf_lib.viz.figures import figure_png, grouping_panel
 from midsurf_lib.viz.scene import render_image
 
-first_of_family = list({s.meta.generator: s for s in samples}.values())[:N_PICTURES]
+first_of_family = [s for k, s in enumerate(samples) if s.meta.generator not in {t.meta.generator for t in samples[:k]}]
+first_of_family = first_of_family[:N_PICTURES]
 pictures = {f"{s.meta.generator} ({s.meta.kind})": render_image(s.load_model(), references[s.name], window_size=(320, 240))
             for s in first_of_family}
 Image(figure_png(grouping_panel(pictures, ncols=4, title="families of data/samples")))

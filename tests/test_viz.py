@@ -269,3 +269,51 @@ def test_every_figure_function_returns_a_figure(tmp_path):
     assert not list(tmp_path.rglob("*.tmp"))
     log = F.read_log_csv(log_csv)
     assert log["epoch"].tolist() == list(range(10)) and np.isnan(F.read_log_csv("a,b\n1,\n")["b"][0])
+
+
+# ------------------------------------------------------------------------ helpers for the notebooks
+
+
+def test_examples_fall_back_to_a_labelled_box(monkeypatch, tmp_path):
+    from midsurf_lib.viz import examples
+
+    monkeypatch.setenv("MIDSURF_SAMPLES", str(tmp_path / "absent"))
+    monkeypatch.setenv("MIDSURF_REALDATA", str(tmp_path / "absent"))
+    ex = examples.load_example()
+    assert ex.source == "cadquery" and ex.kind == "constant"
+    assert len(ex.reference.groups) == 5 and ex.reference.is_valid  # 4 side walls + floor
+    assert examples.real_parts() == []
+
+
+def test_examples_read_the_samples_when_present():
+    from midsurf_lib.viz.examples import load_example, samples_dir
+
+    if samples_dir() is None:
+        pytest.skip("data/samples absent")
+    ex = load_example(max_faces=60)
+    assert ex.source == "data/samples" and ex.model.n_faces <= 60 and len(ex.relations)
+    assert int(ex.relations.max()) < ex.model.n_faces
+
+
+def test_fixed_threshold_rule_and_report():
+    from midsurf_lib.viz.widgets import fixed_threshold_rule, rule_report, threshold_explorer
+
+    crit = np.array([[0.01, -1.0, 0.9, 1.0], [0.01, -1.0, 0.1, 0.2], [0.5, -1.0, 0.9, 0.9], [0.01, 0.2, 0.9, 0.9]])
+    keep = fixed_threshold_rule(crit, 100.0, d_max=2.0, n_max=-0.9, o_min=0.5)
+    assert keep.tolist() == [True, False, False, False]
+    rows = rule_report({"a": {"criteria": crit, "diag": 100.0, "positive": np.array([1, 1, 0, 0], bool)},
+                        "b": {"criteria": crit, "diag": 100.0, "positive": None}}, 2.0, -0.9, 0.5)
+    assert rows[0]["precision"] == 1.0 and rows[0]["recall"] == 0.5 and "f1" not in rows[1]
+    box = threshold_explorer({"a": {"criteria": crit, "diag": 100.0, "positive": np.array([1, 1, 0, 0], bool)}})
+    box.children[0].children[2].value = 0.05  # overlap slider
+    assert box.report[0]["recall"] == 1.0
+
+
+def test_support_graph_figure_and_png():
+    from matplotlib.figure import Figure
+
+    from midsurf_lib.viz.figures import figure_png, support_graph
+
+    fig = support_graph([(0, 2), (1, 2), (3, 4), (4, 5), (5, 3)], n_faces=8)
+    assert isinstance(fig, Figure) and "1 non-bipartite" in fig.axes[0].get_title()
+    assert figure_png(fig)[:4] == b"\x89PNG"
