@@ -259,6 +259,18 @@ def test_greedy_groups_are_the_composition_of_the_accepted_pairs(pairs, merge):
             assert any(i in s for g in groups for s in g) and any(j in s for g in groups for s in g)
 
 
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 5), st.integers(0, 5)), max_size=25), st.randoms(use_true_random=False))
+def test_merge_rule_makes_bipartite_candidates_order_free(halves, rnd):
+    """With ``merge="merge"`` a bipartite candidate graph gives compose()'s groups in any order."""
+    pairs = [(2 * a, 2 * b + 1) for a, b in halves]  # even-odd pairs: always bipartite
+    shuffled = pairs[:]
+    rnd.shuffle(shuffled)
+    acc, groups = greedy_merge(shuffled, 12, merge="merge")
+    assert acc.all()
+    assert canonical_groups(groups) == compose(pairs).groups
+
+
 def test_pair_order_kinds():
     pairs = np.array([[0, 1], [0, 2], [1, 2]])
     d = np.array([3.0, 1.0, 2.0])

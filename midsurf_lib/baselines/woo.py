@@ -15,9 +15,10 @@ recursively:
 3. *Map back*: a cell face is a piece of original face ``i`` when the splitter's history
    says so (``Modified`` / unmodified), else when its centroid lies on face ``i``
    (distance below ``1e-6 L``); faces cut by the tools map to ``-1``.
-4. *Pair* (:func:`pair_cells`): in each cell, two pieces of different original faces
-   pair when their exact distance (``BRepExtrema_DistShapeShape``) is within
-   ``tol * t`` of the thickness ``t``.
+4. *Pair* (:func:`pair_cells`): in each cell, two original faces pair when the exact
+   distance (``BRepExtrema_DistShapeShape``) between their pieces in the cell is within
+   ``tol * t`` of the thickness ``t`` (one call per face pair and cell, on the
+   compound of each face's pieces there).
 
 Every problem (splitter not done, no cell, too many tools or cells, time limit) is
 raised as :class:`WooFailure`, which the pipeline turns into ``failed=True``.
@@ -31,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from OCP.Bnd import Bnd_Box
-from OCP.BRep import BRep_Tool
+from OCP.BRep import BRep_Builder, BRep_Tool
 from OCP.BRepAdaptor import BRepAdaptor_Surface
 from OCP.BRepAlgoAPI import BRepAlgoAPI_Splitter
 from OCP.BRepBndLib import BRepBndLib
@@ -46,7 +47,7 @@ from OCP.GProp import GProp_GProps
 from OCP.gp import gp_Pnt
 from OCP.TopAbs import TopAbs_FACE, TopAbs_SOLID
 from OCP.TopExp import TopExp_Explorer
-from OCP.TopoDS import TopoDS
+from OCP.TopoDS import TopoDS, TopoDS_Compound
 from OCP.TopTools import TopTools_IndexedMapOfShape, TopTools_ListOfShape
 
 from midsurf_lib.brep import face_map
@@ -290,26 +291,41 @@ def pair_cells(
     """
     found: dict = {}
     lo, hi = t * (1.0 - tol), t * (1.0 + tol)
+    builder = BRep_Builder()
     for cell in cells.cells:
-        items = [(f, i, whole) for f, i, whole in cell if i >= 0]
-        boxes = [_box(f) for f, _, _ in items]
-        for a in range(len(items)):
-            for b in range(a + 1, len(items)):
-                i, j = items[a][1], items[b][1]
-                if i == j or not allowed[i, j]:
-                    continue
-                if boxes[a].Distance(boxes[b]) > hi:
+        by_face: dict[int, list] = {}
+        for f, i, whole in cell:
+            if i >= 0:
+                by_face.setdefault(i, []).append((f, whole))
+        ids = sorted(by_face)
+        shapes: dict[int, object] = {}
+        boxes: dict[int, Bnd_Box] = {}
+        for i in ids:
+            items = by_face[i]
+            if len(items) == 1:
+                shapes[i] = items[0][0]
+            else:  # all pieces of one original face in this cell, as one compound
+                comp = TopoDS_Compound()
+                builder.MakeCompound(comp)
+                for f, _ in items:
+                    builder.Add(comp, f)
+                shapes[i] = comp
+            boxes[i] = _box(shapes[i])
+        for a, i in enumerate(ids):
+            for j in ids[a + 1 :]:
+                if not allowed[i, j] or boxes[i].Distance(boxes[j]) > hi:
                     continue
                 if deadline is not None and time.perf_counter() > deadline:
                     raise WooFailure("time limit exceeded while pairing cells")
-                if face_dist is not None and items[a][2] and items[b][2]:
+                whole = len(by_face[i]) == 1 and by_face[i][0][1] and len(by_face[j]) == 1 and by_face[j][0][1]
+                if face_dist is not None and whole:
                     dist = float(face_dist[i, j])
                 else:
-                    ext = BRepExtrema_DistShapeShape(items[a][0], items[b][0])
+                    ext = BRepExtrema_DistShapeShape(shapes[i], shapes[j])
                     if not ext.IsDone():
                         continue
                     dist = float(ext.Value())
                 if lo <= dist <= hi:
-                    key = (min(i, j), max(i, j))
+                    key = (i, j)
                     found[key] = min(dist, found.get(key, np.inf))
     return found
