@@ -344,7 +344,7 @@ def breakdown(records: Sequence[ModelRecord], by: str = "faces") -> list[dict]:
     (``by="density"``).
 
     Each row: ``bin``, ``models``, ``precision``, ``recall``, ``f1``, ``fp_gt`` (pooled
-    FP / pooled GT) and ``completion``. Models outside every bin (e.g. fewer than 3 or
+    FP / pooled GT) and ``completion``; rates are nan for an empty bin. Models outside every bin (e.g. fewer than 3 or
     more than 250 faces) go to a final ``outside`` row, present only when non-empty.
     """
     if by == "faces":
@@ -370,13 +370,14 @@ def breakdown(records: Sequence[ModelRecord], by: str = "faces") -> list[dict]:
         groups.append(("outside", outside))
     for label, lst in groups:
         prf = sum((r.prf for r in lst), PRF(0, 0, 0))
+        nan = float("nan")
         rows.append(
             {
                 "bin": label,
                 "models": len(lst),
-                "precision": prf.precision,
-                "recall": prf.recall,
-                "f1": prf.f1,
+                "precision": prf.precision if lst else nan,
+                "recall": prf.recall if lst else nan,
+                "f1": prf.f1 if lst else nan,
                 "fp_gt": prf.fp_gt,
                 "completion": (sum(r.completed for r in lst) / len(lst)) if lst else float("nan"),
             }

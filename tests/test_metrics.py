@@ -197,7 +197,7 @@ def test_breakdown_bins_and_boundaries():
     assert first["precision"] == pytest.approx(2 / 3) and first["fp_gt"] == pytest.approx(2 / 6)
     dens = breakdown(recs, "density")
     assert sum(r["models"] for r in dens) == len(recs)
-    assert rows[3]["f1"] == 0.0 and np.isnan(rows[3]["completion"])  # empty bin
+    assert np.isnan(rows[3]["f1"]) and np.isnan(rows[3]["completion"])  # empty bin
 
 
 def test_model_record_and_summary():
