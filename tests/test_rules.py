@@ -78,19 +78,28 @@ def toy_features(model) -> PairFeatures:
     pts = model.sample_points.reshape(-1, 3)
     dirs = -np.repeat(nrm, s, axis=0)
     owner = np.repeat(np.arange(n), s)
-    prim = _first_hits(pts + 1e-6 * model.diag * dirs, dirs, model.tri_vertices, model.tri_faces)
+    prim = _first_hits(
+        pts + 1e-6 * model.diag * dirs, dirs, model.tri_vertices, model.tri_faces
+    )
     overlap = np.zeros((n, n))
     hit = prim >= 0
     dst = model.tri_face_id[prim[hit]]
     np.add.at(overlap, (owner[hit], dst), 1.0 / s)
     np.fill_diagonal(overlap, 0.0)
-    graph = coo_matrix((np.ones(len(adj)), (adj[:, 0], adj[:, 1])), shape=(n, n)).tocsr()
+    graph = coo_matrix(
+        (np.ones(len(adj)), (adj[:, 0], adj[:, 1])), shape=(n, n)
+    ).tocsr()
     hops = shortest_path(graph, directed=False, unweighted=True)
     hops = np.where(np.isfinite(hops), hops, n).astype(np.int32)
     i, j = np.triu_indices(n, 1)
     p = len(i)
     crit = np.stack(
-        [min_dist[i, j] / model.diag, cos[i, j], np.minimum(overlap[i, j], overlap[j, i]), np.maximum(overlap[i, j], overlap[j, i])],
+        [
+            min_dist[i, j] / model.diag,
+            cos[i, j],
+            np.minimum(overlap[i, j], overlap[j, i]),
+            np.maximum(overlap[i, j], overlap[j, i]),
+        ],
         axis=1,
     )
     edge_index = np.concatenate([adj.T, adj[:, ::-1].T], axis=1).astype(np.int64)
@@ -135,7 +144,9 @@ def toys(cq, request):
         # two thicknesses: 2 mm over x in [0, 60], 4 mm over [60, 100]
         "stepped": _profile(cq, [(0, 0), (100, 0), (100, 4), (60, 4), (60, 2), (0, 2)]),
         # a joggle: 2 mm, then a 3 mm overlap region, then 2 mm again
-        "joggle": _profile(cq, [(0, 0), (40, 0), (40, 1), (70, 1), (70, 3), (30, 3), (30, 2), (0, 2)]),
+        "joggle": _profile(
+            cq, [(0, 0), (40, 0), (40, 1), (70, 1), (70, 3), (30, 3), (30, 2), (0, 2)]
+        ),
     }
     out = {}
     for name, wp in shapes.items():
@@ -150,7 +161,8 @@ def _face(model, normal, level, axis):
     hits = [
         i
         for i in range(model.n_faces)
-        if np.allclose(nrm[i], normal, atol=1e-6) and np.allclose(model.sample_points[i, :, axis], level, atol=1e-6)
+        if np.allclose(nrm[i], normal, atol=1e-6)
+        and np.allclose(model.sample_points[i, :, axis], level, atol=1e-6)
     ]
     assert len(hits) == 1, (normal, level, hits)
     return hits[0]
@@ -191,11 +203,15 @@ def test_shelled_box_all_wall_pairs(toys, cfg):
     r = run(m, f, cfg)
     assert not r.failed, r.reason
     assert _edges(r) == expected
-    assert to_composition(r).groups == canonical_groups(((a,), (b,)) for a, b in expected)
+    assert to_composition(r).groups == canonical_groups(
+        ((a,), (b,)) for a, b in expected
+    )
     if isinstance(cfg, MidSurferConfig):
         assert r.info["thickness"] == pytest.approx(2.0, rel=1e-3)
     if isinstance(cfg, WooConfig):
-        assert r.info["n_cells"] == 17  # 3 x 3 x 2 grid of the inner planes, less the cavity
+        assert (
+            r.info["n_cells"] == 17
+        )  # 3 x 3 x 2 grid of the inner planes, less the cavity
 
 
 def test_multi_thickness_midsurfer_misses_the_non_dominant_wall(toys):
@@ -256,11 +272,16 @@ def test_greedy_groups_are_the_composition_of_the_accepted_pairs(pairs, merge):
     # every rejected pair conflicts with or bridges the groups built so far
     for (i, j), a in zip(pairs, acc):
         if not a and i != j:
-            assert any(i in s for g in groups for s in g) and any(j in s for g in groups for s in g)
+            assert any(i in s for g in groups for s in g) and any(
+                j in s for g in groups for s in g
+            )
 
 
 @settings(max_examples=150, deadline=None)
-@given(st.lists(st.tuples(st.integers(0, 5), st.integers(0, 5)), max_size=25), st.randoms(use_true_random=False))
+@given(
+    st.lists(st.tuples(st.integers(0, 5), st.integers(0, 5)), max_size=25),
+    st.randoms(use_true_random=False),
+)
 def test_merge_rule_makes_bipartite_candidates_order_free(halves, rnd):
     """With ``merge="merge"`` a bipartite candidate graph gives compose()'s groups in any order."""
     pairs = [(2 * a, 2 * b + 1) for a, b in halves]  # even-odd pairs: always bipartite
@@ -279,7 +300,10 @@ def test_pair_order_kinds():
     assert pair_order("overlap", pairs, d, om).tolist() == [1, 2, 0]
     assert pair_order("id", pairs).tolist() == [0, 1, 2]
     assert pair_order("reverse-id", pairs).tolist() == [2, 1, 0]
-    assert pair_order("random:5", pairs).tolist() == pair_order("random", pairs, seed=5).tolist()
+    assert (
+        pair_order("random:5", pairs).tolist()
+        == pair_order("random", pairs, seed=5).tolist()
+    )
     with pytest.raises(MidSurfError):
         pair_order("alphabetical", pairs)
 
@@ -289,7 +313,9 @@ def test_grouping_depends_on_order_and_thresholds(toys):
     m, f = toys["joggle"]
     b1, b2 = _face(m, (0, 0, -1), 0.0, 2), _face(m, (0, 0, -1), 1.0, 2)
     t1, t2 = _face(m, (0, 0, 1), 2.0, 2), _face(m, (0, 0, 1), 3.0, 2)
-    orders = ("distance", "id", "reverse-id", "overlap") + tuple(f"random:{s}" for s in range(8))
+    orders = ("distance", "id", "reverse-id", "overlap") + tuple(
+        f"random:{s}" for s in range(8)
+    )
     cfg = ClassicalConfig(t_wall=3.5, tau_o=0.15)
     r = run(m, f, cfg)
     assert _edges(r) == {tuple(sorted(p)) for p in ((t1, b1), (b1, t2), (t2, b2))}
@@ -309,16 +335,25 @@ def test_grouping_depends_on_order_and_thresholds(toys):
     assert sum(o.count for o in spread) == 8 and len(spread) >= 2
     assert all(o.runs and o.runs[0][0] == "classical" for o in spread)
     # dict settings and other pipelines go through the same function
-    mixed = grouping_outcomes(m, f, ("distance",), [{"t_wall": 3.5, "tau_o": 0.15}, MidSurferConfig(), WooConfig()])
+    mixed = grouping_outcomes(
+        m,
+        f,
+        ("distance",),
+        [{"t_wall": 3.5, "tau_o": 0.15}, MidSurferConfig(), WooConfig()],
+    )
     assert sum(o.count for o in mixed) == 3
 
 
 def test_deterministic(toys):
     for name in ("shelled_box", "joggle"):
         m, f = toys[name]
-        for cfg in PIPELINES + (ClassicalConfig(t_wall=3.5, tau_o=0.15, order="random:3"),):
+        for cfg in PIPELINES + (
+            ClassicalConfig(t_wall=3.5, tau_o=0.15, order="random:3"),
+        ):
             a, b = run(m, f, cfg), run(m, f, cfg)
-            assert np.array_equal(a.edges, b.edges) and np.array_equal(a.accepted, b.accepted)
+            assert np.array_equal(a.edges, b.edges) and np.array_equal(
+                a.accepted, b.accepted
+            )
             assert a.groups == b.groups and a.failed == b.failed
             if a.scores is not None:
                 assert np.array_equal(a.scores, b.scores)
@@ -332,7 +367,11 @@ def test_scores_match_edges(toys):
     for cfg in (ClassicalConfig(), MidSurferConfig()):
         r = run(m, f, cfg)
         s = r.scores
-        assert s.shape == (m.n_faces, m.n_faces) and np.allclose(s, s.T) and np.all(np.diag(s) == 0)
+        assert (
+            s.shape == (m.n_faces, m.n_faces)
+            and np.allclose(s, s.T)
+            and np.all(np.diag(s) == 0)
+        )
         i, j = np.triu_indices(m.n_faces, 1)
         assert {(a, b) for a, b, v in zip(i, j, s[i, j]) if v >= 0.5} == _edges(r)
     assert run(m, f, WooConfig()).scores is None
@@ -347,7 +386,9 @@ def test_woo_failures_are_recorded_not_raised(toys):
     assert r.failed and "max_cells" in r.reason and len(r.edges) == 0 and r.groups == ()
     r = run(m, f, WooConfig(max_tools=2))
     assert r.failed and "max_tools" in r.reason
-    assert not run(*toys["plate"], WooConfig(max_tools=0)).failed  # no concave edge, no split
+    assert not run(
+        *toys["plate"], WooConfig(max_tools=0)
+    ).failed  # no concave edge, no split
     out = grouping_outcomes(m, f, ("distance",), [WooConfig(max_cells=5)])
     assert len(out) == 1 and out[0].failed and out[0].groups == ()
 
@@ -365,7 +406,10 @@ def test_bad_input_errors(toys):
     for cfg in PIPELINES:
         with pytest.raises(MidSurfError, match="NaN"):
             run(box, nan, cfg)
-    for key, value, msg in (("min_dist", -1.0, "negative"), ("overlap", 1.5, "outside")):
+    for key, value, msg in (
+        ("min_dist", -1.0, "negative"),
+        ("overlap", 1.5, "outside"),
+    ):
         bad = dataclasses.replace(fbox)
         arr = getattr(bad, key).copy()
         arr[1, 2] = value
@@ -378,7 +422,14 @@ def test_bad_input_errors(toys):
         run(m, "not a bundle")
     with pytest.raises(MidSurfError):
         run(m, f, object())
-    for bad in (dict(tau_n=-1.0), dict(tau_o=1.5), dict(t_wall=0.0), dict(order="sideways"), dict(merge="x"), dict(t_wall=float("nan"))):
+    for bad in (
+        {"tau_n": -1.0},
+        {"tau_o": 1.5},
+        {"t_wall": 0.0},
+        {"order": "sideways"},
+        {"merge": "x"},
+        {"t_wall": float("nan")},
+    ):
         with pytest.raises(MidSurfError):
             ClassicalConfig(**bad)
     with pytest.raises(MidSurfError):
@@ -394,7 +445,9 @@ def test_bad_input_errors(toys):
 def test_no_thickness_candidates_gives_an_empty_result(toys):
     m, f = toys["plate"]
     # a bundle with no overlaps has no thickness candidate at all
-    empty = dataclasses.replace(f, overlap=np.zeros_like(f.overlap), criteria=np.zeros_like(f.criteria))
+    empty = dataclasses.replace(
+        f, overlap=np.zeros_like(f.overlap), criteria=np.zeros_like(f.criteria)
+    )
     for cfg in (MidSurferConfig(), WooConfig()):
         r = run(m, empty, cfg)
         assert not r.failed and len(r.edges) == 0 and r.info["thickness"] is None
@@ -403,13 +456,20 @@ def test_no_thickness_candidates_gives_an_empty_result(toys):
 # ----------------------------------------------------------------------------- real features
 
 
-@pytest.mark.parametrize("name, n_pairs", [("l_bracket", 2), ("tube", 1), ("filleted_housing", 9), ("plate_with_holes", 1)])
+@pytest.mark.parametrize(
+    "name, n_pairs",
+    [("l_bracket", 2), ("tube", 1), ("filleted_housing", 9), ("plate_with_holes", 1)],
+)
 def test_pipelines_on_real_features(parts, name, n_pairs):
     m = model_from_shape(parts[name].val().wrapped, name=name)
     f = _real_features(m)
     results = [run(m, f, cfg) for cfg in PIPELINES]
     for r in results:
         assert not r.failed, r.reason
-        assert r.edges.shape == (n_pairs, 2) and np.all(r.edges[:, 0] < r.edges[:, 1]) and r.accepted.all()
+        assert (
+            r.edges.shape == (n_pairs, 2)
+            and np.all(r.edges[:, 0] < r.edges[:, 1])
+            and r.accepted.all()
+        )
         assert to_composition(r).groups == compose(r.edges).groups
     assert all(np.array_equal(r.edges, results[0].edges) for r in results)

@@ -65,8 +65,9 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -75,27 +76,27 @@ from midsurf_lib.errors import MidSurfError
 from midsurf_lib.features.bundle import CRIT_NORMAL, PairFeatures
 
 __all__ = [
-    "ORDERS",
     "MERGE_RULES",
+    "ORDERS",
     "SUPPORTED_CATEGORIES",
+    "ClassicalConfig",
+    "GroupingOutcome",
+    "MidSurferConfig",
     "RuleResult",
     "ThicknessConfig",
     "ThicknessModes",
-    "ClassicalConfig",
-    "MidSurferConfig",
     "WooConfig",
-    "GroupingOutcome",
-    "detect_thickness",
-    "pair_order",
-    "greedy_merge",
     "canonical_groups",
-    "to_composition",
+    "detect_thickness",
+    "greedy_merge",
+    "grouping_outcomes",
+    "pair_order",
     "run",
     "run_classical",
     "run_midsurfer",
     "run_woo",
     "threshold_grid",
-    "grouping_outcomes",
+    "to_composition",
 ]
 
 #: Processing orders understood by :func:`pair_order` (``"random:SEED"`` also works).
@@ -209,7 +210,9 @@ def _check_range(owner: str, name: str, value, lo=None, hi=None, lo_open=False) 
     if not math.isfinite(v):
         raise MidSurfError(f"{owner}: {name} must be finite, got {value!r}")
     if lo is not None and (v < lo or (lo_open and v == lo)):
-        raise MidSurfError(f"{owner}: {name} must be {'>' if lo_open else '>='} {lo}, got {value!r}")
+        raise MidSurfError(
+            f"{owner}: {name} must be {'>' if lo_open else '>='} {lo}, got {value!r}"
+        )
     if hi is not None and v > hi:
         raise MidSurfError(f"{owner}: {name} must be <= {hi}, got {value!r}")
 
@@ -218,19 +221,27 @@ def _check_order(owner: str, order) -> None:
     if isinstance(order, str):
         base, _, seed = order.partition(":")
         if base not in ORDERS or (seed and base != "random"):
-            raise MidSurfError(f"{owner}: unknown order {order!r} (use one of {ORDERS} or 'random:SEED')")
+            raise MidSurfError(
+                f"{owner}: unknown order {order!r} (use one of {ORDERS} or 'random:SEED')"
+            )
         if seed:
             try:
                 int(seed)
             except ValueError:
-                raise MidSurfError(f"{owner}: order {order!r}: the seed must be an integer") from None
+                raise MidSurfError(
+                    f"{owner}: order {order!r}: the seed must be an integer"
+                ) from None
     else:
-        raise MidSurfError(f"{owner}: order must be a string, got {type(order).__name__}")
+        raise MidSurfError(
+            f"{owner}: order must be a string, got {type(order).__name__}"
+        )
 
 
 def _check_merge(owner: str, merge) -> None:
     if merge not in MERGE_RULES:
-        raise MidSurfError(f"{owner}: unknown merge rule {merge!r} (use one of {MERGE_RULES})")
+        raise MidSurfError(
+            f"{owner}: unknown merge rule {merge!r} (use one of {MERGE_RULES})"
+        )
 
 
 @dataclass(frozen=True)
@@ -272,7 +283,9 @@ class ThicknessConfig:
         _check_range(o, "bin_rel", self.bin_rel, 0.0, 1.0, lo_open=True)
         _check_range(o, "min_fraction", self.min_fraction, 0.0, 1.0)
         if self.weight not in ("area", "count"):
-            raise MidSurfError(f"{o}: weight must be 'area' or 'count', got {self.weight!r}")
+            raise MidSurfError(
+                f"{o}: weight must be 'area' or 'count', got {self.weight!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -455,9 +468,13 @@ class _Inputs:
 def _inputs(model, features) -> _Inputs:
     name = getattr(model, "name", "model")
     if not all(hasattr(model, a) for a in ("n_faces", "area", "adj_edges", "diag")):
-        raise MidSurfError(f"rule-based pipeline: expected a Model, got {type(model).__name__}")
+        raise MidSurfError(
+            f"rule-based pipeline: expected a Model, got {type(model).__name__}"
+        )
     if not isinstance(features, PairFeatures):
-        raise MidSurfError(f"{name}: features must be a PairFeatures bundle, got {type(features).__name__}")
+        raise MidSurfError(
+            f"{name}: features must be a PairFeatures bundle, got {type(features).__name__}"
+        )
     n = int(model.n_faces)
     if features.n_faces != n:
         raise MidSurfError(
@@ -474,10 +491,14 @@ def _inputs(model, features) -> _Inputs:
     for key, (arr, shp) in arrays.items():
         arr = np.asarray(arr)
         if arr.shape != shp:
-            raise MidSurfError(f"{name}: features '{key}' has shape {arr.shape}, expected {shp}")
+            raise MidSurfError(
+                f"{name}: features '{key}' has shape {arr.shape}, expected {shp}"
+            )
         if not np.all(np.isfinite(arr)):
             bad = int((~np.isfinite(arr)).sum())
-            raise MidSurfError(f"{name}: features '{key}' contain {bad} NaN/inf value(s)")
+            raise MidSurfError(
+                f"{name}: features '{key}' contain {bad} NaN/inf value(s)"
+            )
     if np.any(np.asarray(features.min_dist) < 0):
         raise MidSurfError(f"{name}: features 'min_dist' hold negative distances")
     o_arr = np.asarray(features.overlap)
@@ -560,7 +581,13 @@ def _detect(x: _Inputs, cfg: ThicknessConfig) -> ThicknessModes:
     i, j = x.iu
     d = x.d[i, j]
     eps = 1e-9 * max(x.diag, 1e-300)
-    cand = (d > eps) & (d <= cfg.cand_max_rel * x.diag) & (x.hops[i, j] != 1) & _antiparallel(x.cos[i, j], cfg.cand_tau_n) & (x.omax[i, j] >= cfg.cand_overlap)
+    cand = (
+        (d > eps)
+        & (d <= cfg.cand_max_rel * x.diag)
+        & (x.hops[i, j] != 1)
+        & _antiparallel(x.cos[i, j], cfg.cand_tau_n)
+        & (x.omax[i, j] >= cfg.cand_overlap)
+    )
     ci, cj, cd = i[cand], j[cand], d[cand]
     if cfg.weight == "area":
         w = 0.5 * (x.o[ci, cj] * x.area[ci] + x.o[cj, ci] * x.area[cj])
@@ -572,7 +599,7 @@ def _detect(x: _Inputs, cfg: ThicknessConfig) -> ThicknessModes:
         return ThicknessModes(empty, empty, cd, w, pairs, empty, empty)
     step = math.log1p(cfg.bin_rel)
     lo, hi = math.log(cd.min()), math.log(cd.max())
-    nb = max(1, int(math.floor((hi - lo) / step)) + 1)
+    nb = max(1, math.floor((hi - lo) / step) + 1)
     edges = np.exp(lo + step * np.arange(nb + 1))
     k = np.clip(((np.log(cd) - lo) / step).astype(np.int64), 0, nb - 1)
     hist = np.bincount(k, weights=w, minlength=nb).astype(float)
@@ -587,10 +614,14 @@ def _detect(x: _Inputs, cfg: ThicknessConfig) -> ThicknessModes:
         values.append(float(np.average(cd[sel], weights=w[sel])))
         weights.append(float(w[sel].sum() / total))
         left[max(b - 1, 0) : b + 2] = 0.0
-    return ThicknessModes(np.array(values), np.array(weights), cd, w, pairs, edges, hist)
+    return ThicknessModes(
+        np.array(values), np.array(weights), cd, w, pairs, edges, hist
+    )
 
 
-def detect_thickness(model, features: PairFeatures, config: ThicknessConfig = ThicknessConfig()) -> ThicknessModes:
+def detect_thickness(
+    model, features: PairFeatures, config: ThicknessConfig = ThicknessConfig()
+) -> ThicknessModes:
     """Wall-thickness modes from the histogram of candidate pair distances.
 
     See :class:`ThicknessConfig` for the candidates and the histogram. The dominant
@@ -603,7 +634,13 @@ def detect_thickness(model, features: PairFeatures, config: ThicknessConfig = Th
 # ----------------------------------------------------------------------- greedy merge
 
 
-def pair_order(order: str, pairs: np.ndarray, d: np.ndarray | None = None, omin: np.ndarray | None = None, seed: int = 0) -> np.ndarray:
+def pair_order(
+    order: str,
+    pairs: np.ndarray,
+    d: np.ndarray | None = None,
+    omin: np.ndarray | None = None,
+    seed: int = 0,
+) -> np.ndarray:
     """Processing order of candidate pairs, as indices into ``pairs``.
 
     Parameters
@@ -638,7 +675,12 @@ def pair_order(order: str, pairs: np.ndarray, d: np.ndarray | None = None, omin:
     return by_id[rng.permutation(k)]
 
 
-def greedy_merge(pairs: np.ndarray, n_faces: int, merge: str = "reject", groups: Sequence | None = None):
+def greedy_merge(
+    pairs: np.ndarray,
+    n_faces: int,
+    merge: str = "reject",
+    groups: Sequence | None = None,
+):
     """Greedily merge ordered candidate pairs into opposing face groups.
 
     Parameters
@@ -671,10 +713,14 @@ def greedy_merge(pairs: np.ndarray, n_faces: int, merge: str = "reject", groups:
     _check_merge("greedy_merge", merge)
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     if len(pairs) and (pairs.min() < 0 or pairs.max() >= n_faces):
-        raise MidSurfError(f"greedy_merge: a pair holds a face id outside 0..{n_faces - 1}")
+        raise MidSurfError(
+            f"greedy_merge: a pair holds a face id outside 0..{n_faces - 1}"
+        )
     gid = np.full(n_faces, -1, dtype=np.int64)
     side = np.zeros(n_faces, dtype=np.int64)
-    members: list[list[set]] = []  # members[k] = [side 0 set, side 1 set]; empty when absorbed
+    members: list[
+        list[set]
+    ] = []  # members[k] = [side 0 set, side 1 set]; empty when absorbed
     for a, b in groups or ():
         k = len(members)
         members.append([set(), set()])
@@ -682,7 +728,9 @@ def greedy_merge(pairs: np.ndarray, n_faces: int, merge: str = "reject", groups:
             for f in faces:
                 f = int(f)
                 if gid[f] >= 0:
-                    raise MidSurfError(f"greedy_merge: face {f} appears in two initial groups")
+                    raise MidSurfError(
+                        f"greedy_merge: face {f} appears in two initial groups"
+                    )
                 gid[f], side[f] = k, s_
                 members[k][s_].add(f)
     accepted = np.zeros(len(pairs), dtype=bool)
@@ -722,7 +770,9 @@ def greedy_merge(pairs: np.ndarray, n_faces: int, merge: str = "reject", groups:
 # ----------------------------------------------------------------------- helpers
 
 
-def _margin_score(x: _Inputs, d_margin: np.ndarray, tau_n: float, o_margin: np.ndarray) -> np.ndarray:
+def _margin_score(
+    x: _Inputs, d_margin: np.ndarray, tau_n: float, o_margin: np.ndarray
+) -> np.ndarray:
     """Soft symmetric score ``0.5 + 0.5 * clip(min margin, -1, 1)``; diagonal 0."""
     c = math.cos(math.radians(tau_n))
     m_n = (-x.cos - c) / max(1.0 - c, 1e-12)
@@ -747,7 +797,20 @@ def _merge(x: _Inputs, pairs, order_cfg):
     return pairs, accepted, groups, perm
 
 
-def _pack(pipeline, model, x, pairs, accepted, groups, t0, scores, info, config, failed=False, reason=""):
+def _pack(
+    pipeline,
+    model,
+    x,
+    pairs,
+    accepted,
+    groups,
+    t0,
+    scores,
+    info,
+    config,
+    failed=False,
+    reason="",
+):
     return RuleResult(
         pipeline=pipeline,
         name=getattr(model, "name", ""),
@@ -767,7 +830,9 @@ def _pack(pipeline, model, x, pairs, accepted, groups, t0, scores, info, config,
 # ----------------------------------------------------------------------- classical
 
 
-def run_classical(model, features: PairFeatures, config: ClassicalConfig = ClassicalConfig()) -> RuleResult:
+def run_classical(
+    model, features: PairFeatures, config: ClassicalConfig = ClassicalConfig()
+) -> RuleResult:
     """Classical criteria pairing (distance, normal, min overlap) with a greedy merge.
 
     Parameters
@@ -784,7 +849,11 @@ def run_classical(model, features: PairFeatures, config: ClassicalConfig = Class
     """
     t0 = time.perf_counter()
     x = _inputs(model, features)
-    t_wall = float(config.t_wall) if config.t_wall is not None else config.t_wall_rel * x.diag
+    t_wall = (
+        float(config.t_wall)
+        if config.t_wall is not None
+        else config.t_wall_rel * x.diag
+    )
     i, j = x.iu
     pass_d = x.d[i, j] <= t_wall
     pass_n = _antiparallel(x.cos[i, j], config.tau_n)
@@ -792,7 +861,12 @@ def run_classical(model, features: PairFeatures, config: ClassicalConfig = Class
     ok = pass_d & pass_n & pass_o
     pairs = np.stack([i[ok], j[ok]], axis=1)
     pairs, accepted, groups, _ = _merge(x, pairs, config)
-    scores = _margin_score(x, 1.0 - x.d / t_wall, config.tau_n, (x.omin - config.tau_o) / max(1.0 - config.tau_o, 1e-12))
+    scores = _margin_score(
+        x,
+        1.0 - x.d / t_wall,
+        config.tau_n,
+        (x.omin - config.tau_o) / max(1.0 - config.tau_o, 1e-12),
+    )
     info = {
         "t_wall": t_wall,
         "n_pass_distance": int(pass_d.sum()),
@@ -801,13 +875,17 @@ def run_classical(model, features: PairFeatures, config: ClassicalConfig = Class
         "n_pairs": int(ok.sum()),
         "n_rejected_by_merge": int((~accepted).sum()),
     }
-    return _pack("classical", model, x, pairs, accepted, groups, t0, scores, info, config)
+    return _pack(
+        "classical", model, x, pairs, accepted, groups, t0, scores, info, config
+    )
 
 
 # ----------------------------------------------------------------------- MidSurfer
 
 
-def run_midsurfer(model, features: PairFeatures, config: MidSurferConfig = MidSurferConfig()) -> RuleResult:
+def run_midsurfer(
+    model, features: PairFeatures, config: MidSurferConfig = MidSurferConfig()
+) -> RuleResult:
     """MidSurfer-style pipeline (paper Sec. 6.4.1, after Ye et al.).
 
     1. *Automatic thickness*: the ``mode_rank``-th mode (default: the dominant one) of
@@ -827,20 +905,42 @@ def run_midsurfer(model, features: PairFeatures, config: MidSurferConfig = MidSu
     t0 = time.perf_counter()
     x = _inputs(model, features)
     modes = _detect(x, config.thickness)
-    info: dict = {"thickness_modes": modes.values.tolist(), "mode_weights": modes.weights.tolist()}
+    info: dict = {
+        "thickness_modes": modes.values.tolist(),
+        "mode_weights": modes.weights.tolist(),
+    }
     if config.mode_rank >= len(modes.values):
         info["thickness"] = None
-        info["note"] = "no thickness mode" if not len(modes.values) else f"only {len(modes.values)} thickness mode(s)"
+        info["note"] = (
+            "no thickness mode"
+            if not len(modes.values)
+            else f"only {len(modes.values)} thickness mode(s)"
+        )
         empty = np.zeros((0, 2), dtype=np.int64)
         scores = np.zeros((x.n, x.n))
-        return _pack("midsurfer", model, x, empty, np.zeros(0, dtype=bool), [], t0, scores, info, config)
+        return _pack(
+            "midsurfer",
+            model,
+            x,
+            empty,
+            np.zeros(0, dtype=bool),
+            [],
+            t0,
+            scores,
+            info,
+            config,
+        )
     t = float(modes.values[config.mode_rank])
     info["thickness"] = t
     i, j = x.iu
     s1 = np.abs(x.d[i, j] - t) <= config.tol * t
     s2 = s1 & _antiparallel(x.cos[i, j], config.tau_n)
     s3 = s2 & (x.omin[i, j] >= config.tau_o)
-    info.update(n_stage_distance=int(s1.sum()), n_stage_normal=int(s2.sum()), n_stage_overlap=int(s3.sum()))
+    info.update(
+        n_stage_distance=int(s1.sum()),
+        n_stage_normal=int(s2.sum()),
+        n_stage_overlap=int(s3.sum()),
+    )
     strict = np.stack([i[s3], j[s3]], axis=1)
     strict, strict_acc, groups, _ = _merge(x, strict, config)
 
@@ -868,14 +968,16 @@ def run_midsurfer(model, features: PairFeatures, config: MidSurferConfig = MidSu
             ks = {k for k, _ in touch}
             if len(ks) != 1 or len(touch) != 1:
                 continue  # adjacent to no group, to several, or to both sides: ambiguous
-            (k, s_), = touch
+            ((k, s_),) = touch
             other = members[k][1 - s_]
             cands = set(other)
             # free faces adjacent only to the opposite side of k
             for w in other:
                 for v in adj[w]:
                     if gid[v] < 0 and v != u:
-                        tv = {(int(gid[z]), int(side[z])) for z in adj[v] if gid[z] >= 0}
+                        tv = {
+                            (int(gid[z]), int(side[z])) for z in adj[v] if gid[z] >= 0
+                        }
                         if tv == {(k, 1 - s_)}:
                             cands.add(v)
             hits = sorted(v for v in cands if relaxed[u, v])
@@ -895,10 +997,20 @@ def run_midsurfer(model, features: PairFeatures, config: MidSurferConfig = MidSu
     info["n_complementary"] = len(comp)
     info["complementary_pairs"] = comp.tolist()
     pairs = np.concatenate([strict, comp]) if len(comp) else strict
-    acc = np.concatenate([strict_acc, np.ones(len(comp), dtype=bool)]) if len(comp) else strict_acc
-    order = np.lexsort((pairs[:, 1], pairs[:, 0])) if len(pairs) else np.zeros(0, dtype=np.int64)
+    acc = (
+        np.concatenate([strict_acc, np.ones(len(comp), dtype=bool)])
+        if len(comp)
+        else strict_acc
+    )
+    order = (
+        np.lexsort((pairs[:, 1], pairs[:, 0]))
+        if len(pairs)
+        else np.zeros(0, dtype=np.int64)
+    )
     pairs, acc = pairs[order], acc[order]
-    groups_out = [(tuple(sorted(m[0])), tuple(sorted(m[1]))) for m in members if m[0] or m[1]]
+    groups_out = [
+        (tuple(sorted(m[0])), tuple(sorted(m[1]))) for m in members if m[0] or m[1]
+    ]
     scores = _margin_score(
         x,
         1.0 - np.abs(x.d - t) / max(config.tol * t, 1e-300),
@@ -908,7 +1020,9 @@ def run_midsurfer(model, features: PairFeatures, config: MidSurferConfig = MidSu
     if len(comp):
         scores[comp[:, 0], comp[:, 1]] = np.maximum(scores[comp[:, 0], comp[:, 1]], 0.5)
         scores[comp[:, 1], comp[:, 0]] = scores[comp[:, 0], comp[:, 1]]
-    return _pack("midsurfer", model, x, pairs, acc, groups_out, t0, scores, info, config)
+    return _pack(
+        "midsurfer", model, x, pairs, acc, groups_out, t0, scores, info, config
+    )
 
 
 # ----------------------------------------------------------------------- Woo
@@ -933,13 +1047,20 @@ def _woo_pairs(model, x: _Inputs, config: WooConfig, t0: float):
     deadline = t0 + config.time_limit_s
     try:
         cells = woo.split_cells(model, config, deadline=deadline)
-        info.update(n_tools=cells.n_tools, n_unextended=cells.n_skipped, n_cells=len(cells.cells), split_seconds=cells.seconds)
+        info.update(
+            n_tools=cells.n_tools,
+            n_unextended=cells.n_skipped,
+            n_cells=len(cells.cells),
+            split_seconds=cells.seconds,
+        )
         allowed = (
             _antiparallel(x.cos, config.tau_n)
             & (x.omax >= config.tau_o)
             & (x.d <= t * (1.0 + config.tol) + 1e-9 * x.diag)
         )
-        found = woo.pair_cells(cells, t, config.tol, allowed, face_dist=x.d, deadline=deadline)
+        found = woo.pair_cells(
+            cells, t, config.tol, allowed, face_dist=x.d, deadline=deadline
+        )
     except woo.WooFailure as exc:
         info["failure"] = str(exc)
         return empty, info, True, str(exc)
@@ -948,7 +1069,12 @@ def _woo_pairs(model, x: _Inputs, config: WooConfig, t0: float):
     return pairs, info, False, ""
 
 
-def run_woo(model, features: PairFeatures, config: WooConfig = WooConfig(), _cache: dict | None = None) -> RuleResult:
+def run_woo(
+    model,
+    features: PairFeatures,
+    config: WooConfig = WooConfig(),
+    _cache: dict | None = None,
+) -> RuleResult:
     """Woo-style divide-and-conquer pipeline (paper Sec. 6.4.1, after Woo et al. 2014).
 
     The solid is split into cells at its concave edges (OCCT ``BRepAlgoAPI_Splitter``
@@ -974,7 +1100,20 @@ def run_woo(model, features: PairFeatures, config: WooConfig = WooConfig(), _cac
         if _cache is not None:
             _cache[key] = (pairs, info, failed, reason)
     if failed or not len(pairs):
-        return _pack("woo", model, x, pairs, np.zeros(len(pairs), dtype=bool), [], t0, None, info, config, failed=failed, reason=reason)
+        return _pack(
+            "woo",
+            model,
+            x,
+            pairs,
+            np.zeros(len(pairs), dtype=bool),
+            [],
+            t0,
+            None,
+            info,
+            config,
+            failed=failed,
+            reason=reason,
+        )
     pairs, accepted, groups, _ = _merge(x, pairs, config)
     return _pack("woo", model, x, pairs, accepted, groups, t0, None, info, config)
 
@@ -982,7 +1121,11 @@ def run_woo(model, features: PairFeatures, config: WooConfig = WooConfig(), _cac
 # ----------------------------------------------------------------------- dispatch
 
 
-_RUNNERS = {ClassicalConfig: run_classical, MidSurferConfig: run_midsurfer, WooConfig: run_woo}
+_RUNNERS = {
+    ClassicalConfig: run_classical,
+    MidSurferConfig: run_midsurfer,
+    WooConfig: run_woo,
+}
 
 
 def run(model, features: PairFeatures, config=None) -> RuleResult:
@@ -994,7 +1137,9 @@ def run(model, features: PairFeatures, config=None) -> RuleResult:
     config = ClassicalConfig() if config is None else config
     runner = _RUNNERS.get(type(config))
     if runner is None:
-        raise MidSurfError(f"run: unknown pipeline config {type(config).__name__} (use one of {[c.__name__ for c in _RUNNERS]})")
+        raise MidSurfError(
+            f"run: unknown pipeline config {type(config).__name__} (use one of {[c.__name__ for c in _RUNNERS]})"
+        )
     return runner(model, features, config)
 
 
@@ -1029,7 +1174,12 @@ class GroupingOutcome:
 
 def _settings(cfg) -> dict:
     default = type(cfg)()
-    return {f.name: getattr(cfg, f.name) for f in fields(cfg) if f.name not in ("order", "seed") and getattr(cfg, f.name) != getattr(default, f.name)}
+    return {
+        f.name: getattr(cfg, f.name)
+        for f in fields(cfg)
+        if f.name not in ("order", "seed")
+        and getattr(cfg, f.name) != getattr(default, f.name)
+    }
 
 
 def threshold_grid(**values) -> list[ClassicalConfig]:
@@ -1043,13 +1193,24 @@ def threshold_grid(**values) -> list[ClassicalConfig]:
     for n in names:
         if n not in known:
             raise MidSurfError(f"threshold_grid: ClassicalConfig has no field {n!r}")
-    return [ClassicalConfig(**dict(zip(names, combo))) for combo in itertools.product(*(tuple(values[n]) for n in names))]
+    return [
+        ClassicalConfig(**dict(zip(names, combo)))
+        for combo in itertools.product(*(tuple(values[n]) for n in names))
+    ]
 
 
 def grouping_outcomes(
     model,
     features: PairFeatures,
-    orders: Sequence[str] = ("distance", "id", "reverse-id", "overlap", "random:0", "random:1", "random:2"),
+    orders: Sequence[str] = (
+        "distance",
+        "id",
+        "reverse-id",
+        "overlap",
+        "random:0",
+        "random:1",
+        "random:2",
+    ),
     threshold_grid: Sequence | None = None,
 ) -> list[GroupingOutcome]:
     """Distinct groupings a rule-based pipeline gives one part over orders and settings.
@@ -1072,7 +1233,9 @@ def grouping_outcomes(
     """
     grid = [ClassicalConfig()] if threshold_grid is None else list(threshold_grid)
     if not grid or not orders:
-        raise MidSurfError("grouping_outcomes: needs at least one order and one setting")
+        raise MidSurfError(
+            "grouping_outcomes: needs at least one order and one setting"
+        )
     tally: dict = {}
     woo_cache: dict = {}  # the split and cell pairing do not depend on the order
     for cfg in grid:
@@ -1082,11 +1245,16 @@ def grouping_outcomes(
             raise MidSurfError(f"grouping_outcomes: unknown setting {cfg!r}")
         for order in orders:
             if isinstance(cfg, WooConfig):
-                r = run_woo(model, features, replace(cfg, order=order), _cache=woo_cache)
+                r = run_woo(
+                    model, features, replace(cfg, order=order), _cache=woo_cache
+                )
             else:
                 r = run(model, features, replace(cfg, order=order))
             key = (r.failed, canonical_groups(r.groups))
             tally.setdefault(key, []).append((r.pipeline, order, _settings(cfg)))
-    out = [GroupingOutcome(groups=g, count=len(runs), failed=f, runs=tuple(runs)) for (f, g), runs in tally.items()]
+    out = [
+        GroupingOutcome(groups=g, count=len(runs), failed=f, runs=tuple(runs))
+        for (f, g), runs in tally.items()
+    ]
     out.sort(key=lambda o: (-o.count, o.failed, o.groups))
     return out

@@ -30,7 +30,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-
 from OCP.Bnd import Bnd_Box
 from OCP.BRep import BRep_Builder, BRep_Tool
 from OCP.BRepAdaptor import BRepAdaptor_Surface
@@ -43,8 +42,8 @@ from OCP.BRepTools import BRepTools
 from OCP.ElSLib import ElSLib
 from OCP.GeomAbs import GeomAbs_Plane
 from OCP.GeomAdaptor import GeomAdaptor_Surface
-from OCP.GProp import GProp_GProps
 from OCP.gp import gp_Pnt
+from OCP.GProp import GProp_GProps
 from OCP.TopAbs import TopAbs_FACE, TopAbs_SOLID
 from OCP.TopExp import TopExp_Explorer
 from OCP.TopoDS import TopoDS, TopoDS_Compound
@@ -53,7 +52,7 @@ from OCP.TopTools import TopTools_IndexedMapOfShape, TopTools_ListOfShape
 from midsurf_lib.brep import face_map
 from midsurf_lib.errors import MidSurfError
 
-__all__ = ["WooFailure", "Cells", "tool_faces", "split_cells", "pair_cells"]
+__all__ = ["Cells", "WooFailure", "pair_cells", "split_cells", "tool_faces"]
 
 
 class WooFailure(MidSurfError):
@@ -94,7 +93,9 @@ def _extended_face(face, centre: np.ndarray, half: float):
     if surf.GetType() == GeomAbs_Plane:
         pln = surf.Plane()
         u, v = ElSLib.Parameters_s(pln, gp_Pnt(*map(float, centre)))
-        return BRepBuilderAPI_MakeFace(pln, u - half, u + half, v - half, v + half).Face()
+        return BRepBuilderAPI_MakeFace(
+            pln, u - half, u + half, v - half, v + half
+        ).Face()
     geom = BRep_Tool.Surface_s(face)
     ga = GeomAdaptor_Surface(geom)
     umin, umax, vmin, vmax = BRepTools.UVBounds_s(face)
@@ -104,18 +105,30 @@ def _extended_face(face, centre: np.ndarray, half: float):
             return first, first + period
         return max(lo - half, first), min(hi + half, last)
 
-    u0, u1 = extend(umin, umax, ga.FirstUParameter(), ga.LastUParameter(), ga.IsUPeriodic(), ga.UPeriod() if ga.IsUPeriodic() else 0.0)
-    v0, v1 = extend(vmin, vmax, ga.FirstVParameter(), ga.LastVParameter(), ga.IsVPeriodic(), ga.VPeriod() if ga.IsVPeriodic() else 0.0)
+    u0, u1 = extend(
+        umin,
+        umax,
+        ga.FirstUParameter(),
+        ga.LastUParameter(),
+        ga.IsUPeriodic(),
+        ga.UPeriod() if ga.IsUPeriodic() else 0.0,
+    )
+    v0, v1 = extend(
+        vmin,
+        vmax,
+        ga.FirstVParameter(),
+        ga.LastVParameter(),
+        ga.IsVPeriodic(),
+        ga.VPeriod() if ga.IsVPeriodic() else 0.0,
+    )
     span = max(umax - umin, vmax - vmin, 1e-12)
     if max(umin - u0, u1 - umax, vmin - v0, v1 - vmax) <= 1e-6 * span:
         return None
     try:
         mk = BRepBuilderAPI_MakeFace(geom, u0, u1, v0, v1, 1e-7)
-        if mk.IsDone():
-            return mk.Face()
     except Exception:  # noqa: BLE001 - OCCT raises Standard_Failure subclasses
-        pass
-    return None
+        return None  # the surface cannot be extended: no tool
+    return mk.Face() if mk.IsDone() else None
 
 
 def tool_faces(model, tool_size: float = 1.0) -> tuple[list, list[int], list[int]]:
@@ -135,7 +148,7 @@ def tool_faces(model, tool_size: float = 1.0) -> tuple[list, list[int], list[int
     centre = np.asarray(model.bounds).mean(axis=0)
     half = tool_size * float(model.diag)
     tools, ids, skipped = [], [], []
-    for i in sorted(set(int(f) for f in conc.ravel())):
+    for i in sorted({int(f) for f in conc.ravel()}):
         tool = _extended_face(TopoDS.Face_s(fmap.FindKey(i + 1)), centre, half)
         if tool is None:
             skipped.append(i)
@@ -179,11 +192,21 @@ def split_cells(model, config, deadline: float | None = None) -> Cells:
     try:
         tools, _, skipped = tool_faces(model, config.tool_size)
     except Exception as exc:  # noqa: BLE001
-        raise WooFailure(f"{model.name}: building the splitting tools failed ({exc})") from None
+        raise WooFailure(
+            f"{model.name}: building the splitting tools failed ({exc})"
+        ) from None
     if len(tools) > config.max_tools:
-        raise WooFailure(f"{model.name}: {len(tools)} faces at concave edges exceed max_tools={config.max_tools} (split would explode)")
+        raise WooFailure(
+            f"{model.name}: {len(tools)} faces at concave edges exceed max_tools={config.max_tools} (split would explode)"
+        )
     if not tools:
-        return Cells(cells=[[(f, i, True) for i, f in enumerate(originals)]], n_tools=0, n_skipped=len(skipped), seconds=0.0, diag=float(model.diag))
+        return Cells(
+            cells=[[(f, i, True) for i, f in enumerate(originals)]],
+            n_tools=0,
+            n_skipped=len(skipped),
+            seconds=0.0,
+            diag=float(model.diag),
+        )
     args = TopTools_ListOfShape()
     args.Append(model.shape)
     tl = TopTools_ListOfShape()
@@ -199,12 +222,16 @@ def split_cells(model, config, deadline: float | None = None) -> Cells:
         sp.Build()
         ok = sp.IsDone()
     except Exception as exc:  # noqa: BLE001
-        raise WooFailure(f"{model.name}: OCCT splitter crashed ({type(exc).__name__}: {exc})") from None
+        raise WooFailure(
+            f"{model.name}: OCCT splitter crashed ({type(exc).__name__}: {exc})"
+        ) from None
     seconds = time.perf_counter() - t0
     if not ok:
         raise WooFailure(f"{model.name}: OCCT splitter did not finish")
     if deadline is not None and time.perf_counter() > deadline:
-        raise WooFailure(f"{model.name}: time limit exceeded during the split ({seconds:.1f} s)")
+        raise WooFailure(
+            f"{model.name}: time limit exceeded during the split ({seconds:.1f} s)"
+        )
     result = sp.Shape()
 
     pieces = TopTools_IndexedMapOfShape()
@@ -242,7 +269,9 @@ def split_cells(model, config, deadline: float | None = None) -> Cells:
     exp = TopExp_Explorer(result, TopAbs_SOLID)
     while exp.More():
         if len(cells) >= config.max_cells:
-            raise WooFailure(f"{model.name}: the split exploded into more than max_cells={config.max_cells} cells")
+            raise WooFailure(
+                f"{model.name}: the split exploded into more than max_cells={config.max_cells} cells"
+            )
         solid = exp.Current()
         exp.Next()
         cell = []
@@ -257,7 +286,13 @@ def split_cells(model, config, deadline: float | None = None) -> Cells:
             raise WooFailure(f"{model.name}: time limit exceeded while mapping cells")
     if not cells:
         raise WooFailure(f"{model.name}: the splitter returned no cell")
-    return Cells(cells=cells, n_tools=len(tools), n_skipped=len(skipped), seconds=seconds, diag=float(model.diag))
+    return Cells(
+        cells=cells,
+        n_tools=len(tools),
+        n_skipped=len(skipped),
+        seconds=seconds,
+        diag=float(model.diag),
+    )
 
 
 def pair_cells(
@@ -317,7 +352,12 @@ def pair_cells(
                     continue
                 if deadline is not None and time.perf_counter() > deadline:
                     raise WooFailure("time limit exceeded while pairing cells")
-                whole = len(by_face[i]) == 1 and by_face[i][0][1] and len(by_face[j]) == 1 and by_face[j][0][1]
+                whole = (
+                    len(by_face[i]) == 1
+                    and by_face[i][0][1]
+                    and len(by_face[j]) == 1
+                    and by_face[j][0][1]
+                )
                 if face_dist is not None and whole:
                     dist = float(face_dist[i, j])
                 else:
