@@ -11,6 +11,7 @@ Run (about 10 minutes on 2 cores)::
 
     .venv/bin/python benchmarks/bench_fea.py            # full sizes
     .venv/bin/python benchmarks/bench_fea.py --quick    # small sizes, ~1 minute
+    .venv/bin/python benchmarks/bench_fea.py --set box-xl --no-superlu   # bigger box, ~6 min
 """
 
 from __future__ import annotations
@@ -46,6 +47,13 @@ PARTS = {
         "open box 40x30x20, t=2": (
             lambda: open_box_solid(40, 30, 20, 2),
             lambda s: open_box_shell(40, 30, 20, 2, s),
+            2.0,
+        ),
+    },
+    "box-xl": {  # the open box at span/thickness 15-30, PARDISO only (SuperLU would need >16 GB)
+        "open box 60x45x30, t=2": (
+            lambda: open_box_solid(60, 45, 30, 2),
+            lambda s: open_box_shell(60, 45, 30, 2, s),
             2.0,
         ),
     },
@@ -119,11 +127,13 @@ def speedup(solid, config: FEAConfig) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small parts (about a minute)")
+    parser.add_argument("--set", choices=sorted(PARTS), default=None, help="part set (default: full)")
     parser.add_argument("--no-superlu", action="store_true", help="skip the SuperLU comparison")
     args = parser.parse_args()
     config = FEAConfig(n_modes=10)
-    parts = PARTS["quick" if args.quick else "full"]
-    print(f"FEA benchmark ({'quick' if args.quick else 'full'}), pardiso available: {pardiso_available()}")
+    which = args.set or ("quick" if args.quick else "full")
+    parts = PARTS[which]
+    print(f"FEA benchmark ({which}), pardiso available: {pardiso_available()}")
     rows, biggest = [], None
     with tempfile.TemporaryDirectory() as tmp:
         for name, (make_solid, make_shell, t) in parts.items():

@@ -171,6 +171,15 @@ def test_plate_shell_matches_solid_within_1_percent(plate_shell_result, plate_so
     assert cmp.freq_rel < 0.01
 
 
+def test_comparison_falls_back_to_sorted_order(plate_shell_result, plate_solid_result):
+    bare = dataclasses.replace(plate_shell_result, model=None)
+    cmp = compare_modes(bare, plate_solid_result, n=5)
+    assert cmp.matching == "sorted" and "no model" in cmp.reason
+    np.testing.assert_array_equal(cmp.solid_index, np.arange(5))
+    with pytest.raises(MidSurfError):
+        compare_modes(plate_shell_result, plate_solid_result, n=50)
+
+
 def test_thin_square_plate_matches_leissa():
     # Free-free square plate, nu = 0.3: omega a^2 sqrt(rho h / D) = 13.468, 19.596, 24.270
     # (Leissa, Vibration of Plates, NASA SP-160, Table 4.67).

@@ -261,22 +261,32 @@ def compare_modes(shell: ModalResult, solid: ModalResult, n: int = 5) -> ModeCom
             f"solid has {len(solid.frequencies)}"
         )
     fs = shell.frequencies[:n]
-    matching, reason = "sorted", ""
     index = np.arange(n)
     mac_pairs = np.full(n, np.nan)
-    try:
-        ts, tv = _shell_solid_translations(shell, solid)
-        mac = mac_matrix(ts[:, :n], tv)
-        rows, cols = linear_sum_assignment(-mac)
-        matched = mac[rows, cols]
-        runner_up = np.array([np.sort(np.delete(mac[r], c))[-1] if mac.shape[1] > 1 else 0.0 for r, c in zip(rows, cols)])
-        if np.all(matched >= MAC_MIN) and np.all(matched - runner_up >= MAC_MARGIN):
-            matching, index = "mac", cols
-        else:
-            reason = f"ambiguous MAC (matched {np.round(matched, 2).tolist()}, runner-up {np.round(runner_up, 2).tolist()})"
-        mac_pairs = mac[np.arange(n), index]
-    except (AttributeError, MidSurfError) as err:
-        reason = f"mode shapes not comparable: {err}"
+    matching, reason = "sorted", ""
+    if shell.model is None or solid.model is None:
+        reason = "mode shapes not comparable: a result carries no model"
+    else:
+        try:
+            ts, tv = _shell_solid_translations(shell, solid)
+        except MidSurfError as err:
+            ts = tv = None
+            reason = f"mode shapes not comparable: {err}"
+        if ts is not None:
+            mac = mac_matrix(ts[:, :n], tv)
+            rows, cols = linear_sum_assignment(-mac)
+            matched = mac[rows, cols]
+            others = mac.copy()
+            others[rows, cols] = -np.inf
+            runner_up = np.max(others, axis=1) if mac.shape[1] > 1 else np.zeros(n)
+            if np.all(matched >= MAC_MIN) and np.all(matched - runner_up >= MAC_MARGIN):
+                matching, index = "mac", cols
+            else:
+                reason = (
+                    f"ambiguous MAC: matched {np.round(matched, 2).tolist()}, "
+                    f"runner-up {np.round(runner_up, 2).tolist()}"
+                )
+            mac_pairs = mac[np.arange(n), index]
     fv = solid.frequencies[index]
     return ModeComparison(
         shell_hz=fs,

@@ -252,14 +252,15 @@ def shell_element_energy(model: ShellModel, mode_shapes: np.ndarray) -> np.ndarr
 def shell_modes(
     mesh: ShellMesh,
     material: Material = STEEL,
-    config: FEAConfig = FEAConfig(),
+    config: FEAConfig | None = None,
 ) -> ModalResult:
     """Free-free modes of a shell mid-surface model.
 
     Args:
         mesh: mid-surface mesh with per-triangle thickness (mm).
         material: isotropic material (SI).
-        config: modal settings (number of modes, rigid-body cut-off, eigensolver).
+        config: modal settings (number of modes, rigid-body cut-off, eigensolver);
+            ``None`` uses ``FEAConfig()``.
 
     Returns:
         The flexible modes and the rigid-body frequencies; ``result.model`` holds
@@ -271,6 +272,7 @@ def shell_modes(
     """
     import time
 
+    config = FEAConfig() if config is None else config
     t0 = time.perf_counter()
     model = assemble_shell(mesh, material)
     t_assemble = time.perf_counter() - t0

@@ -8,6 +8,11 @@ rigid-body check). :func:`probe_solid_modes` samples mode translations at arbitr
 points (the shell nodes, for MAC) and :func:`solid_element_energy` gives the modal
 strain energy per tetrahedron.
 
+Units: gmsh is told ``Geometry.OCCTargetUnit = "MM"``, so whatever unit a STEP file
+declares, the mesh comes back in millimetres, the kit's unit; the single conversion to
+SI is :func:`~midsurf_lib.fea.config.mm_to_m` in :func:`assemble_solid` (asking gmsh for
+``"M"`` instead would hide a second conversion inside the mesher).
+
 Mesh-size rule: ``h = thickness / elements_through_thickness`` (default 2, see
 :meth:`~midsurf_lib.fea.config.FEAConfig.solid_mesh_size_mm`), passed to gmsh as
 ``Mesh.MeshSizeMax``, so the thinnest wall has at least two P2 tetrahedra across it.
@@ -148,7 +153,7 @@ def mesh_step(step_path: str | os.PathLike, mesh_size_mm: float) -> TetMesh:
             raise MidSurfError(f"{path}: gmsh failed to mesh the solid ({err})") from err
         tags, coords, _ = gmsh.model.mesh.getNodes()
         types, _, node_tags = gmsh.model.mesh.getElements(3)
-    tet_tags = [nt for ty, nt in zip(types, node_tags) if ty == _GMSH_TET4]
+    tet_tags = [nt for ty, nt in zip(types, node_tags, strict=True) if ty == _GMSH_TET4]
     if not tet_tags or sum(len(t) for t in tet_tags) == 0:
         raise MidSurfError(f"{path}: gmsh produced no tetrahedra (is the volume closed?)")
     tets_tagged = np.concatenate(tet_tags).astype(np.int64).reshape(-1, 4)
@@ -244,7 +249,7 @@ def solid_modes(
     step_path: str | os.PathLike,
     thickness_mm: float,
     material: Material = STEEL,
-    config: FEAConfig = FEAConfig(),
+    config: FEAConfig | None = None,
 ) -> ModalResult:
     """Free-free modes of the solid in a STEP file (the reference for shell models).
 
@@ -253,7 +258,7 @@ def solid_modes(
         thickness_mm: thinnest wall thickness [mm]; sets the mesh size by the rule
             ``h = thickness_mm / config.elements_through_thickness``.
         material: isotropic material (SI).
-        config: mesh and modal settings.
+        config: mesh and modal settings; ``None`` uses ``FEAConfig()``.
 
     Returns:
         The modal result; ``mesh_info`` records the mesh size, counts, the mesh mass
@@ -264,6 +269,7 @@ def solid_modes(
         MidSurfError: no volume / no tetrahedra, a mass or bounding-box mismatch with
             the STEP, or (with ``config.strict_rigid``) not exactly six rigid modes.
     """
+    config = FEAConfig() if config is None else config
     h = config.solid_mesh_size_mm(thickness_mm)
     t0 = time.perf_counter()
     mesh = mesh_step(step_path, h)
