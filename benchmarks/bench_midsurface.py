@@ -7,7 +7,11 @@ time, the build time split into stages (rays + side choice, gmsh remesh, project
 trimming, joining, gap report), the mesh size, components and gaps, and two ratios
 measured in the same run: build / load, and joining / build.
 
-Run: ``.venv/bin/python benchmarks/bench_midsurface.py [--samples DIR] [--markdown]``.
+With ``--fea`` it also solves the free-free shell modes (``midsurf_lib.fea``) of the
+shells built from the FEA fixtures' plate, L-bracket and open box and compares them
+with the fixtures' hand-built mid-surfaces.
+
+Run: ``.venv/bin/python benchmarks/bench_midsurface.py [--samples DIR] [--fea]``.
 """
 
 from __future__ import annotations
@@ -16,6 +20,8 @@ import argparse
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "tests"))
@@ -89,7 +95,7 @@ def run_one(name, load, groups_of):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", default=str(REPO / "data" / "samples"))
-    ap.add_argument("--markdown", action="store_true", help="print a Markdown table only")
+    ap.add_argument("--fea", action="store_true", help="also compare shell modes with the FEA fixtures")
     args = ap.parse_args(argv)
 
     rows = []
@@ -126,7 +132,32 @@ def main(argv=None) -> int:
     n_one = sum(r["components"] == 1 for r in rows)
     print(f"\n{n_one}/{len(rows)} parts give one connected shell; "
           f"throughput {tot['triangles'] / tot['build']:.0f} triangles/s")
+    if args.fea:
+        fea_check()
     return 0
+
+
+def fea_check():
+    """Built shells of the FEA fixtures' solids against the fixtures' hand-built
+    mid-surfaces (same element size): ratio of the first five flexible frequencies."""
+    from midsurf_lib.fea import fixtures as fx
+    from midsurf_lib.fea.shell import shell_modes
+
+    cases = [
+        ("plate 100x60x2", fx.plate_solid(100, 60, 2), fx.plate_shell(100, 60, 2, 2.0)),
+        ("L-bracket 100x60x60, t 2", fx.l_bracket_solid(100, 60, 60, 2), fx.l_bracket_shell(100, 60, 60, 2, 2.0)),
+        ("open box 80x60x40, t 2", fx.open_box_solid(80, 60, 40, 2), fx.open_box_shell(80, 60, 40, 2, 2.0)),
+    ]
+    print("\n| part | built triangles | fixture triangles | f1..f5 built / fixture - 1 [%] | max abs [%] |")
+    print("|---|---:|---:|---|---:|")
+    for name, solid, ref in cases:
+        model = model_from_shape(solid, name=name)
+        shell = build_midsurface(model, planar_groups(model, 2.1))
+        mine = np.asarray(shell_modes(shell.to_shell_mesh()).frequencies)[:5]
+        theirs = np.asarray(shell_modes(ref).frequencies)[:5]
+        rel = 100 * (mine / theirs - 1)
+        txt = ", ".join(f"{r:+.3f}" for r in rel)
+        print(f"| {name} | {shell.n_triangles} | {ref.n_triangles} | {txt} | {np.abs(rel).max():.3f} |")
 
 
 if __name__ == "__main__":

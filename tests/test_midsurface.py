@@ -383,3 +383,29 @@ def test_l_bracket_shell_modes_match_the_hand_built_mid_surface():
     assert np.all(np.abs(rel) < 0.01)  # two different triangulations of the same surface
     with pytest.raises(MidSurfError, match="rigid-body"):
         shell_modes(build_midsurface(m, comp, join=False, config=cfg).to_shell_mesh())
+
+
+def test_export_decks(plate, tmp_path):
+    m, group = plate
+    s = build_midsurface(m, [group], config=MidSurfaceConfig(element_size=10.0))
+    inp = s.to_inp(tmp_path / "a.inp", n_modes=11).read_text()
+    assert "*FREQUENCY" in inp and "\n11,\n" in inp and inp.count("*SHELL SECTION") == 1
+    bdf = s.to_bdf(tmp_path / "a.bdf", n_modes=11).read_text().splitlines()
+    assert bdf[1:4] == ["SOL 103", "CEND", "METHOD = 1"]
+    assert any(line.startswith("EIGRL   1") and line[32:40].strip() == "11" for line in bdf)
+    bulk = s.to_bdf(tmp_path / "b.bdf", n_modes=None)
+    assert "SOL 103" not in bulk.read_text()
+    for path in (tmp_path / "a.bdf", bulk, tmp_path / "a.inp"):
+        assert sum(len(c.data) for c in meshio.read(path).cells) == s.n_triangles
+
+
+def test_dome_follows_the_curvature(cq):
+    shell_ = cq.Workplane().sphere(20).cut(cq.Workplane().sphere(18))
+    dome = shell_.cut(cq.Workplane().box(50, 50, 50).translate((0, 0, -25)))
+    m = model_from_shape(solid(dome), name="dome")
+    spheres = [i for i in range(m.n_faces) if m.surface_type[i] == 3]
+    outer, inner = sorted(spheres, key=lambda i: -m.area[i])
+    s = build_midsurface(m, [((inner,), (outer,))])
+    assert np.allclose(np.linalg.norm(s.nodes, axis=1), 19.0, atol=1e-6)
+    assert np.allclose(s.thickness, 2.0, atol=1e-6)
+    assert s.area() == pytest.approx(2 * math.pi * 19**2, rel=0.005)

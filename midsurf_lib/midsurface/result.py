@@ -203,9 +203,15 @@ class ShellModel:
         mesh = self.to_meshio()
         return _atomic(path, lambda tmp: mesh.write(tmp, file_format="vtu"))
 
-    def to_inp(self, path: str | os.PathLike) -> Path:
-        """Write an Abaqus input file: S3 elements, one ELSET and ``*SHELL SECTION`` per
-        thickness class (thickness rounded to ``config.thickness_tol``), an elastic material."""
+    def to_inp(self, path: str | os.PathLike, n_modes: int | None = 12) -> Path:
+        """Write an Abaqus input file, atomically.
+
+        S3 elements, one ELSET ``T<k>`` and one ``*SHELL SECTION`` per thickness class
+        (thickness rounded to ``config.thickness_tol``; 5 integration points), an elastic
+        material with density, and, when ``n_modes`` is given, a ``*FREQUENCY`` step for
+        the free-free modes. Node ``i`` and triangle ``e`` of this model are node
+        ``i + 1`` and element ``e + 1`` of the file (unused nodes dropped first).
+        """
         nodes, tris = _compact(self.nodes, self.triangles)
         cls, values = thickness_classes(self.thickness, self.config.thickness_tol)
         c = self.config
@@ -230,22 +236,29 @@ class ShellModel:
         ]
         for k, v in enumerate(values):
             out += [f"*SHELL SECTION, ELSET=T{k + 1}, MATERIAL=MAT1", f"{v:.12g}, 5"]
+        if n_modes:
+            out += ["*STEP, NAME=MODES", "*FREQUENCY, EIGENSOLVER=LANCZOS", f"{int(n_modes)},", "*END STEP"]
         text = "\n".join(out) + "\n"
         return _atomic(path, lambda tmp: Path(tmp).write_text(text))
 
-    def to_bdf(self, path: str | os.PathLike) -> Path:
-        """Write a Nastran bulk data file: large-field ``GRID*``, ``CTRIA3`` with the
-        ``PSHELL`` id of its thickness class, one ``PSHELL`` per class, ``MAT1``."""
+    def to_bdf(self, path: str | os.PathLike, n_modes: int | None = 12) -> Path:
+        """Write a Nastran input file, atomically.
+
+        Large-field ``GRID*`` nodes, ``CTRIA3`` elements carrying the ``PSHELL`` id of
+        their thickness class (one ``PSHELL`` per class, thickness rounded to
+        ``config.thickness_tol``), one ``MAT1``; with ``n_modes`` a ``SOL 103`` deck
+        (``METHOD`` and ``EIGRL`` for that many modes), else bulk data only. Node and
+        element ids are 1-based indices of this model (unused nodes dropped first).
+        """
         nodes, tris = _compact(self.nodes, self.triangles)
         cls, values = thickness_classes(self.thickness, self.config.thickness_tol)
         c = self.config
-        out = [
-            "$ MidSurf Kit mid-surface shell model (units mm N s)",
-            "SOL 103",
-            "CEND",
-            "BEGIN BULK",
-            f"MAT1    1       {_f8(c.youngs_modulus)}        {_f8(c.poisson_ratio)}{_f8(c.density)}",
-        ]
+        out = ["$ MidSurf Kit mid-surface shell model (units mm N s)"]
+        if n_modes:
+            out += ["SOL 103", "CEND", "METHOD = 1", "BEGIN BULK", f"EIGRL   1                       {int(n_modes):<8d}"]
+        else:
+            out += ["BEGIN BULK"]
+        out.append(f"MAT1    1       {_f8(c.youngs_modulus)}        {_f8(c.poisson_ratio)}{_f8(c.density)}")
         for k, v in enumerate(values):
             out.append(f"PSHELL  {k + 1:<8d}1       {_f8(v)}1               1")
         for i, (x, y, z) in enumerate(nodes):
