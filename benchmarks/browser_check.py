@@ -10,6 +10,8 @@ What it does, in one run:
    and waits for the last cell's "all results present";
 3. takes a screenshot of the face-pair viewer's 3D view (the trame iframe of the last
    viewer) and measures the fraction of non-background pixels (the view renders);
+   (before that it types face 0 into the face box, which must list its partners, and
+   clicks the middle of the 3D view, which must select the face under the pointer);
 4. types a new threshold into the viewer's theta slider, waits, and records the summary
    line (edges, groups, non-bipartite components) and a second screenshot: the slider
    must change the groups (the summary) and the picture.
@@ -136,6 +138,21 @@ def run_check(out: Path, timeout_s: float, new_theta: float, log) -> dict:
             # the trame app draws into an <img> (server rendering) or a <canvas> (client)
             frame.locator("img, canvas").first.wait_for(timeout=90_000)
             time.sleep(6)  # first frames arrive over the websocket
+            # select a face: its partners and scores are listed
+            face_box = viewer.locator(".widget-inline-hbox", has_text="face").locator("input").first
+            face_box.fill("0")
+            face_box.press("Enter")
+            try:
+                viewer.locator(".midsurf-partners").first.wait_for(timeout=15_000)
+                result["partners_shown"] = viewer.locator(".midsurf-partners tr").count() - 1
+            except Exception:
+                result["partners_shown"] = 0
+            # click the middle of the 3D view: a picked triangle selects its face
+            box = frame_el.bounding_box()
+            before_face = face_box.input_value()
+            page.mouse.click(box["x"] + box["width"] * 0.5, box["y"] + box["height"] * 0.55)
+            time.sleep(4)
+            result["click_selected_face"] = face_box.input_value() if face_box.input_value() != before_face else None
             summary = viewer.locator(".midsurf-summary")
             before_txt = summary.inner_text()
             shot0 = out / "view_before.png"
@@ -157,15 +174,6 @@ def run_check(out: Path, timeout_s: float, new_theta: float, log) -> dict:
             shot1 = out / "view_after.png"
             frame_el.screenshot(path=str(shot1))
             page.screenshot(path=str(out / "page_after.png"))
-            # select a face: its partners and scores are listed
-            face_box = viewer.locator(".widget-inline-hbox", has_text="face").locator("input").first
-            face_box.fill("0")
-            face_box.press("Enter")
-            try:
-                viewer.locator(".midsurf-partners").first.wait_for(timeout=15_000)
-                result["partners_shown"] = viewer.locator(".midsurf-partners tr").count() - 1
-            except Exception:
-                result["partners_shown"] = 0
             result["theta_set"] = new_theta
             result["summary_after"] = after_txt
             result["nonblank_after"] = round(nonblank(shot1), 4)
