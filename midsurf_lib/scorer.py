@@ -45,7 +45,9 @@ Pair-conditioned gate (Sec. 4.3)
 Memory
     Route pooling never materialises an ``N x N x N`` tensor. Pairs are decoded in blocks
     of consecutive rows of the upper triangle (so block outputs concatenate in pair
-    order). Mean pooling is ``mask @ tokens / count`` per block (``[C, N]`` mask). Max
+    order; at most ``pair_chunk`` pairs each). Mean pooling is one product
+    ``M @ [t | 1]`` per block with the ``[C, N]`` mask ``M = [D_ik + D_kj = D_ij]``, which
+    always holds the two endpoints, removed analytically (:func:`_route_mean`). Max
     pooling is exact and cheap through the recursion
 
     .. math::
@@ -57,7 +59,8 @@ Memory
     evaluated level by level (in :math:`D_{ia}`) under ``no_grad`` for the block's rows
     ``i``; it yields the *index* of the maximising face per channel (smallest face id on
     exact ties), and the pooled value is gathered from the tokens with gradients. Cost
-    ``O(N E d)`` time and ``O(J N d)`` memory for ``J`` rows per block.
+    ``O(N E d)`` time and ``O(J N d)`` memory for ``J`` rows per block (exact for float32
+    tokens, which the packed keys compare bit-exactly).
 
 Choices where the paper is open (all kept in :class:`ScorerConfig`)
     * MLPs use SiLU; geometry MLPs are plain ``Linear``/SiLU stacks
@@ -303,6 +306,11 @@ class ScorerInput:
             dist=torch.as_tensor(np.asarray(f.dist, dtype=np.int32)),
         )
 
+    def to(self, device) -> "ScorerInput":
+        """The same input on another torch device."""
+        keys = ("criteria", "shape", "eta", "node_attr", "edge_index", "edge_attr", "dist")
+        return replace(self, **{k: getattr(self, k).to(device) for k in keys})
+
     def validate(self, cfg: ScorerConfig) -> None:
         """Finite values and shapes matching ``cfg``; raise :class:`MidSurfError`."""
         n, p = self.n_faces, self.n_pairs
@@ -465,7 +473,7 @@ def _ordered_keys(tokens: Tensor) -> Tensor:
     n = tokens.shape[0]
     bits = tokens.detach().contiguous().to(torch.float32).view(torch.int32).to(torch.int64)
     ordered = torch.where(bits >= 0, bits, bits ^ 0x7FFFFFFF)
-    face = torch.arange(n, dtype=torch.int64)[:, None]
+    face = torch.arange(n, dtype=torch.int64, device=tokens.device)[:, None]
     return ordered * (1 << 32) + (_LOW - face)
 
 
@@ -477,7 +485,7 @@ def _route_max_keys(tokens: Tensor, dist: Tensor, edge_index: Tensor, rows: Tens
     """Packed maximiser keys ``[J * N, d]`` of the route recursion (``_EMPTY``: empty set)."""
     n, d = tokens.shape
     j = rows.numel()
-    key = torch.full((j * n, d), _EMPTY, dtype=torch.int64)
+    key = torch.full((j * n, d), _EMPTY, dtype=torch.int64, device=tokens.device)
     if not (edge_index.numel() and j):
         return key
     tkey = _ordered_keys(tokens)
@@ -543,7 +551,7 @@ def _route_mean(t: Tensor, dist: Tensor, pi: Tensor, pj: Tensor, i0: int, i1: in
     n, d = t.shape
     dt = torch.int16 if 2 * n < torch.iinfo(torch.int16).max else torch.int32
     dd = dist.to(dt)
-    mask = torch.empty((pi.numel(), n), dtype=torch.bool)
+    mask = torch.empty((pi.numel(), n), dtype=torch.bool, device=t.device)
     r0 = 0
     for i in range(i0, i1):
         r1 = r0 + n - 1 - i
@@ -655,10 +663,11 @@ class MidSurfNet(nn.Module):
         """``z`` for the pairs of rows ``[i0, i1)`` (pair slice ``sl``)."""
         cfg = self.config
         n = inp.n_faces
-        rows = torch.arange(i0, i1)
+        dev = t_pad.device
+        rows = torch.arange(i0, i1, device=dev)
         counts = n - 1 - rows
         pi = torch.repeat_interleave(rows, counts)
-        pj = torch.cat([torch.arange(i + 1, n) for i in range(i0, i1)])
+        pj = torch.cat([torch.arange(i + 1, n, device=dev) for i in range(i0, i1)])
         t = t_pad[:n]
         parts = []
         if cfg.use_endpoint:
@@ -753,7 +762,7 @@ def score_pairs(model: MidSurfNet, data) -> np.ndarray:
         s = model(data).s
     finally:
         model.train(was)
-    return s.double().numpy()
+    return s.double().cpu().numpy()
 
 
 def sigmoid64(s: np.ndarray) -> np.ndarray:

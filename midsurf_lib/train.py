@@ -98,6 +98,10 @@ class TrainConfig:
         ``torch.set_num_threads`` during fit (None: leave as is).
     progress : bool
         Show a tqdm progress bar.
+    device : str
+        Torch device of the model and inputs (``cpu``; ``cuda`` where available). Not part
+        of the run identity: a run resumed on another device continues, but is bitwise
+        identical only on the same device.
     """
 
     epochs: int = 100
@@ -113,6 +117,7 @@ class TrainConfig:
     deterministic: bool = True
     num_threads: Optional[int] = None
     progress: bool = True
+    device: str = "cpu"
 
     def __post_init__(self):
         object.__setattr__(self, "betas", tuple(self.betas))
@@ -125,7 +130,7 @@ class TrainConfig:
     def run_key(self) -> dict:
         """Fields that define the run (a resume must match them)."""
         d = asdict(self)
-        for k in ("progress", "num_threads"):
+        for k in ("progress", "num_threads", "device"):
             d.pop(k)
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
 
@@ -212,7 +217,7 @@ def _scores(model: MidSurfNet, items: Sequence[_Item]) -> list[np.ndarray]:
     was = model.training
     model.eval()
     try:
-        return [model(it.inp).s.double().numpy() for it in items]
+        return [model(it.inp).s.double().cpu().numpy() for it in items]
     finally:
         model.train(was)
 
@@ -234,10 +239,10 @@ def _evaluate(model: MidSurfNet, items: Sequence[_Item]) -> dict:
         return {"ap": float("nan"), "ap_skipped": 0, "f1": float("nan"), "precision": float("nan"),
                 "recall": float("nan"), "theta": 0.5}  # fmt: skip
     logits = _scores(model, items)
-    aps = [average_precision(s, it.labels.numpy()) for s, it in zip(logits, items)]
+    aps = [average_precision(s, it.labels.cpu().numpy()) for s, it in zip(logits, items)]
     used = [a for a in aps if not np.isnan(a)]
     probs = np.concatenate([sigmoid64(s) for s in logits])
-    labels = np.concatenate([it.labels.numpy() for it in items])
+    labels = np.concatenate([it.labels.cpu().numpy() for it in items])
     if probs.size == 0:
         th = None
     else:
@@ -360,7 +365,9 @@ def fit(
         torch.set_num_threads(config.num_threads)
     try:
         torch.manual_seed(config.seed)
-        model = MidSurfNet(scorer_config)
+        model = MidSurfNet(scorer_config).to(config.device)
+        for it in tr + va:
+            it.inp, it.labels = it.inp.to(config.device), it.labels.to(config.device)
         opt = torch.optim.AdamW(
             model.parameters(), lr=config.lr, betas=config.betas, eps=config.eps, weight_decay=config.weight_decay
         )
