@@ -238,7 +238,7 @@ def render_model(ds: Dataset, name: str, png, window=(1200, 560)) -> Path:
     title = f"{name}: {sample.meta.generator}, {sample.meta.kind}, {model.n_faces} faces, {len(sample.relations)} relations"
     for col, view in enumerate(((1, 1, 1), (-1, -1, -1))):
         pl.subplot(0, col)
-        pl.add_mesh(mesh, scalars="rgb", rgb=True, show_edges=False, lighting=True)
+        pl.add_mesh(mesh, scalars="rgb", rgb=True, show_edges=False, lighting=True, ambient=0.35, diffuse=0.75)
         pl.add_mesh(mesh.extract_feature_edges(30), color="black", line_width=1)
         pl.view_vector(view)
         pl.camera.zoom(1.2)
