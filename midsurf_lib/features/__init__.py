@@ -85,11 +85,14 @@ class FeatureConfig:
         ``"embree"`` (default) or ``"numpy"`` (brute-force reference, small models only).
     coarse_points : int
         Samples per face in the coarse all-pairs distance pass.
-    refine_radius : float
-        Pairs closer than about ``refine_radius * L`` get exact point-to-triangle
-        distances; farther pairs keep the coarse value (error bound in ``criteria``).
-    refine_points : int
-        Points per face and partner refined exactly.
+    refine_radius, refine_thickness : float
+        Pairs whose distance lower bound is below
+        ``min(refine_radius * L, refine_thickness * t)`` (``t`` = median inward ray
+        path, the typical wall thickness) get refined distances; farther pairs keep the
+        coarse value (error bound in :mod:`~midsurf_lib.features.criteria`).
+    refine_points, refine_triangles : int
+        Points per face and partner, and nearest triangles per point, of the exact
+        point-to-triangle pass.
     curvature_tol : float
         ``|K| L^2`` above which a UV point counts as positively / negatively curved.
     min_valid_uv : int
@@ -102,8 +105,10 @@ class FeatureConfig:
     ray_eps: float = 1e-5
     ray_backend: str = "embree"
     coarse_points: int = 16
-    refine_radius: float = 0.1
+    refine_radius: float = 0.25
+    refine_thickness: float = 8.0
     refine_points: int = 4
+    refine_triangles: int = 12
     curvature_tol: float = 1e-6
     min_valid_uv: int = 1
     sample: SampleConfig = SampleConfig()
@@ -136,6 +141,8 @@ def compute_features(model, config: FeatureConfig = FeatureConfig()) -> PairFeat
         coarse_points=config.coarse_points,
         refine_radius=config.refine_radius,
         refine_points=config.refine_points,
+        refine_thickness=config.refine_thickness,
+        refine_triangles=config.refine_triangles,
         backend=config.ray_backend,
     )
     desc = shape.face_shape_descriptors(model, config.curvature_tol, config.min_valid_uv)

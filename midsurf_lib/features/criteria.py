@@ -28,24 +28,27 @@ Normal cosine ``n_ij``
     at the closest pair of coarse samples (the points that realise the coarse distance).
 
 Distance ``d_ij``
-    Minimum distance between the two faces, computed on the tessellation:
-    ``d_hat = min( min_{q in Q_i} dist(q, T_j), min_{q in Q_j} dist(q, T_i), t_ij )``,
-    where ``Q_i`` holds ``f_i``'s area samples (``Model.sample_points``) and its
-    tessellation vertices (boundary vertices included), ``T_j`` is ``f_j``'s triangle
-    set, ``dist`` is the exact point-to-triangle distance and ``t_ij`` the shortest ray
-    path exchanged by the two faces. Adjacent faces get exactly 0. Every term is the
-    distance of a point of one face to the other face, so ``d_hat`` never
-    under-estimates; *error bound*:
-    ``0 <= d_hat - d_tess <= min(h_i, h_j)`` for refined pairs, where ``h_i`` is the
-    covering radius of ``Q_i`` on ``f_i`` (the largest distance from a point of the face
-    to its nearest query point; the bound is reached only when the closest points lie
-    inside two boundary edges), and ``|d_tess - d| <=`` the chordal deflection of the
-    tessellation (``SampleConfig``: ``min(1e-3 L, 0.05 mm)`` by default). For opposing
-    walls the ray term makes ``d_hat`` exact up to the deflection. Pairs whose coarse
-    lower bound exceeds ``refine_radius * L`` are not refined: their value is the
-    distance between coarse sample subsets (``coarse_points`` per face), with error at
-    most ``rho_i + rho_j + min(h_i, h_j)`` (``rho`` = covering radius of the coarse subset
-    over ``Q``); such pairs are far apart compared with the refinement radius.
+    Minimum distance between the two faces, computed on the tessellation. ``Q_i`` holds
+    ``f_i``'s area samples (``Model.sample_points``) and its tessellation vertices
+    (boundary vertices included), ``T_j`` is ``f_j``'s triangle set. For every pair
+    whose distance lower bound is below the refinement radius
+    ``r = min(refine_radius * L, refine_thickness * t)`` (``t`` = area-weighted median
+    inward ray path, i.e. the typical wall thickness)
+    ``d_hat = min( min |Q_i - Q_j|, exact point-to-triangle distances from the points
+    of Q_i nearest to f_j to f_j's nearest triangles and vice versa, t_ij )``, where
+    ``t_ij`` is the shortest ray path exchanged by the two faces. Adjacent faces get
+    exactly 0. Every term is the distance of a point of one face to a point of the other,
+    so ``d_hat`` never under-estimates; *error bound* for refined pairs:
+    ``0 <= d_hat - d_tess <= min(h_i, h_j)``, where ``h_i`` is the covering radius of
+    ``Q_i`` on ``f_i`` (the largest distance from a point of the face to its nearest
+    query point; the bound is approached only when the closest points lie inside two
+    boundary edges), and ``|d_tess - d| <=`` the chordal deflection of the tessellation
+    (``SampleConfig``: ``min(1e-3 L, 0.05 mm)`` by default). For opposing walls the ray
+    term and the point-to-triangle pass make ``d_hat`` exact up to the deflection.
+    Pairs whose lower bound exceeds ``r`` keep the distance between coarse sample
+    subsets (``coarse_points`` per face), with error at most
+    ``rho_i + rho_j + min(h_i, h_j)`` (``rho`` = covering radius of the coarse subset over
+    ``Q``); such pairs are farther apart than several wall thicknesses.
 """
 
 from __future__ import annotations
@@ -81,6 +84,9 @@ class RayStats:
     path_min : float [N, N]
         Shortest ray path from face i to face j (``inf`` where no ray), from the face
         itself (the start offset is added back).
+    thickness : float
+        Area-weighted median ray path: the model's typical wall thickness (``inf``
+        when no ray hit another face).
     n_rays : int
     """
 
@@ -88,6 +94,7 @@ class RayStats:
     hit_area: np.ndarray
     cos_area: np.ndarray
     path_min: np.ndarray
+    thickness: float
     n_rays: int
 
 
@@ -125,13 +132,20 @@ def cast_inward_rays(model, rays_per_face: int = 512, ray_eps: float = 1e-5, bac
     cos_area = np.bincount(key, weights=wh * cos, minlength=n * n).reshape(n, n)
     face_area = np.bincount(owner, weights=w, minlength=n)
     overlap = hit_area / np.maximum(face_area, 1e-300)[:, None]
+    length = tfar[hit][other] + eps
     path = np.full(n * n, np.inf)
-    np.minimum.at(path, key, tfar[hit][other] + eps)
+    np.minimum.at(path, key, length)
+    thickness = np.inf
+    if len(length):
+        o = np.argsort(length)
+        cum = np.cumsum(wh[o])
+        thickness = float(length[o][np.searchsorted(cum, 0.5 * cum[-1])])
     return RayStats(
         overlap=np.clip(overlap, 0.0, 1.0),
         hit_area=hit_area,
         cos_area=cos_area,
         path_min=path.reshape(n, n),
+        thickness=thickness,
         n_rays=int(len(pts)),
     )
 
@@ -186,29 +200,33 @@ def _coarse_cloud_distance(pts: np.ndarray, nrm: np.ndarray, budget: float = 2e7
     """Minimum distance between the coarse clouds of all face pairs, and the normal
     cosine at the minimising sample pair.
 
+    The closest sample pair is searched in single precision (centred coordinates, one
+    matrix product per chunk of faces); its distance is then recomputed in double
+    precision, so every value is the exact distance of two sample points.
+
     Shapes
     ------
     pts, nrm [N, K, 3] -> dist [N, N], cos [N, N]
     """
     n, k, _ = pts.shape
-    x = pts.reshape(-1, 3)
-    xn = nrm.reshape(-1, 3)
+    x = (pts - pts.reshape(-1, 3).mean(0)).astype(np.float32).reshape(-1, 3)
     sq = np.einsum("mk,mk->m", x, x)
-    dist = np.empty((n, n))
-    cos = np.empty((n, n))
+    arg_a = np.empty((n, n), dtype=np.int64)
+    arg_b = np.empty((n, n), dtype=np.int64)
     step = max(1, int(budget // (n * k * k)))
-    cols = np.arange(n)[None, :]
     for s in range(0, n, step):
         e = min(n, s + step)
+        c = e - s
         d2 = sq[s * k : e * k, None] + sq[None, :] - 2.0 * (x[s * k : e * k] @ x.T)
-        d2 = d2.reshape((e - s) * k, n, k)
-        b = np.argmin(d2, axis=2)  # [c*k, n] best column sample per row sample
-        dmin = np.take_along_axis(d2, b[..., None], 2)[..., 0].reshape(e - s, k, n)
-        a = np.argmin(dmin, axis=1)  # [c, n] best row sample
-        dist[s:e] = np.sqrt(np.maximum(np.take_along_axis(dmin, a[:, None, :], 1)[:, 0], 0.0))
-        rows = np.arange(s, e)[:, None] * k + a
-        bb = np.take_along_axis(b.reshape(e - s, k, n), a[:, None, :], 1)[:, 0]
-        cos[s:e] = np.einsum("ijk,ijk->ij", xn[rows], xn[cols * k + bb])
+        d2 = d2.reshape(c * k, n, k)
+        b = np.argmin(d2, axis=2)  # [c*k, n]: best column sample for each row sample
+        dmin = np.take_along_axis(d2, b[..., None], 2)[..., 0].reshape(c, k, n)
+        a = np.argmin(dmin, axis=1)  # [c, n]: best row sample
+        arg_a[s:e] = a
+        arg_b[s:e] = np.take_along_axis(b.reshape(c, k, n), a[:, None, :], 1)[:, 0]
+    i, j = np.arange(n)[:, None], np.arange(n)[None, :]
+    dist = np.linalg.norm(pts[i, arg_a] - pts[j, arg_b], axis=2)
+    cos = np.einsum("ijk,ijk->ij", nrm[i, arg_a], nrm[j, arg_b])
     dist = np.minimum(dist, dist.T)
     return dist, 0.5 * (cos + cos.T)
 
@@ -217,9 +235,11 @@ def min_face_distance(
     model,
     path_min: np.ndarray | None = None,
     coarse_points: int = 16,
-    refine_radius: float = 0.1,
+    refine_radius: float = 0.25,
     refine_points: int = 4,
-    chunk_rows: int = 1_000_000,
+    thickness: float = np.inf,
+    refine_thickness: float = 8.0,
+    refine_triangles: int = 12,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Minimum distance between every two faces (see the module docstring for the
     definition and its error bound).
@@ -229,11 +249,13 @@ def min_face_distance(
     1. *coarse*, all pairs: distance between ``coarse_points`` samples per face (one
        matrix product per chunk of faces), with the covering radius ``rho_i`` of those
        samples over ``Q_i`` giving the lower bound ``coarse_ij - rho_i - rho_j``;
-    2. *cloud*, pairs whose lower bound is below ``refine_radius * L``: the exact
-       distance between the query clouds ``Q_i`` and ``Q_j`` (one KD-tree per face,
-       queried once with the points of all its candidate partners);
+    2. *cloud*, pairs whose lower bound is below the refinement radius
+       ``r = min(refine_radius * L, refine_thickness * thickness)``: the exact distance
+       between the query clouds ``Q_i`` and ``Q_j`` (one KD-tree per face, queried once
+       with the points of all its candidate partners);
     3. *exact*, the same pairs: point-to-triangle distances from the ``refine_points``
-       points of ``Q_i`` nearest to ``Q_j`` to every triangle of ``f_j``, both ways.
+       points of ``Q_i`` nearest to ``Q_j`` to the ``refine_triangles`` triangles of
+       ``f_j`` with the nearest centroids (all of them for faces with fewer), both ways.
 
     Parameters
     ----------
@@ -243,11 +265,15 @@ def min_face_distance(
     coarse_points : int
         Samples per face in the coarse pass (a subset of ``sample_points``).
     refine_radius : float
-        Refinement radius as a fraction of the diagonal ``L``.
+        Largest refinement radius, as a fraction of the diagonal ``L``.
     refine_points : int
         Points per face and partner that get exact point-to-triangle distances.
-    chunk_rows : int
-        Memory bound of the exact pass (point-triangle rows per chunk).
+    thickness : float
+        Typical wall thickness (:attr:`RayStats.thickness`); with ``refine_thickness``
+        it caps the refinement radius, so the refined pairs are those that can be
+        walls, and their number grows about linearly with the face count.
+    refine_thickness : float
+    refine_triangles : int
 
     Returns
     -------
@@ -286,34 +312,60 @@ def min_face_distance(
     if len(model.adj_edges):
         adjacent[model.adj_edges[:, 0], model.adj_edges[:, 1]] = True
         adjacent |= adjacent.T
-    lower = coarse - rho[:, None] - rho[None, :]
+    radius = min(refine_radius * model.diag, refine_thickness * thickness)
+    lower = np.maximum(coarse - rho[:, None] - rho[None, :], _box_gap(model.bbox))
     iu, ju = np.triu_indices(n, 1)
-    cand = (lower[iu, ju] < refine_radius * model.diag) & ~adjacent[iu, ju]
-    src = np.concatenate([iu[cand], ju[cand]])  # directed pairs: points of src
-    dst = np.concatenate([ju[cand], iu[cand]])  # against the surface of dst
-    if len(src):
-        cloud, rows, qi, delta = _cloud_pass(
-            cKDTree, q_pts, q_start, q_count, src, dst, n, model.bbox, best[src, dst]
+    cand = (lower[iu, ju] < radius) & ~adjacent[iu, ju]
+    # Each pair is searched once, from the face with fewer query points ("small") into
+    # a KD-tree of the other ("big"); the neighbours found are the big face's points
+    # nearest to the small face, so both directions of the exact pass come for free.
+    ci, cj = iu[cand], ju[cand]
+    swap = q_count[ci] > q_count[cj]
+    small, big = np.where(swap, cj, ci), np.where(swap, ci, cj)
+    if len(small):
+        cloud, rows, qi, nn, delta = _cloud_pass(
+            cKDTree, q_pts, q_start, q_count, small, big, n, model.bbox, best[small, big]
         )
-        np.minimum.at(best, (src, dst), cloud)
-        # keep the refine_points points of Q_src nearest to Q_dst for each directed pair
+        best[small, big] = np.minimum(best[small, big], cloud)
+        # keep the refine_points rows of each pair with the smallest neighbour distance
         o = np.lexsort((delta, rows))
-        rows, qi = rows[o], qi[o]
-        first = np.searchsorted(rows, np.arange(len(src)))
+        rows, qi, nn = rows[o], qi[o], nn[o]
+        first = np.searchsorted(rows, np.arange(len(small)))
         keep = (np.arange(len(rows)) - first[rows]) < refine_points
-        bound = np.minimum(best[src, dst], cloud)
-        exact = _exact_pass(model, q_pts, rows[keep], qi[keep], dst, bound, chunk_rows)
-        np.minimum.at(best, (src, dst), exact)
+        rows, qi, nn = rows[keep], qi[keep], nn[keep]
+        exact = _exact_pass(
+            cKDTree,
+            model,
+            q_pts,
+            np.concatenate([rows, rows]),
+            np.concatenate([qi, nn]),
+            np.concatenate([big[rows], small[rows]]),
+            len(small),
+            refine_triangles,
+        )
+        best[small, big] = np.minimum(best[small, big], exact)
     best = np.minimum(best, best.T)
     best[adjacent] = 0.0
     np.fill_diagonal(best, 0.0)
     return best, closest_cos
 
 
+def _box_gap(bbox: np.ndarray) -> np.ndarray:
+    """Distance between the axis-aligned boxes of every two faces (a lower bound).
+
+    Shapes
+    ------
+    bbox [N, 2, 3] -> [N, N]
+    """
+    lo, hi = bbox[:, 0], bbox[:, 1]
+    gap = np.maximum(0.0, np.maximum(lo[:, None] - hi[None], lo[None] - hi[:, None]))
+    return np.linalg.norm(gap, axis=2)
+
+
 def _cloud_pass(tree_cls, q_pts, q_start, q_count, src, dst, n, bbox, upper):
-    """Exact cloud distance ``min |Q_src - Q_dst|`` per directed pair (``inf`` where no
-    point of ``Q_src`` is within ``upper`` of ``dst``'s box), plus the surviving
-    (pair, point) rows with their nearest-neighbour distances."""
+    """Exact cloud distance ``min |Q_src - Q_dst|`` per pair (``inf`` where no point of
+    ``Q_src`` is within ``upper`` of ``dst``'s box), with the surviving (pair, point)
+    rows, the nearest point of ``Q_dst`` to each and their distance."""
     order = np.argsort(dst, kind="stable")
     rows, off = _csr_expand(q_count[src[order]])
     rows = order[rows]
@@ -324,45 +376,48 @@ def _cloud_pass(tree_cls, q_pts, q_start, q_count, src, dst, n, bbox, upper):
     near = gap <= upper[rows] * (1 + 1e-9) + 1e-12
     rows, qi = rows[near], qi[near]
     delta = np.empty(len(rows))
-    row_dst = dst[rows]
-    bounds = np.searchsorted(row_dst, np.arange(n + 1))
-    for j in np.unique(dst):
+    nn = np.empty(len(rows), dtype=np.int64)
+    bounds = np.searchsorted(dst[rows], np.arange(n + 1))
+    for j in np.flatnonzero(np.diff(bounds)):
         a, b = bounds[j], bounds[j + 1]
-        if a == b:
-            continue
         tree = tree_cls(q_pts[q_start[j] : q_start[j] + q_count[j]])
-        delta[a:b] = tree.query(q_pts[qi[a:b]], k=1)[0]
+        delta[a:b], idx = tree.query(q_pts[qi[a:b]], k=1)
+        nn[a:b] = q_start[j] + idx
     cloud = np.full(len(src), np.inf)
     np.minimum.at(cloud, rows, delta)
-    return cloud, rows, qi, delta
+    return cloud, rows, qi, nn, delta
 
 
-def _exact_pass(model, q_pts, rows, qi, dst, bound, chunk_rows):
-    """Exact point-to-triangle distance of the kept points to the triangles of dst that
-    can beat ``bound`` (bounding-sphere test)."""
-    out = np.asarray(bound, dtype=float).copy()
+def _exact_pass(tree_cls, model, q_pts, rows, qi, face, n_pairs, n_tri):
+    """Exact distance of point ``qi[r]`` to the ``n_tri`` triangles of ``face[r]`` with
+    the nearest centroids (every triangle of faces with fewer), minimised per pair
+    ``rows[r]``."""
+    out = np.full(n_pairs, np.inf)
+    if len(rows) == 0:
+        return out
     tri_order = np.argsort(model.tri_face_id, kind="stable")
-    tri = model.tri_faces[tri_order]
-    corner = model.tri_vertices[tri]  # [T, 3, 3]
+    corner = model.tri_vertices[model.tri_faces[tri_order]]  # [T, 3, 3], grouped by face
     centre = corner.mean(axis=1)
-    radius = np.linalg.norm(corner - centre[:, None], axis=2).max(axis=1)
     t_count = np.bincount(model.tri_face_id, minlength=model.n_faces)
     t_start = np.cumsum(t_count) - t_count
-    per_point = t_count[dst[rows]]
-    ends = np.cumsum(per_point)
-    start = 0
-    while start < len(rows):
-        stop = int(np.searchsorted(ends, ends[start] - per_point[start] + chunk_rows, side="right"))
-        stop = max(stop, start + 1)
-        sub, toff = _csr_expand(per_point[start:stop])
-        pr = rows[start:stop][sub]
-        ti = t_start[dst[pr]] + toff
-        p = q_pts[qi[start:stop]][sub]
-        near = np.linalg.norm(p - centre[ti], axis=1) - radius[ti] <= out[pr] * (1 + 1e-9) + 1e-12
-        pr, ti, p = pr[near], ti[near], p[near]
-        d = point_triangle_distance(p, corner[ti, 0], corner[ti, 1], corner[ti, 2])
-        np.minimum.at(out, pr, d)
-        start = stop
+    o = np.argsort(face, kind="stable")
+    rows, qi, face = rows[o], qi[o], face[o]
+    bounds = np.searchsorted(face, np.arange(model.n_faces + 1))
+    sel_all, ti_all = [], []
+    for j in np.flatnonzero(np.diff(bounds)):
+        a, b = bounds[j], bounds[j + 1]
+        t0, tc = t_start[j], t_count[j]
+        if tc <= n_tri:
+            ti = np.broadcast_to(t0 + np.arange(tc), (b - a, tc))
+        else:
+            ti = t0 + tree_cls(centre[t0 : t0 + tc]).query(q_pts[qi[a:b]], k=n_tri)[1]
+        sel_all.append(np.repeat(np.arange(a, b), ti.shape[1]))
+        ti_all.append(ti.ravel())
+    sel = np.concatenate(sel_all)
+    ti = np.concatenate(ti_all)
+    c = corner[ti]
+    d = point_triangle_distance(q_pts[qi[sel]], c[:, 0], c[:, 1], c[:, 2])
+    np.minimum.at(out, rows[sel], d)
     return out
 
 
@@ -394,8 +449,10 @@ def criteria_matrices(
     rays_per_face: int = 512,
     ray_eps: float = 1e-5,
     coarse_points: int = 16,
-    refine_radius: float = 0.1,
+    refine_radius: float = 0.25,
     refine_points: int = 4,
+    refine_thickness: float = 8.0,
+    refine_triangles: int = 12,
     backend: str = "embree",
 ) -> dict:
     """All criterion ingredients of one model as dense matrices.
@@ -406,7 +463,10 @@ def criteria_matrices(
     and ``criteria`` [P, 4] in :func:`~midsurf_lib.features.bundle.pair_index` order.
     """
     rays = cast_inward_rays(model, rays_per_face, ray_eps, backend)
-    dist, closest_cos = min_face_distance(model, rays.path_min, coarse_points, refine_radius, refine_points)
+    dist, closest_cos = min_face_distance(
+        model, rays.path_min, coarse_points, refine_radius, refine_points, rays.thickness, refine_thickness,
+        refine_triangles,
+    )
     normal = normal_cosine(rays, closest_cos, model.adj_edges, model.adj_dihedral)
     n = model.n_faces
     i, j = np.triu_indices(n, 1)
