@@ -407,7 +407,10 @@ class WooConfig:
         The pipeline fails (no pairs) with more tool faces / cells than this.
     time_limit_s : float
         The pipeline fails when the split plus the pairing takes longer. The OCCT
-        splitter itself cannot be interrupted; ``max_tools`` bounds its size.
+        splitter itself cannot be interrupted; ``max_tools`` bounds its size. This is
+        the one limit that depends on the machine: the default is generous so that it
+        only stops pathological cases, and ``max_tools`` / ``max_cells`` (deterministic)
+        are what make explosions fail reproducibly.
     fuzzy : float
         Fuzzy value of the splitter, relative to ``L`` (0: exact).
     order, seed, merge
@@ -422,7 +425,7 @@ class WooConfig:
     tool_size: float = 1.0
     max_tools: int = 64
     max_cells: int = 400
-    time_limit_s: float = 60.0
+    time_limit_s: float = 300.0
     fuzzy: float = 0.0
     order: str = "distance"
     seed: int = 0
