@@ -332,8 +332,13 @@ def test_bad_config_and_non_opposing_sides(l_bracket):
         MidSurfaceConfig(weld_tol=-1.0)
     z = m.centroid[:, 2]
     ends = (int(np.argmax(m.centroid[:, 0])),), (int(np.argmax(z)),)  # x=50 end and z=40 end
-    with pytest.raises(MidSurfError, match="do not oppose"):
+    with pytest.raises(MidSurfError, match="oppose"):
         build_midsurface(m, [ends])
+    # next to a good group, a non-opposing one is skipped and reported, not fatal
+    z_faces = (int(np.argmin(m.centroid[:, 2])),), (int(np.argmin(np.where(m.sample_normals.mean(1)[:, 2] > 0.9, m.centroid[:, 2], 1e9))),)
+    s = build_midsurface(m, [z_faces, ends])
+    assert s.failed_groups == ((1, "the sides do not oppose anywhere"),)
+    assert s.n_triangles > 0 and np.all(s.group_id == 0) and "NO SURFACE" in s.summary()
 
 
 def test_offset_walls_are_bridged(cq):

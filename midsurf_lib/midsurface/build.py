@@ -144,7 +144,8 @@ def build_midsurface(
     n_faces = model.n_faces
 
     # 1. side choice on the model's area samples
-    choice = []
+    choice: list = []
+    failed: dict[int, str] = {}
     for k, (a, b) in enumerate(groups):
         masks = [np.zeros(n_faces, bool), np.zeros(n_faces, bool)]
         masks[0][list(a)] = True
@@ -159,7 +160,9 @@ def build_midsurface(
             ts.append(dist[ok])
         t_all = np.concatenate(ts)
         if len(t_all) == 0:
-            raise MidSurfError(f"{model.name}: the sides of group {k} {groups[k]} do not oppose anywhere")
+            failed[k] = "the sides do not oppose anywhere"
+            choice.append(None)
+            continue
         ncomp = [_face_components(model, a), _face_components(model, b)]
         if abs(cov[0] - cov[1]) <= config.coverage_tie:
             side = 0 if ncomp[0] <= ncomp[1] else 1
@@ -167,8 +170,10 @@ def build_midsurface(
             side = 0 if cov[0] > cov[1] else 1
         choice.append((side, cov[side], cov[1 - side], float(np.median(t_all)), masks, float(np.percentile(t_all, 5))))
 
-    t_min = min(c[5] for c in choice)
-    mesh_faces = [f for (a, b), c in zip(groups, choice) for f in (a, b)[c[0]]]
+    if all(c is None for c in choice):
+        raise MidSurfError(f"{model.name}: the sides of no group oppose anywhere ({len(groups)} group(s))")
+    t_min = min(c[5] for c in choice if c is not None)
+    mesh_faces = [f for (a, b), c in zip(groups, choice) if c is not None for f in (a, b)[c[0]]]
     if config.element_size is not None:
         h = float(config.element_size)
     else:
@@ -183,11 +188,16 @@ def build_midsurface(
     try:
         pieces, infos = [], []
         gm.unmeshed = []
-        for k, ((a, b), (side, cov, cov_o, t_med, masks, _)) in enumerate(zip(groups, choice)):
+        for k, ((a, b), ch) in enumerate(zip(groups, choice)):
+            if ch is None:
+                infos.append(GroupInfo(-1, 0.0, 0.0, math.nan, 0, 0, failed[k]))
+                continue
+            side, cov, cov_o, t_med, masks, _ = ch
             own, other = masks[side], masks[1 - side]
             gp = _group_patch(model, rays, gm, (a, b)[side], own, other, cos_max)
             if gp is None:
-                raise MidSurfError(f"{model.name}: group {k}: no mesh triangle of the chosen side sees the other side")
+                infos.append(GroupInfo(side, cov, cov_o, math.nan, 0, 0, "gmsh returned no triangles for the chosen side"))
+                continue
             p, n, tris, t_node, ok, hit_faces = gp
             a_s = alpha if side == 0 else 1.0 - alpha
             mid = p - (a_s * t_node)[:, None] * n
@@ -197,7 +207,8 @@ def build_midsurface(
                 tris = tris[:, [0, 2, 1]]
                 n = -n
             if len(tris) == 0:
-                raise MidSurfError(f"{model.name}: group {k}: the sides do not oppose over any mesh triangle")
+                infos.append(GroupInfo(side, cov, cov_o, math.nan, 0, 0, "the sides do not oppose over any mesh triangle"))
+                continue
             tt = t_node[tris]
             spread = tt.max(1) - tt.min(1)
             thick = np.where(spread <= 0.1 * tt.mean(1), tt.mean(1), np.median(tt, axis=1))
@@ -219,6 +230,9 @@ def build_midsurface(
         gm.close()
 
     lap("project_and_trim")
+    if not pieces:
+        reasons = "; ".join(f"group {k}: {i.status}" for k, i in enumerate(infos))
+        raise MidSurfError(f"{model.name}: no mid-surface triangle was built ({reasons})")
     # 4. join, 5. gaps
     nodes = np.concatenate([pc.nodes for pc in pieces])
     normals = np.concatenate([pc.normals for pc in pieces])

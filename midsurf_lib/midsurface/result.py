@@ -50,9 +50,12 @@ class Gap:
 class GroupInfo:
     """What happened to one group: which side was meshed and how much of it opposes.
 
-    ``side`` is 0 when side A was meshed, 1 for side B; ``coverage`` the fraction of the
-    meshed side's area that sees the other side; ``thickness`` the median thickness;
-    ``n_triangles`` and ``n_pieces`` describe the trimmed patch before joining.
+    ``side`` is 0 when side A was meshed, 1 for side B (-1: none); ``coverage`` the
+    fraction of the meshed side's area that sees the other side; ``thickness`` the
+    median thickness; ``n_triangles`` and ``n_pieces`` describe the trimmed patch before
+    joining; ``status`` is ``"ok"`` or why the group gave no surface (its sides never
+    oppose, for instance a wrong pairing): such a group is skipped, not an error,
+    unless no group gives a surface.
     """
 
     side: int
@@ -61,6 +64,7 @@ class GroupInfo:
     thickness: float
     n_triangles: int
     n_pieces: int
+    status: str = "ok"
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,6 +131,11 @@ class ShellModel:
         return int(len(self.triangles))
 
     @property
+    def failed_groups(self) -> tuple:
+        """``(group index, reason)`` of the groups that gave no surface."""
+        return tuple((k, i.status) for k, i in enumerate(self.group_info) if i.status != "ok")
+
+    @property
     def max_gap(self) -> float:
         """Largest open junction gap [mm] (0 when none)."""
         return max((g.size for g in self.gaps), default=0.0)
@@ -152,6 +161,9 @@ class ShellModel:
             f"volume {self.volume():.6g} mm^3",
         ]
         for k, info in enumerate(self.group_info):
+            if info.status != "ok":
+                lines.append(f"  group {k}: NO SURFACE ({info.status})")
+                continue
             lines.append(
                 f"  group {k}: side {'AB'[info.side]} meshed, coverage {info.coverage:.3f} "
                 f"(other side {info.coverage_other:.3f}), t {info.thickness:.4g}, {info.n_triangles} tris, "
