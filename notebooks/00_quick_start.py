@@ -67,11 +67,15 @@ for k, (a, b) in enumerate(reference.groups[:6]):
 # %% [markdown]
 # The viewer in *annotate* mode composes the labels. Turn the part, type a face id
 # to see its partners, or add and remove relations and save them as a new label file.
+# Tick *mid-surface* to see the shell that `midsurf_lib.midsurface` builds from the
+# reference groups (coloured by local thickness; the solid turns translucent).
 
 # %%
+from midsurf_lib.midsurface import build_midsurface
 from midsurf_lib.viz.widgets import PairViewer
 
-reference_viewer = PairViewer(model, annotations=relations, backend=BACKEND)
+shell = build_midsurface(model, reference)
+reference_viewer = PairViewer(model, annotations=relations, midsurface=shell, backend=BACKEND)
 reference_viewer
 
 # %% [markdown]
@@ -132,7 +136,7 @@ print("completed (equals the reference):", completed)
 # ## Results
 
 # %%
-assert model.n_faces > 0 and len(relations) > 0 and len(reference.groups) > 0
+assert model.n_faces > 0 and len(relations) > 0 and len(reference.groups) > 0 and len(shell.triangles) > 0
 assert scores.shape == (model.n_faces, model.n_faces) and np.allclose(scores, scores.T)
 assert predicted == viewer.state.composition and isinstance(completed, bool)
 assert viewer.state.set_theta(1.01).summary()["edges"] == 0  # above every score: no edges

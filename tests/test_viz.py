@@ -317,3 +317,17 @@ def test_support_graph_figure_and_png():
     fig = support_graph([(0, 2), (1, 2), (3, 4), (4, 5), (5, 3)], n_faces=8)
     assert isinstance(fig, Figure) and "1 non-bipartite" in fig.axes[0].get_title()
     assert figure_png(fig)[:4] == b"\x89PNG"
+
+
+def test_midsurface_layer_accepts_shell_like_objects(example):
+    from types import SimpleNamespace
+
+    from midsurf_lib.viz.scene import midsurface_mesh
+
+    m = example.model
+    shell = SimpleNamespace(nodes=m.tri_vertices, triangles=m.tri_faces, thickness=np.full(len(m.tri_faces), 2.0))
+    mesh = midsurface_mesh(shell)
+    assert mesh.n_cells == len(m.tri_faces) and "thickness" in mesh.cell_data
+    assert midsurface_mesh({"vertices": m.tri_vertices, "triangles": m.tri_faces}).n_cells == len(m.tri_faces)
+    with pytest.raises(TypeError):
+        midsurface_mesh(SimpleNamespace())

@@ -111,8 +111,9 @@ def midsurface_mesh(mid: Any) -> "pyvista.PolyData":
 
     Accepts a ``PolyData``, a ``(vertices [V, 3], triangles [T, 3])`` tuple, a mapping
     with ``vertices``/``triangles`` (optionally ``thickness [T]``), or an object with
-    such attributes (``faces`` is accepted for ``triangles``). A per-triangle
-    ``thickness`` becomes cell data.
+    such attributes (``nodes`` is accepted for ``vertices`` and ``faces`` for
+    ``triangles``, so a :class:`midsurf_lib.midsurface.ShellModel` works as is). A
+    per-triangle ``thickness`` becomes cell data.
     """
     import pyvista as pv
 
@@ -122,7 +123,7 @@ def midsurface_mesh(mid: Any) -> "pyvista.PolyData":
     if isinstance(mid, (tuple, list)):
         verts, tris, thick = mid[0], mid[1], (mid[2] if len(mid) > 2 else None)
     else:
-        verts = get("vertices")
+        verts = get("vertices") if get("vertices") is not None else get("nodes")
         tris = get("triangles") if get("triangles") is not None else get("faces")
         thick = get("thickness")
     if verts is None or tris is None:
@@ -240,8 +241,7 @@ class PairScene:
         if self.mid is not None:
             kw = {"scalars": "thickness", "cmap": "plasma"} if "thickness" in self.mid.cell_data else {"color": "#3060c0"}
             self._actors["midsurface"] = p.add_mesh(
-                self.mid, name="midsurface", show_scalar_bar=False, show_edges=True,
-                edge_color="#203050", line_width=0.5, **kw,
+                self.mid, name="midsurface", show_scalar_bar=False, show_edges=False, **kw,
             )
             self._actors["midsurface"].SetVisibility(False)
 
@@ -296,7 +296,7 @@ class PairScene:
         mid_on = self.visible["midsurface"] and "midsurface" in self._actors
         if "midsurface" in self._actors:
             self._actors["midsurface"].SetVisibility(mid_on)
-        opacity = 0.3 if mid_on else 1.0
+        opacity = 0.2 if mid_on else 1.0
         for name in ("solid", "heatmap"):
             self._actors[name].GetProperty().SetOpacity(opacity)
 
