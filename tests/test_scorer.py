@@ -4,6 +4,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import torch
 
 from midsurf_lib.errors import MidSurfError
@@ -358,3 +360,41 @@ def test_real_feature_bundle_contract():
     assert out.s.shape == (feats.n_pairs,) and torch.isfinite(out.s).all()
     P, _ = predict(net, feats, 0.5)
     assert np.allclose(P, P.T)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.integers(2, 11).flatmap(
+        lambda n: st.tuples(
+            st.just(n),
+            st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)), max_size=2 * n),
+            st.integers(0, 2**16),
+        )
+    )
+)
+def test_route_pooling_exact_on_random_graphs(case):
+    """Mean and max over all shortest routes equal brute force on arbitrary graphs."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import shortest_path
+
+    from midsurf_lib.scorer import _route_max_keys, _decode_keys, _route_mean
+
+    n, edges, seed = case
+    e = np.array(sorted({(min(a, b), max(a, b)) for a, b in edges if a != b}), dtype=np.int64).reshape(-1, 2)
+    ei = np.concatenate([e.T, e[:, ::-1].T], axis=1)
+    if len(e):
+        dist = shortest_path(csr_matrix((np.ones(ei.shape[1]), (ei[0], ei[1])), shape=(n, n)), unweighted=True)
+    else:
+        dist = np.where(np.eye(n, dtype=bool), 0.0, np.inf)
+    dist[~np.isfinite(dist)] = n
+    dist = dist.astype(np.int32)
+    t = np.random.default_rng(seed).normal(size=(n, 3)).astype(np.float32)
+    val, _, mean, _ = _brute_route_max(t, dist)
+    tt, dd = torch.as_tensor(t), torch.as_tensor(dist)
+    pairs = torch.as_tensor(pair_index(n))
+    pi, pj = pairs[:, 0], pairs[:, 1]
+    keys = _route_max_keys(tt, dd, torch.as_tensor(ei), torch.arange(n - 1))
+    sel = _decode_keys(keys.index_select(0, pi * n + pj), n)
+    got = torch.gather(torch.cat([tt, torch.zeros(1, 3)]), 0, sel).numpy()
+    np.testing.assert_array_equal(got, val)
+    np.testing.assert_allclose(_route_mean(tt, dd, pi, pj, 0, n - 1).numpy(), mean, atol=1e-5)
