@@ -331,3 +331,18 @@ def test_midsurface_layer_accepts_shell_like_objects(example):
     assert midsurface_mesh({"vertices": m.tri_vertices, "triangles": m.tri_faces}).n_cells == len(m.tri_faces)
     with pytest.raises(TypeError):
         midsurface_mesh(SimpleNamespace())
+
+
+def test_export_html_and_empty_bins(example, tmp_path):
+    from midsurf_lib.viz import figures as F
+    from midsurf_lib.viz.scene import export_html
+
+    if not backend.trame_available():
+        pytest.skip("trame-pyvista not installed")
+    out = export_html(example.model, example.reference, tmp_path / "scene.html", window_size=(200, 150))
+    assert out.stat().st_size > 1000 and b"<html" in out.read_bytes()[:2000].lower()
+    assert not list(tmp_path.glob("*.html.*"))
+    # breakdowns may hold empty bins (None)
+    F.metrics_by_face_bins(["a", "b"], [0.5, None], [None, 0.1])
+    F.metrics_by_density_bins(["a", "b"], {"F1": [None, 0.3]})
+    F.completion_by_kind({"m": {"constant": None, "all": 0.5}})

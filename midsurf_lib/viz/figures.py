@@ -44,6 +44,11 @@ __all__ = [
 FACE_BINS = (3, 21, 50, 100, 150, 200, 251)
 
 
+def _floats(values) -> np.ndarray:
+    """Float array with ``None`` (an empty bin) as NaN."""
+    return np.array([np.nan if v is None else float(v) for v in np.asarray(values, dtype=object).reshape(-1)])
+
+
 def _fig(w: float = 5.0, h: float = 3.6, **kw) -> Figure:
     return Figure(figsize=(w, h), layout="constrained", **kw)
 
@@ -201,7 +206,7 @@ def completion_by_kind(rates: Mapping[str, Mapping[str, float]] | Mapping[str, f
     ax = fig.add_subplot()
     x = np.arange(len(kinds))
     for m_i, m in enumerate(methods):
-        vals = [100.0 * float(rates[m].get(k, np.nan)) for k in kinds]
+        vals = [100.0 * (np.nan if rates[m].get(k) is None else float(rates[m][k])) for k in kinds]
         bars = ax.bar(x + (m_i - (len(methods) - 1) / 2) * width, vals, width, label=m or None)
         ax.bar_label(bars, fmt="%.0f", fontsize=7)
     ax.set_xticks(x, kinds)
@@ -246,7 +251,7 @@ def metrics_by_density_bins(
     ax = fig.add_subplot()
     x = np.arange(len(labels))
     for name, vals in metrics.items():
-        ax.plot(x, np.asarray(vals, float), marker="o", label=name)
+        ax.plot(x, _floats(vals), marker="o", label=name)
     ax.set_xticks(x, labels, rotation=30, ha="right")
     ax.set_ylim(0, 1.02)
     ax.set_xlabel("pair density [%]")
@@ -283,8 +288,8 @@ def _two_metric_bins(bins, left, right, lname, rname, counts, title, xlabel) -> 
     ax2 = ax.twinx()
     for m_i, m in enumerate(methods):
         off = (m_i - (len(methods) - 1) / 2) * width
-        ax.bar(x + off, np.asarray(left[m], float), width, alpha=0.8, label=f"{m} {lname}".strip())
-        ax2.plot(x, np.asarray(right[m], float), marker="s", ls="--", label=f"{m} {rname}".strip())
+        ax.bar(x + off, np.nan_to_num(_floats(left[m])), width, alpha=0.8, label=f"{m} {lname}".strip())
+        ax2.plot(x, _floats(right[m]), marker="s", ls="--", label=f"{m} {rname}".strip())
     ax.set_xticks(x, labels, rotation=30, ha="right")
     ax.set_ylim(0, 1.05)
     ax.set_ylabel(lname)

@@ -45,6 +45,7 @@ __all__ = [
     "PairScene",
     "render_image",
     "render_png",
+    "export_html",
     "nonblank_fraction",
 ]
 
@@ -354,6 +355,31 @@ def render_png(model, composition: Composition | None, path: str | os.PathLike, 
         Image.fromarray(img).save(tmp, format="PNG")
         os.replace(tmp, path)
     finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def export_html(model, composition: Composition | None, path: str | os.PathLike, **kw) -> Path:
+    """A self-contained interactive HTML page of the scene (vtk.js), written atomically.
+
+    Needs ``trame-pyvista`` (``plotter.trame.export_html``; older pyvista: the
+    deprecated ``Plotter.export_html``). Keywords as in :func:`render_png`.
+    """
+    layers = kw.pop("layers", None) or {}
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    scene = PairScene(model, composition, off_screen=True, **kw)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".html", dir=path.parent)
+    os.close(fd)
+    try:
+        for name, on in layers.items():
+            scene.set_layer(name, on, render=False)
+        trame = getattr(scene.plotter, "trame", None)
+        (trame.export_html if trame is not None else scene.plotter.export_html)(tmp)
+        os.replace(tmp, path)
+    finally:
+        scene.close()
         if os.path.exists(tmp):
             os.unlink(tmp)
     return path
