@@ -31,16 +31,17 @@ import time
 import numpy as np
 import torch
 
+from midsurf_lib.metrics import pair_labels
 from midsurf_lib.scorer import MidSurfNet, ScorerConfig, ScorerInput
 from midsurf_lib.train import TrainConfig, synthetic_model, total_loss
-from midsurf_lib.metrics import pair_labels
 
 STEP_SIZES = (10, 25, 50, 90, 130, 190, 250)
 REPORT_SIZES = (50, 130, 250)
 
 
-def step_time(n: int, reps: int, cfg: TrainConfig = TrainConfig()) -> float:
+def step_time(n: int, reps: int, cfg: TrainConfig | None = None) -> float:
     """Median seconds of one optimisation step on a synthetic model with ``n`` faces."""
+    cfg = cfg or TrainConfig()
     feats, rel = synthetic_model(n, seed=n)
     inp = ScorerInput.from_features(feats)
     labels = torch.as_tensor(pair_labels(rel, n))

@@ -30,7 +30,7 @@ from midsurf_lib.dataset import atomic_write_bytes, atomic_write_text
 from midsurf_lib.errors import MidSurfError
 from midsurf_lib.scorer import MidSurfNet, ScorerConfig
 
-__all__ = ["FORMAT", "VERSION", "Checkpoint", "save_checkpoint", "load_checkpoint"]
+__all__ = ["FORMAT", "VERSION", "Checkpoint", "load_checkpoint", "save_checkpoint"]
 
 FORMAT = "midsurfnet-checkpoint"
 VERSION = 1
@@ -130,7 +130,7 @@ def load_checkpoint(path) -> Checkpoint:
     except (pickle.UnpicklingError, RuntimeError, EOFError, ValueError, OSError, AttributeError, TypeError) as exc:
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise MidSurfError(f"{path}: not a MidSurfNet checkpoint (cannot be loaded safely: {msg})") from None
-    except Exception as exc:  # any other unpickling failure is still a bad file
+    except Exception as exc:  # noqa: BLE001 - any other unpickling failure is still a bad file
         raise MidSurfError(f"{path}: not a MidSurfNet checkpoint ({type(exc).__name__})") from None
     if not isinstance(obj, dict):
         raise MidSurfError(f"{path}: not a MidSurfNet checkpoint (top level is {type(obj).__name__}, not a dict)")

@@ -27,8 +27,8 @@ Breakdowns
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -36,23 +36,23 @@ from midsurf_lib.compose import Composition
 from midsurf_lib.errors import MidSurfError
 
 __all__ = [
-    "PRF",
-    "Threshold",
-    "ModelRecord",
-    "FACE_BINS",
     "DENSITY_BINS",
+    "FACE_BINS",
+    "PRF",
+    "ModelRecord",
+    "Threshold",
+    "average_precision",
+    "best_threshold",
+    "breakdown",
+    "completion_rates",
+    "group_metrics",
+    "macro_average_precision",
+    "markdown_table",
+    "model_record",
     "pair_labels",
     "pair_prf",
     "pooled_prf",
-    "average_precision",
-    "macro_average_precision",
-    "best_threshold",
-    "group_metrics",
-    "model_record",
-    "completion_rates",
-    "breakdown",
     "summarize",
-    "markdown_table",
 ]
 
 #: Face-count bins ``[lo, hi)``; the last one is closed, ``[200, 250]``.
@@ -92,7 +92,7 @@ class PRF:
         gt = self.tp + self.fn
         return self.fp / gt if gt else float("nan")
 
-    def __add__(self, other: "PRF") -> "PRF":
+    def __add__(self, other: PRF) -> PRF:
         return PRF(self.tp + other.tp, self.fp + other.fp, self.fn + other.fn)
 
     def as_dict(self) -> dict:
@@ -246,7 +246,7 @@ def group_metrics(pred: Composition, ref: Composition) -> dict:
     ``group_precision`` (matched / predicted, 0 when none predicted) and
     ``group_recall`` (matched / reference, 0 when none).
     """
-    canon = lambda g: (tuple(sorted(g[0])), tuple(sorted(g[1])))  # noqa: E731
+    canon = lambda g: (tuple(sorted(g[0])), tuple(sorted(g[1])))
     pset = {tuple(sorted(canon(g))) for g in pred.groups}
     rset = {tuple(sorted(canon(g))) for g in ref.groups}
     matched = len(pset & rset)

@@ -82,8 +82,8 @@ Choices where the paper is open (all kept in :class:`ScorerConfig`)
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields, replace
-from typing import Optional, Sequence
 
 import numpy as np
 import torch
@@ -94,17 +94,17 @@ from midsurf_lib.errors import MidSurfError
 from midsurf_lib.features.bundle import SHAPE_AVAIL, PairFeatures, pair_index
 
 __all__ = [
-    "ScorerConfig",
     "ABLATIONS",
-    "ScorerInput",
-    "ScorerOutput",
     "FaceConv",
     "MidSurfNet",
-    "score_pairs",
+    "ScorerConfig",
+    "ScorerInput",
+    "ScorerOutput",
+    "as_input",
     "predict",
     "route_max_index",
+    "score_pairs",
     "sigmoid64",
-    "as_input",
 ]
 
 _ACTIVATIONS = {"silu": nn.SiLU, "relu": nn.ReLU, "gelu": nn.GELU}
@@ -228,7 +228,7 @@ class ScorerConfig:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "ScorerConfig":
+    def from_dict(cls, d: dict) -> ScorerConfig:
         """Inverse of :meth:`to_dict`; unknown keys raise :class:`MidSurfError`."""
         names = {f.name for f in fields(cls)}
         unknown = sorted(set(d) - names)
@@ -289,7 +289,7 @@ class ScorerInput:
         return self.n_faces * (self.n_faces - 1) // 2
 
     @classmethod
-    def from_features(cls, f: PairFeatures) -> "ScorerInput":
+    def from_features(cls, f: PairFeatures) -> ScorerInput:
         """Convert a bundle (float32 / int64 tensors sharing nothing with the bundle)."""
         def flt(a):
             return torch.as_tensor(np.ascontiguousarray(a, dtype=np.float32))
@@ -306,7 +306,7 @@ class ScorerInput:
             dist=torch.as_tensor(np.asarray(f.dist, dtype=np.int32)),
         )
 
-    def to(self, device) -> "ScorerInput":
+    def to(self, device) -> ScorerInput:
         """The same input on another torch device."""
         keys = ("criteria", "shape", "eta", "node_attr", "edge_index", "edge_attr", "dist")
         return replace(self, **{k: getattr(self, k).to(device) for k in keys})
@@ -348,14 +348,14 @@ class ScorerOutput:
     """
 
     s: Tensor
-    g: Optional[Tensor] = None
-    u: Optional[Tensor] = None
-    a: Optional[Tensor] = None
-    v: Optional[Tensor] = None
-    b: Optional[Tensor] = None
-    r: Optional[Tensor] = None
-    omega: Optional[Tensor] = None
-    rho: Optional[Tensor] = None
+    g: Tensor | None = None
+    u: Tensor | None = None
+    a: Tensor | None = None
+    v: Tensor | None = None
+    b: Tensor | None = None
+    r: Tensor | None = None
+    omega: Tensor | None = None
+    rho: Tensor | None = None
 
 
 # --------------------------------------------------------------------------- layers
@@ -683,7 +683,7 @@ class MidSurfNet(nn.Module):
             parts.append(inp.eta[sl])
         return torch.cat(parts, dim=-1)
 
-    def decode(self, tokens: Optional[Tensor], inp: ScorerInput) -> ScorerOutput:
+    def decode(self, tokens: Tensor | None, inp: ScorerInput) -> ScorerOutput:
         """Pair logits from tokens and pair features, block by block (see module docs)."""
         cfg = self.config
         n = inp.n_faces

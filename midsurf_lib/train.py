@@ -47,9 +47,9 @@ import csv
 import io
 import json
 import time
-from dataclasses import asdict, dataclass, field
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Optional, Sequence
 
 import numpy as np
 import torch
@@ -59,19 +59,26 @@ from midsurf_lib.dataset import atomic_write_bytes, atomic_write_text
 from midsurf_lib.errors import MidSurfError
 from midsurf_lib.features.bundle import EDGE_ATTR_NAMES, PairFeatures, pair_position
 from midsurf_lib.metrics import average_precision, best_threshold, pair_labels
-from midsurf_lib.scorer import MidSurfNet, ScorerConfig, ScorerInput, ScorerOutput, as_input, sigmoid64
+from midsurf_lib.scorer import (
+    MidSurfNet,
+    ScorerConfig,
+    ScorerInput,
+    ScorerOutput,
+    as_input,
+    sigmoid64,
+)
 
 __all__ = [
+    "LOG_COLUMNS",
     "TrainConfig",
     "TrainResult",
     "balanced_loss",
-    "total_loss",
     "evaluate",
     "fit",
     "load_split",
-    "synthetic_model",
     "synthetic_dataset",
-    "LOG_COLUMNS",
+    "synthetic_model",
+    "total_loss",
 ]
 
 LOG_COLUMNS = (
@@ -115,7 +122,7 @@ class TrainConfig:
     loss_weights: tuple = (1.0, 0.5, 0.5, 0.25)
     eval_every: int = 1
     deterministic: bool = True
-    num_threads: Optional[int] = None
+    num_threads: int | None = None
     progress: bool = True
     device: str = "cpu"
 
@@ -138,7 +145,7 @@ class TrainConfig:
 # ------------------------------------------------------------------------------ loss
 
 
-def balanced_loss(x: torch.Tensor, y: torch.Tensor, domain: Optional[torch.Tensor] = None) -> torch.Tensor:
+def balanced_loss(x: torch.Tensor, y: torch.Tensor, domain: torch.Tensor | None = None) -> torch.Tensor:
     """Balanced pair loss :math:`\\ell_\\mathrm{bal}` of one model.
 
     Parameters
@@ -272,7 +279,7 @@ class TrainResult:
     theta: float
     best: dict
     history: list
-    out_dir: Optional[Path] = None
+    out_dir: Path | None = None
     epochs_run: int = 0  # epochs trained in this call
 
 
@@ -306,11 +313,11 @@ def _save_resume(path: Path, state: dict) -> None:
 def fit(
     train: Sequence,
     val: Sequence,
-    scorer_config: Optional[ScorerConfig] = None,
+    scorer_config: ScorerConfig | None = None,
     config: TrainConfig = TrainConfig(),
     out_dir=None,
     resume: bool = True,
-    max_epochs: Optional[int] = None,
+    max_epochs: int | None = None,
     command: str = "",
 ) -> TrainResult:
     """Train MidSurfNet on in-memory models and select the best checkpoint.
@@ -517,7 +524,7 @@ def load_split(dataset_root, split: str, cache_dir, feature_config=None, one_bas
 # ------------------------------------------------------------------- synthetic models
 
 
-def synthetic_model(n_faces: int, seed: int = 0, n_attr: int = 8, name: Optional[str] = None) -> tuple:
+def synthetic_model(n_faces: int, seed: int = 0, n_attr: int = 8, name: str | None = None) -> tuple:
     """A random but learnable ``(PairFeatures, relations)`` (for tests and benchmarks).
 
     The face-adjacency graph is a random tree plus about ``n_faces / 2`` extra edges

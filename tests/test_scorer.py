@@ -4,12 +4,17 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
-import torch
 
 from midsurf_lib.errors import MidSurfError
-from midsurf_lib.features.bundle import PairFeatures, pair_index, pair_position, route_mask
+from midsurf_lib.features.bundle import (
+    PairFeatures,
+    pair_index,
+    pair_position,
+    route_mask,
+)
 from midsurf_lib.scorer import (
     ABLATIONS,
     MidSurfNet,
@@ -301,7 +306,7 @@ def test_tiny_models(n):
     f, _ = synthetic_model(n, seed=0)
     out = _model()(f)
     assert out.s.shape == (n * (n - 1) // 2,)
-    P, edges = predict(_model(), f, 0.5)
+    P, _ = predict(_model(), f, 0.5)
     assert P.shape == (n, n)
 
 
@@ -377,7 +382,7 @@ def test_route_pooling_exact_on_random_graphs(case):
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import shortest_path
 
-    from midsurf_lib.scorer import _route_max_keys, _decode_keys, _route_mean
+    from midsurf_lib.scorer import _decode_keys, _route_max_keys, _route_mean
 
     n, edges, seed = case
     e = np.array(sorted({(min(a, b), max(a, b)) for a, b in edges if a != b}), dtype=np.int64).reshape(-1, 2)

@@ -258,7 +258,7 @@ def test_checkpoint_rejects_bad_files(tmp_path, data, capsys):
 def test_load_split_uses_the_feature_cache(tmp_path, monkeypatch):
     import json
 
-    import midsurf_lib.features as features
+    from midsurf_lib import features
     from midsurf_lib.train import load_split, synthetic_model
 
     root = tmp_path / "ds"
