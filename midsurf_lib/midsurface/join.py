@@ -361,9 +361,9 @@ def _bridge(nodes, tris, tri_piece, thick, pieces, piece_t, pairs, config):
 
 def _facing_chain(nodes, e1, e2, lim):
     """Longest chain of boundary edges ``e1`` whose two nodes lie within ``lim`` of ``e2``."""
-    near = {}
-    for v in np.unique(e1):
-        near[int(v)] = _boundary_distance(nodes, np.array([[v, v]]), e2) <= lim
+    verts = np.unique(e1)
+    close = _point_segment_distances(nodes[verts], nodes, e2) <= lim
+    near = dict(zip(verts.tolist(), close.tolist()))
     sel = [tuple(map(int, e)) for e in e1 if near[int(e[0])] and near[int(e[1])]]
     if not sel:
         return None
@@ -457,18 +457,23 @@ def _boundary_distance(nodes, e1, e2) -> float:
     """Smallest distance from the nodes of edges ``e1`` to the segments ``e2``."""
     if len(e1) == 0 or len(e2) == 0:
         return math.inf
-    pts = nodes[np.unique(e1)]
-    a, b = nodes[e2[:, 0]], nodes[e2[:, 1]]
-    best = math.inf
-    mid = 0.5 * (a + b)
-    tree = cKDTree(mid)
-    k = min(8, len(e2))
+    return float(_point_segment_distances(nodes[np.unique(e1)], nodes, e2).min())
+
+
+def _point_segment_distances(pts, nodes, segs, k: int = 8) -> np.ndarray:
+    """Distance of each point to the nearest of the segments ``segs`` (node index pairs),
+    searched among the ``k`` segments with the nearest midpoints."""
+    if len(segs) == 0:
+        return np.full(len(pts), np.inf)
+    a, b = nodes[segs[:, 0]], nodes[segs[:, 1]]
+    tree = cKDTree(0.5 * (a + b))
+    k = min(k, len(segs))
     _, idx = tree.query(pts, k=k)
     idx = np.asarray(idx).reshape(len(pts), -1)
+    best = np.full(len(pts), np.inf)
     for c in range(idx.shape[1]):
         aa, bb = a[idx[:, c]], b[idx[:, c]]
         ab = bb - aa
-        s = np.clip(np.einsum("ij,ij->i", pts - aa, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0, 1)
-        dist = np.linalg.norm(aa + s[:, None] * ab - pts, axis=1)
-        best = min(best, float(dist.min()))
+        u = np.clip(np.einsum("ij,ij->i", pts - aa, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0, 1)
+        best = np.minimum(best, np.linalg.norm(aa + u[:, None] * ab - pts, axis=1))
     return best

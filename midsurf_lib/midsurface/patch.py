@@ -251,8 +251,7 @@ def _face_components(model, faces: Sequence[int]) -> int:
 
 def _group_patch(model, rays, gm, side_faces, own, other, cos_max):
     """Nodes, outward normals, triangles of one side's gmsh mesh, and what each node sees."""
-    tag_index: dict[int, int] = {}
-    pts, nsum, tris_all = [], [], []
+    tags_all, xyz_all, nrm_all, tris_all = [], [], [], []
     for f in side_faces:
         ntags, xyz, nrm, tris = gm.face_mesh(f)
         if len(tris) == 0:
@@ -264,31 +263,28 @@ def _group_patch(model, rays, gm, side_faces, own, other, cos_max):
         _, near = cKDTree(cent).query(xyz)
         sign = np.sign(np.einsum("ij,ij->i", nrm, rays.tri_normal[sel][near]).sum()) or 1.0
         nrm = sign * nrm
-        local = np.empty(len(ntags), dtype=np.int64)
-        for i, tg in enumerate(ntags):
-            j = tag_index.get(int(tg))
-            if j is None:
-                j = len(pts)
-                tag_index[int(tg)] = j
-                pts.append(xyz[i])
-                nsum.append(np.zeros(3))
-            nsum[j] = nsum[j] + nrm[i]
-            local[i] = j
-        pos = {int(tg): i for i, tg in enumerate(ntags)}
-        t_loc = np.array([[local[pos[int(x)]] for x in row] for row in tris], dtype=np.int64).reshape(-1, 3)
-        # wind outward
-        P = np.asarray(pts)
-        cr = np.cross(P[t_loc[:, 1]] - P[t_loc[:, 0]], P[t_loc[:, 2]] - P[t_loc[:, 0]])
-        nn = np.asarray(nsum)[t_loc].sum(axis=1)
-        flip = np.einsum("ij,ij->i", cr, nn) < 0
-        t_loc[flip] = t_loc[flip][:, [0, 2, 1]]
-        tris_all.append(t_loc)
+        # wind every triangle outward (with this face's normals at its nodes)
+        order = np.argsort(ntags)
+        loc = order[np.searchsorted(ntags[order], tris)]
+        cr = np.cross(xyz[loc[:, 1]] - xyz[loc[:, 0]], xyz[loc[:, 2]] - xyz[loc[:, 0]])
+        flip = np.einsum("ij,ij->i", cr, nrm[loc].sum(axis=1)) < 0
+        tris = tris.copy()
+        tris[flip] = tris[flip][:, [0, 2, 1]]
+        tags_all.append(ntags)
+        xyz_all.append(xyz)
+        nrm_all.append(nrm)
+        tris_all.append(tris)
     if not tris_all:
         return None
-    p = np.asarray(pts)
-    n = np.asarray(nsum)
+    # one node per gmsh node tag; a node on an edge shared by two faces of the side gets
+    # the mean of their normals
+    tags = np.concatenate(tags_all)
+    uniq, first, inv = np.unique(tags, return_index=True, return_inverse=True)
+    p = np.concatenate(xyz_all)[first]
+    n = np.zeros((len(uniq), 3))
+    np.add.at(n, inv.reshape(-1), np.concatenate(nrm_all))
     n /= np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
-    tris = np.concatenate(tris_all)
+    tris = np.searchsorted(uniq, np.concatenate(tris_all)).astype(np.int64)
     ok, dist, fid, prim = _see(rays, model, p, n, own, other, cos_max)
     if not ok.all():
         # a node on an edge of its face can shoot exactly through an edge of the other
