@@ -215,3 +215,10 @@ def test_audit_passes_on_samples():
     rep = audit_dataset(SAMPLES, progress=False)
     assert not rep["failed"] and rep["split_ok"]
     assert len(rep["models"]) >= 12
+
+
+@pytest.mark.skipif(not (SAMPLES / "split.json").exists(), reason="data/samples not generated")
+def test_samples_regenerate_byte_identical(tmp_path):
+    """The documented command reproduces the committed sample set exactly."""
+    gen.make_samples(tmp_path)
+    assert _digest(tmp_path) == _digest(SAMPLES)

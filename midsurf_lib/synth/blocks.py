@@ -12,11 +12,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from OCP.BRepAdaptor import BRepAdaptor_Curve
 from OCP.gp import gp_Ax1, gp_Dir, gp_Pnt, gp_Trsf, gp_Vec
 
 from midsurf_lib.synth.common import Part, grid_pattern, thickness_plan, uniform
 from midsurf_lib.synth.labels import LATERAL_TAG, MINUS, PLUS, TaggedShape, WallBook, cut, fillet, fuse
-from midsurf_lib.synth.primitives import box, cylinder, line, prism, transformed, wall_box
+from midsurf_lib.synth.primitives import box, cylinder, face_point_normal, line, prism, transformed, wall_box
 
 __all__ = ["BlocksParams", "sample", "build"]
 
@@ -68,10 +69,6 @@ def sample(rng: np.random.Generator, kind: str, small: bool = False) -> BlocksPa
     return BlocksParams(L, W, tp, upright, tu, tg, int(rng.integers(0, 4)) if upright else 0, tuple(blocks), bosses, holes, uholes)
 
 
-def _free(x, y, r, taken):
-    return all(abs(x - a) > r + ra and True or abs(y - b) > r + rb for a, b, ra, rb in taken)
-
-
 def build(p: BlocksParams) -> Part:
     """Build and tag a bracket with blocks."""
     book = WallBook()
@@ -88,7 +85,7 @@ def build(p: BlocksParams) -> Part:
             tg = p.gusset_thickness
             wg = book.new(tg, kind="gusset")
             g = min(0.6 * p.upright_height, 0.4 * L)
-            tri = [line((tu - 0.01 * 0, tp), (tu + g, tp)), line((tu + g, tp), (tu, tp + g)), line((tu, tp + g), (tu, tp))]
+            tri = [line((tu, tp), (tu + g, tp)), line((tu + g, tp), (tu, tp + g)), line((tu, tp + g), (tu, tp))]
             # triangle in x-z: build in XY (X = x, Y = z), sweep along Z (= -y after rotation)
             ts = prism([tri], tg, cap_tags=((wg, PLUS),))
             rot = gp_Trsf()
@@ -97,8 +94,6 @@ def build(p: BlocksParams) -> Part:
             mv.SetTranslation(gp_Vec(0, y + tg / 2, 0))
             ts = transformed(transformed(ts, rot), mv)
             tags = []
-            from midsurf_lib.synth.primitives import face_point_normal
-
             for f in ts.faces():
                 _, n = face_point_normal(f)
                 tags.append({(wg, PLUS)} if n[1] > 0.999 else {(wg, MINUS)} if n[1] < -0.999 else {LATERAL_TAG})
@@ -116,8 +111,6 @@ def build(p: BlocksParams) -> Part:
             zc = tp + h
 
             def top_edge(e, zc=zc):
-                from OCP.BRepAdaptor import BRepAdaptor_Curve
-
                 c = BRepAdaptor_Curve(e)
                 a, b = c.Value(c.FirstParameter()), c.Value(c.LastParameter())
                 return abs(a.Z() - zc) < 1e-6 and abs(b.Z() - zc) < 1e-6

@@ -17,13 +17,12 @@ where it stopped and gives byte-identical files.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import multiprocessing as mp
 import os
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator
 

@@ -14,11 +14,11 @@ from dataclasses import dataclass
 
 import cadquery as cq
 import numpy as np
+from OCP.gp import gp_Trsf, gp_Vec
 
 from midsurf_lib.synth.common import Part, grid_pattern, thickness_plan, uniform
-from midsurf_lib.synth.labels import LATERAL_TAG, MINUS, PLUS, TaggedShape, WallBook, cut, fuse, shell
-from midsurf_lib.synth.primitives import Seg, box, cylinder, face_point_normal, line, prism, wall_box
-from midsurf_lib.synth.labels import _faces
+from midsurf_lib.synth.labels import LATERAL_TAG, MINUS, PLUS, TaggedShape, WallBook, _faces, cut, fuse, shell
+from midsurf_lib.synth.primitives import box, cylinder, face_point_normal, line, prism, transformed, wall_box
 
 __all__ = ["HousingParams", "sample", "build"]
 
@@ -157,9 +157,6 @@ def build(p: HousingParams) -> Part:
         # the lip overlaps the wall: cut a box of the housing's outline out of it so it only hangs outside
         ring = cut(ring, [TaggedShape.uniform(cq.Workplane().box(L, W, 3 * lt).edges("|Z").fillet(p.vertical_fillet).val().wrapped)] if p.vertical_fillet > 0 else [TaggedShape.uniform(box((-L / 2, -W / 2, -lt), (L, W, 3 * lt)))])
         z0 = H - lt
-        from OCP.gp import gp_Trsf, gp_Vec
-        from midsurf_lib.synth.primitives import transformed
-
         tr = gp_Trsf()
         tr.SetTranslation(gp_Vec(0, 0, z0))
         ring = transformed(ring, tr)

@@ -16,7 +16,7 @@ import numpy as np
 
 from midsurf_lib.synth.common import Part, thickness_plan, uniform
 from midsurf_lib.synth.labels import MINUS, PLUS, WallBook, cut
-from midsurf_lib.synth.primitives import arc, cylinder, line, prism
+from midsurf_lib.synth.primitives import Seg, arc, cylinder, line, prism
 
 __all__ = ["ProfileParams", "SECTIONS", "sample", "build"]
 
@@ -69,7 +69,7 @@ def _half_i(p: ProfileParams, wf_bot, wf_top, ww, sign: float, bottom_flange: bo
         y_root = tf + d
         segs.append(line((xt, tf), (xw + sign * r, y_root), (wf_bot, PLUS)))
         if r > 0:
-            segs.append(arc((xw + sign * r, y_root + r), r, -math.pi / 2 if sign > 0 else -math.pi / 2, -math.pi if sign > 0 else 0.0))
+            segs.append(arc((xw + sign * r, y_root + r), r, -math.pi / 2, -math.pi if sign > 0 else 0.0))
         y0 = y_root + r
     else:
         y0 = 0.0
@@ -81,9 +81,7 @@ def _half_i(p: ProfileParams, wf_bot, wf_top, ww, sign: float, bottom_flange: bo
     return segs
 
 
-def _reverse(seg):
-    from midsurf_lib.synth.primitives import Seg
-
+def _reverse(seg: Seg) -> Seg:
     return Seg(tuple(reversed(seg.pts)), seg.tags)
 
 

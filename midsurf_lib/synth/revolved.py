@@ -83,7 +83,7 @@ def build(p: RevolvedParams) -> Part:
         if abs(tb - ts) > 1e-9:
             loop.append(line((R - ts, H), (R - tb, H)))
         loop.append(line((R - tb, H), (R - tb, 0), (wsk, MINUS)))
-        top_r, top_z = R, 0.0
+        top_r = R
     else:
         ws = book.new(ts, kind="side")
         a = math.radians(p.cone_angle) if p.style == "cone" else 0.0
@@ -107,7 +107,7 @@ def build(p: RevolvedParams) -> Part:
             loop.append(line((R_top - dx, H), (x_in, tb), (ws, MINUS)))
             loop.append(line((x_in, tb), (0, tb), (wb, PLUS)))
         loop.append(line((0, tb), (0, 0)))
-        top_r, top_z = R_top, H
+        top_r = R_top
     if p.flange_width > 0 and p.style != "dome":
         # replace the rim by an outward flange of thickness tf at the top
         wf = book.new(p.flange_thickness, kind="flange")

@@ -168,7 +168,7 @@ def build(p: SheetMetalParams) -> Part:
         k, s0, s1, z0, z1, td = p.doubler
         s, d, fl = flanges[k]
         dw = book.new(t + td, kind="doubler")
-        adds.append(_flange_box(s, d, s0 * fl, s1 * fl, h - 1e-3 * 0, h + td, z0, z1, (LATERAL_TAG,), ((dw, PLUS),)))
+        adds.append(_flange_box(s, d, s0 * fl, s1 * fl, h, h + td, z0, z1, (LATERAL_TAG,), ((dw, PLUS),)))
         # the flange's far skin also bounds the doubled wall
         ts = TaggedShape(ts.shape, [tags | {(dw, MINUS)} if (fwalls[k], MINUS) in tags else tags for tags in ts.tags])
     if adds:
