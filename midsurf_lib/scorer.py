@@ -290,7 +290,8 @@ class ScorerInput:
 
     @classmethod
     def from_features(cls, f: PairFeatures) -> ScorerInput:
-        """Convert a bundle (float32 / int64 tensors sharing nothing with the bundle)."""
+        """Convert a bundle (float32 / int64 / int32 tensors; arrays that already have the
+        right dtype are shared, not copied)."""
         def flt(a):
             return torch.as_tensor(np.ascontiguousarray(a, dtype=np.float32))
 

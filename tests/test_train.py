@@ -140,6 +140,32 @@ def test_resume_equals_uninterrupted(data, tmp_path):
         fit(train, val, config=replace(FAST, lr=1e-3), out_dir=tmp_path / "split")
 
 
+def test_resume_after_a_kill_mid_epoch(data, tmp_path, monkeypatch):
+    """An interruption inside epoch 3 loses that epoch only; the rerun is identical."""
+    import midsurf_lib.train as train_mod
+
+    train, val = data
+    full = fit(train, val, config=FAST, out_dir=tmp_path / "full")
+    real, calls = train_mod.total_loss, []
+
+    def dying(*args, **kw):
+        calls.append(1)
+        if len(calls) == 2 * len(train) + 3:  # third model of epoch 3
+            raise KeyboardInterrupt
+        return real(*args, **kw)
+
+    monkeypatch.setattr(train_mod, "total_loss", dying)
+    with pytest.raises(KeyboardInterrupt):
+        fit(train, val, config=FAST, out_dir=tmp_path / "killed")
+    monkeypatch.setattr(train_mod, "total_loss", real)
+    assert torch.load(tmp_path / "killed" / "resume.pt", weights_only=True)["epoch"] == 2
+    rest = fit(train, val, config=FAST, out_dir=tmp_path / "killed")
+    assert rest.epochs_run == 2
+    assert _strip_time(rest.history) == _strip_time(full.history)
+    assert _same_state(rest.model.state_dict(), full.model.state_dict())
+    assert (tmp_path / "killed" / "log.csv").read_text().count("\n") == 5  # header + 4 epochs, no duplicates
+
+
 def test_outputs_log_and_selection(data, tmp_path):
     train, val = data
     r = fit(train, val, config=FAST, out_dir=tmp_path, command="midsurf train --test")
