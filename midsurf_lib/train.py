@@ -76,6 +76,7 @@ __all__ = [
     "evaluate",
     "fit",
     "load_split",
+    "run_ablations",
     "synthetic_dataset",
     "synthetic_model",
     "total_loss",
@@ -490,6 +491,56 @@ def fit(
     finally:
         torch.use_deterministic_algorithms(prev_det, warn_only=prev_warn)
         torch.set_num_threads(prev_threads)
+
+
+def run_ablations(
+    train: Sequence,
+    val: Sequence,
+    out_root,
+    names: Sequence[str] | None = None,
+    config: TrainConfig = TrainConfig(),
+    base: ScorerConfig | None = None,
+    command: str = "",
+) -> dict:
+    """Train the rows of the paper's ablation table, each with the same protocol.
+
+    Every variant keeps the pair domain, data, budget and checkpoint rule and selects
+    its own threshold on validation; each row trains in ``out_root/<slug>`` and is
+    resumable there.
+
+    Parameters
+    ----------
+    names : sequence of str, optional
+        Keys of :data:`~midsurf_lib.scorer.ABLATIONS` (default: all rows).
+    base : ScorerConfig, optional
+        Non-ablation fields (widths, ``node_attr_dim``, chunking) to apply to every row;
+        default: ``node_attr_dim`` from the data.
+
+    Returns
+    -------
+    dict name -> TrainResult
+    """
+    from dataclasses import fields as dc_fields
+    from dataclasses import replace as dc_replace
+
+    from midsurf_lib.scorer import ABLATIONS
+
+    switches = {
+        "use_criterion", "use_shape", "geometry_stream", "topology_stream", "topology_encoder",
+        "use_endpoint", "use_route", "use_eta", "use_rho", "fusion",
+    }  # fmt: skip
+    if base is None:
+        first = as_input(train[0][0])
+        base = ScorerConfig(node_attr_dim=int(first.node_attr.shape[1]))
+    shared = {f.name: getattr(base, f.name) for f in dc_fields(ScorerConfig) if f.name not in switches}
+    results = {}
+    for name in names or list(ABLATIONS):
+        if name not in ABLATIONS:
+            raise MidSurfError(f"run_ablations: unknown row {name!r}; rows are {list(ABLATIONS)}")
+        cfg = dc_replace(ABLATIONS[name], **shared)
+        slug = "".join(c if c.isalnum() else "_" for c in name.lower()).strip("_")
+        results[name] = fit(train, val, cfg, config, out_dir=Path(out_root) / slug, command=command)
+    return results
 
 
 # ------------------------------------------------------------------------ data loading

@@ -309,3 +309,18 @@ def test_load_split_uses_the_feature_cache(tmp_path, monkeypatch):
     assert items[1][1].shape[1] == 2
     load_split(root, "val", tmp_path / "cache", feature_config="cfg")
     assert calls[-1] == ("b", tmp_path / "cache", "cfg")
+
+
+def test_run_ablations_keeps_the_protocol(data, tmp_path):
+    from midsurf_lib.train import run_ablations
+
+    train, val = data
+    names = ["Global Fusion", "W/O R_topo"]
+    res = run_ablations(train, val, tmp_path, names=names, config=replace(FAST, epochs=1))
+    assert list(res) == names
+    assert res["Global Fusion"].model.config.fusion == "global"
+    assert not res["W/O R_topo"].model.config.use_rho
+    assert all(r.model.config.node_attr_dim == 8 for r in res.values())
+    assert (tmp_path / "global_fusion" / "best.pt").exists() and (tmp_path / "w_o_r_topo" / "log.csv").exists()
+    with pytest.raises(MidSurfError, match="unknown row"):
+        run_ablations(train, val, tmp_path, names=["W/O Everything"], config=FAST)
