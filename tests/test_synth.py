@@ -222,3 +222,11 @@ def test_samples_regenerate_byte_identical(tmp_path):
     """The documented command reproduces the committed sample set exactly."""
     gen.make_samples(tmp_path)
     assert _digest(tmp_path) == _digest(SAMPLES)
+
+
+def test_kind_per_index_keeps_the_drawn_kind():
+    cfg = gen.GenerateConfig(small=True, kind_per_index=True)
+    for index in range(3):
+        kind, fam = gen._draw_kind_family(np.random.default_rng([2, index, gen.KIND_SALT]), index, cfg)
+        m = gen.build_model(2, index, cfg)
+        assert (m.meta.extra["kind"], m.meta.generator) == (kind, fam)

@@ -27,7 +27,7 @@ def cmd_generate(args) -> int:
     """Generate (or resume) a synthetic dataset and print its Table-1 statistics."""
     from midsurf_lib.synth.generate import GenerateConfig, generate
 
-    cfg = GenerateConfig(n=args.n, seed=args.seed, small=args.small, cover=args.cover, fractions=args.split)
+    cfg = GenerateConfig(n=args.n, seed=args.seed, small=args.small, cover=args.cover, kind_per_index=args.kind_per_index, fractions=args.split)
     res = generate(args.out, cfg, jobs=args.jobs, progress=not args.quiet)
     print(res["table"])
     print(f"\n{res['built']} model(s) built, {res['regenerated']} near-duplicate(s) regenerated, {res['seconds']:.1f} s")
@@ -55,6 +55,8 @@ def register(subparsers) -> None:
     g.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     g.add_argument("--small", action="store_true", help="small parts (at most 60 faces)")
     g.add_argument("--cover", action="store_true", help="cycle through all families and kinds")
+    g.add_argument("--kind-per-index", action="store_true",
+                   help="draw kind and family once per model, not per attempt (kind shares match the targets)")
     g.add_argument("--split", type=_fractions, default=(0.70, 0.15, 0.15), help="train,val,test fractions (default 0.7,0.15,0.15)")
     g.add_argument("--quiet", action="store_true", help="no progress bar")
     g.set_defaults(func=cmd_generate)

@@ -94,6 +94,8 @@ GENERATOR_VERSION = "synth-1"
 SPLIT_SALT = 7919
 #: Relative bin width of the near-duplicate key (volume and area).
 DEDUP_REL_BIN = 0.01
+#: Salt of the per-index kind/family stream (``kind_per_index``).
+KIND_SALT = 104729
 #: Digits kept for floats written to the metadata.
 META_DIGITS = 6
 
@@ -113,6 +115,12 @@ class GenerateConfig:
     cover : bool
         Cycle through every family (and every kind it supports) instead of drawing
         them, so a handful of models covers all families and kinds.
+    kind_per_index : bool
+        Draw kind and family once per index (from ``default_rng([seed, index,
+        KIND_SALT])``) and only the parameters per attempt. By default (``False``, the
+        behaviour that made the published set ``midsurf_synth`` with seed 0) every attempt
+        redraws the kind too, so kinds whose attempts are rejected more often
+        (variable, multi-wall) end up below :data:`KIND_PROBS`.
     min_faces, max_faces, small_max_faces : int
         Face-count bounds (rejected and redrawn outside).
     max_relations : int
@@ -129,6 +137,7 @@ class GenerateConfig:
     seed: int = 0
     small: bool = False
     cover: bool = False
+    kind_per_index: bool = False
     min_faces: int = 3
     max_faces: int = 250
     small_max_faces: int = 60
@@ -226,7 +235,10 @@ def _round(x):
 def try_build(seed: int, index: int, attempt: int, cfg: GenerateConfig) -> GeneratedModel | None:
     """Attempt ``attempt`` of model ``index``; ``None`` when rejected (see module docstring)."""
     rng = np.random.default_rng([seed, index, attempt])
-    kind, fam = _draw_kind_family(rng, index, cfg)
+    if cfg.kind_per_index:
+        kind, fam = _draw_kind_family(np.random.default_rng([seed, index, KIND_SALT]), index, cfg)
+    else:
+        kind, fam = _draw_kind_family(rng, index, cfg)
     module = FAMILIES[fam]
     try:
         params = module.sample(rng, kind, cfg.small)
