@@ -76,6 +76,7 @@ __all__ = [
     "evaluate",
     "fit",
     "load_split",
+    "model_records",
     "run_ablations",
     "synthetic_dataset",
     "synthetic_model",
@@ -242,6 +243,27 @@ def evaluate(model: MidSurfNet, items: Sequence) -> dict:
     return _evaluate(model, prepared)
 
 
+def model_records(model: MidSurfNet, items: Sequence, theta: float, kinds: Sequence[str] | None = None) -> list:
+    """Per-model :class:`~midsurf_lib.metrics.ModelRecord` s at a fixed threshold.
+
+    ``items`` are ``(PairFeatures, relations)``; ``kinds`` the model kinds
+    (``constant`` | ``variable`` | ``multi-wall``, e.g. ``Sample.meta.kind``; default
+    ``variable``). Feed the result to :func:`~midsurf_lib.metrics.summarize` and
+    :func:`~midsurf_lib.metrics.breakdown` for the test tables.
+    """
+    from midsurf_lib.metrics import model_record
+
+    prepared = _prepare(items, "items")
+    kinds = list(kinds) if kinds is not None else ["variable"] * len(prepared)
+    if len(kinds) != len(prepared):
+        raise MidSurfError(f"model_records: {len(kinds)} kinds for {len(prepared)} models")
+    logits = _scores(model, prepared)
+    return [
+        model_record(it.name, kind, it.inp.n_faces, sigmoid64(s), rel, theta)
+        for it, s, kind, (_, rel) in zip(prepared, logits, kinds, items)
+    ]
+
+
 def _evaluate(model: MidSurfNet, items: Sequence[_Item]) -> dict:
     if not items:
         return {"ap": float("nan"), "ap_skipped": 0, "f1": float("nan"), "precision": float("nan"),
@@ -367,6 +389,7 @@ def fit(
     prev_det = torch.are_deterministic_algorithms_enabled()
     prev_warn = torch.is_deterministic_algorithms_warn_only_enabled()
     prev_threads = torch.get_num_threads()
+    bar = None
     if config.deterministic:
         torch.use_deterministic_algorithms(True, warn_only=True)
     if config.num_threads:
@@ -476,7 +499,6 @@ def fit(
                         "best_state": best_state,
                     },
                 )
-        bar.close()
         final = MidSurfNet(scorer_config)
         final.load_state_dict(best_state if best_state is not None else model.state_dict())
         final.eval()
@@ -489,6 +511,8 @@ def fit(
             epochs_run=end_epoch - start_epoch,
         )
     finally:
+        if bar is not None:
+            bar.close()
         torch.use_deterministic_algorithms(prev_det, warn_only=prev_warn)
         torch.set_num_threads(prev_threads)
 

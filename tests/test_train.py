@@ -324,3 +324,18 @@ def test_run_ablations_keeps_the_protocol(data, tmp_path):
     assert (tmp_path / "global_fusion" / "best.pt").exists() and (tmp_path / "w_o_r_topo" / "log.csv").exists()
     with pytest.raises(MidSurfError, match="unknown row"):
         run_ablations(train, val, tmp_path, names=["W/O Everything"], config=FAST)
+
+
+def test_model_records_feed_the_metrics(data):
+    from midsurf_lib.metrics import summarize
+    from midsurf_lib.train import model_records
+
+    train, val = data
+    r = fit(train, val, config=replace(FAST, epochs=1))
+    recs = model_records(r.model, val, r.theta, kinds=["constant", "variable", "multi-wall"])
+    assert [x.kind for x in recs] == ["constant", "variable", "multi-wall"]
+    s = summarize(recs)
+    assert s["models"] == 3 and s["completion"]["variable"][1] == 2
+    assert s["f1"] == pytest.approx(r.best["f1"])  # same pooled pairs, same threshold
+    with pytest.raises(MidSurfError):
+        model_records(r.model, val, r.theta, kinds=["constant"])
