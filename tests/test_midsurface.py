@@ -414,3 +414,21 @@ def test_dome_follows_the_curvature(cq):
     assert np.allclose(np.linalg.norm(s.nodes, axis=1), 19.0, atol=1e-6)
     assert np.allclose(s.thickness, 2.0, atol=1e-6)
     assert s.area() == pytest.approx(2 * math.pi * 19**2, rel=0.005)
+
+
+@pytest.mark.parametrize("alpha", [0.5, 0.25])
+def test_l_bracket_with_two_thicknesses_meets_on_the_offset_surfaces(cq, alpha):
+    # horizontal flange 2 mm (z in [0, 2]), vertical flange 4 mm (x in [0, 4])
+    prof = [(0, 0), (50, 0), (50, 2), (4, 2), (4, 40), (0, 40)]
+    m = model_from_shape(solid(cq.Workplane("XZ").polyline(prof).close().extrude(30)), name="l_2_4")
+    comp = planar_groups(m, 4.1)
+    s = build_midsurface(m, comp, alpha=alpha)
+    assert s.n_components == 1 and s.gaps == ()
+    horizontal = [k for k, (a, b) in enumerate(comp.groups) if abs(m.sample_normals[a[0]].mean(0)[2]) > 0.9][0]
+    (a_h, _), (a_v, _) = comp.groups[horizontal], comp.groups[1 - horizontal]
+    # each offset surface lies alpha * t from its side A
+    z = m.centroid[a_h[0], 2] + (alpha * 2.0 if m.centroid[a_h[0], 2] < 1 else -alpha * 2.0)
+    x = m.centroid[a_v[0], 0] + (alpha * 4.0 if m.centroid[a_v[0], 0] < 2 else -alpha * 4.0)
+    line = shared_nodes(s, 0, 1)
+    assert len(line) > 5 and np.allclose(line[:, 0], x) and np.allclose(line[:, 2], z)
+    assert sorted(np.unique(s.thickness).round(9).tolist()) == [2.0, 4.0]
