@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import ast
 import importlib
-import os
+import json
 import re
 import sys
 import time
@@ -67,12 +67,26 @@ def unmet_needs(nb) -> list[str]:
     return missing
 
 
+KERNEL = "midsurf-test"
+
+
+@pytest.fixture(scope="session")
+def kernel_dir(tmp_path_factory):
+    """A kernelspec that runs *this* interpreter (a user-level ``python3`` spec may not)."""
+    root = tmp_path_factory.mktemp("jupyter")
+    spec = root / "kernels" / KERNEL
+    spec.mkdir(parents=True)
+    argv = [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"]
+    (spec / "kernel.json").write_text(json.dumps({"argv": argv, "display_name": "MidSurf tests", "language": "python"}))
+    return root
+
+
 def test_there_are_notebooks():
     assert {p.stem[:2] for p in NOTEBOOKS} >= {"00", "01", "02", "05"}
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=_ids(NOTEBOOKS))
-def test_notebook_runs_in_fast_mode(path, tmp_path, monkeypatch):
+def test_notebook_runs_in_fast_mode(path, tmp_path, monkeypatch, kernel_dir):
     nb = jupytext.read(path)
     missing = unmet_needs(nb)
     if missing:
@@ -81,13 +95,13 @@ def test_notebook_runs_in_fast_mode(path, tmp_path, monkeypatch):
     monkeypatch.setenv("MPLBACKEND", "Agg")
     monkeypatch.delenv("MIDSURF_3D_BACKEND", raising=False)
     monkeypatch.setenv("PYDEVD_DISABLE_FILE_VALIDATION", "1")
+    monkeypatch.setenv("JUPYTER_PATH", str(kernel_dir))
     # the kernel runs in a scratch folder, so nothing a notebook writes lands in the repo
     client = nbclient.NotebookClient(
         nb,
         timeout=FAST_LIMIT_S * 3,
-        kernel_name="python3",
+        kernel_name=KERNEL,
         resources={"metadata": {"path": str(tmp_path)}},
-        extra_arguments=[f"--InteractiveShellApp.exec_lines=import sys; assert sys.executable == {sys.executable!r}"],
     )
     t0 = time.perf_counter()
     client.execute()

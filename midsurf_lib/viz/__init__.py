@@ -5,6 +5,7 @@
 ``widgets``   :class:`PairViewer`, the ipywidgets face-pair viewer
 ``figures``   one matplotlib function per figure, and :func:`save_figure`
 ``backend``   the one place that chooses the 3D backend (trame or static)
+``examples``  labelled example parts for notebooks and docs (samples, or a built box)
 
 Heavy modules (pyvista, ipywidgets, matplotlib) are imported on first use, so
 ``import midsurf_lib.viz`` is cheap.
@@ -23,10 +24,13 @@ _LAZY = {
     "face_colors": "scene",
     "render_png": "scene",
     "render_image": "scene",
+    "export_html": "scene",
     "nonblank_fraction": "scene",
     "PairViewer": "widgets",
     "pair_viewer": "widgets",
     "save_figure": "figures",
+    "figure_png": "figures",
+    "load_example": "examples",
 }
 
 __all__ = [
