@@ -432,3 +432,19 @@ def test_l_bracket_with_two_thicknesses_meets_on_the_offset_surfaces(cq, alpha):
     line = shared_nodes(s, 0, 1)
     assert len(line) > 5 and np.allclose(line[:, 0], x) and np.allclose(line[:, 2], z)
     assert sorted(np.unique(s.thickness).round(9).tolist()) == [2.0, 4.0]
+
+
+def test_unpaired_fillet_junction_is_extended_to_the_mid_plane_intersection(cq):
+    # L-bracket with inner fillet r = t and outer r = 2t left out of the groups (lateral)
+    wp = cq.Workplane("XZ").polyline([(0, 0), (50, 0), (50, T), (T, T), (T, 40), (0, 40)]).close().extrude(30)
+    wp = wp.edges("|Y").edges(cq.selectors.NearestToPointSelector((T, -15, T))).fillet(T)
+    wp = wp.edges("|Y").edges(cq.selectors.NearestToPointSelector((0, -15, 0))).fillet(2 * T)
+    m = model_from_shape(solid(wp), name="filleted_l")
+    comp = planar_groups(m, T + 0.1)
+    s = build_midsurface(m, comp)
+    assert s.n_components == 1 and s.gaps == ()
+    assert np.allclose(shared_nodes(s, 0, 1)[:, [0, 2]], T / 2)
+    assert s.area() == pytest.approx(30 * (49 + 39), rel=1e-9)
+    short = build_midsurface(m, comp, config=MidSurfaceConfig(join_reach=1.0))
+    # each flange stops r + t/2 = 3 mm short of the other mid-plane: edges 3 sqrt(2) apart
+    assert short.n_components == 2 and short.gaps[0].size == pytest.approx(3 * math.sqrt(2), abs=0.05)

@@ -30,7 +30,10 @@ class MidSurfaceConfig:
         Coverage fractions closer than this count as a tie in the side choice.
     join_reach : float
         Largest node move at a junction, in units of the larger thickness of the two
-        pieces (a flange ends ``t/2`` short; a fillet radius adds to that).
+        pieces (a flange ends ``t/2`` short; an unpaired inner fillet of radius ``r``
+        adds ``r``: the default closes L-junctions with fillets up to ``r = 2 t``).
+        Only pieces adjacent in the solid are joined, so a larger reach does not
+        connect walls that merely come close.
     min_join_angle_deg : float
         Extension only towards pieces at least this angle away from the extension
         direction's plane (coplanar and tangent pieces are welded, not extended).
@@ -53,7 +56,7 @@ class MidSurfaceConfig:
     max_elements: int = 200_000
     max_normal_angle_deg: float = 60.0
     coverage_tie: float = 0.01
-    join_reach: float = 1.5
+    join_reach: float = 2.5
     min_join_angle_deg: float = 20.0
     weld_tol: float = 0.1
     gap_tol: float = 0.01

@@ -107,6 +107,12 @@ def _edge_directions(nodes, tris, be, owner):
     return d, m
 
 
+#: Largest pull-back of an overshooting boundary, in thicknesses. A patch can overshoot
+#: the neighbouring mid-surface by at most half a wall; a larger backward move would be
+#: a bend's far tangent line mistaken for an overshoot.
+_PULL_BACK = 0.5
+
+
 def _extend(nodes, normals, tris, tri_piece, node_piece, piece_t, pairs, config, h):
     """Move boundary nodes of each piece onto the neighbouring pieces' surfaces."""
     nodes = nodes.copy()
@@ -142,6 +148,7 @@ def _extend(nodes, normals, tris, tri_piece, node_piece, piece_t, pairs, config,
             if q not in trees:
                 continue
             reach = config.join_reach * max(piece_t[p], piece_t[q])
+            back = _PULL_BACK * max(piece_t[p], piece_t[q])
             tree, idx = trees[q]
             dist, j = tree.query(me)
             ok = (dist <= reach + h) & (dist > weld)
@@ -154,7 +161,7 @@ def _extend(nodes, normals, tris, tri_piece, node_piece, piece_t, pairs, config,
                 ok &= np.abs(den) >= sin_min
                 with np.errstate(divide="ignore", invalid="ignore"):
                     sv = np.where(ok, np.einsum("ij,ij->i", qpt - me, qn) / den, np.inf)
-                ok &= np.abs(sv) <= reach
+                ok &= (sv <= reach) & (sv >= -back)
                 land = me + np.where(ok, sv, 0.0)[:, None] * de
                 dist2, j2 = tree.query(land)
                 ok &= dist2 <= reach + h
@@ -182,6 +189,7 @@ def _extend(nodes, normals, tris, tri_piece, node_piece, piece_t, pairs, config,
         b = nodes[v]
         p = int(node_piece[v])
         reach = config.join_reach * max([piece_t[p]] + [piece_t[u[0]] for u in uniq])
+        back = _PULL_BACK * max([piece_t[p]] + [piece_t[u[0]] for u in uniq])
         target = None
         if len(uniq) >= 2:
             nb = normals[v]
@@ -199,7 +207,7 @@ def _extend(nodes, normals, tris, tri_piece, node_piece, piece_t, pairs, config,
                 if abs(den) < sin_min:
                     continue
                 s = float((qpt - b) @ qn) / den
-                if abs(s) <= reach and (best is None or abs(s) < abs(best)):
+                if -back <= s <= reach and (best is None or abs(s) < abs(best)):
                     best = s
                     target = b + s * dd
         if target is not None:
