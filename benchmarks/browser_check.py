@@ -160,15 +160,20 @@ def run_check(out: Path, timeout_s: float, new_theta: float, log) -> dict:
             page.screenshot(path=str(out / "page_before.png"))
             result["summary_before"] = before_txt
             result["nonblank_before"] = round(nonblank(shot0), 4)
-            # move the slider: type the value into its editable readout
+            # move the slider: type a value into its editable readout; if the scores leave
+            # the groups unchanged there (a confident scorer), try the next value
             readout = viewer.locator(".widget-slider .widget-readout").first
-            readout.click()
-            page.keyboard.press("Control+A")
-            page.keyboard.type(f"{new_theta:.2f}")
-            page.keyboard.press("Enter")
-            deadline = time.time() + 30
-            while time.time() < deadline and summary.inner_text() == before_txt:
-                time.sleep(0.5)
+            for theta in dict.fromkeys([new_theta, 0.05, 0.995, 0.3, 0.7]):
+                readout.click()
+                page.keyboard.press("Control+A")
+                page.keyboard.type(f"{theta:.3f}")
+                page.keyboard.press("Enter")
+                deadline = time.time() + 15
+                while time.time() < deadline and summary.inner_text() == before_txt:
+                    time.sleep(0.5)
+                if summary.inner_text() != before_txt:
+                    break
+            new_theta = theta
             time.sleep(5)  # the new frame reaches the iframe
             after_txt = summary.inner_text()
             shot1 = out / "view_after.png"
@@ -198,7 +203,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=str(REPO / "build" / "browser_check"))
     ap.add_argument("--timeout", type=float, default=300, help="seconds for Run All to finish")
-    ap.add_argument("--theta", type=float, default=0.95, help="threshold typed into the slider")
+    ap.add_argument("--theta", type=float, default=0.95,
+                    help="threshold typed into the slider (others are tried if the groups stay the same)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
