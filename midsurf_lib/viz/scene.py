@@ -176,7 +176,8 @@ class PairScene:
     midsurface : optional
         See :func:`midsurface_mesh`.
     plotter : pyvista.Plotter, optional
-        Drawn into; a new off-screen one is made when omitted (``off_screen``).
+        Drawn into; a new one is made when omitted, off-screen unless ``notebook`` is
+        True or a display is available (``off_screen`` overrides).
     """
 
     LAYERS = ("solid", "heatmap", "midsurface")
@@ -210,7 +211,9 @@ class PairScene:
             kw = {"window_size": list(window_size)}
             if notebook is not None:
                 kw["notebook"] = notebook
-            kw["off_screen"] = pv.OFF_SCREEN if off_screen is None else off_screen
+            if off_screen is None:  # headless unless a notebook view or a display is there
+                off_screen = bool(pv.OFF_SCREEN or (notebook is not True and not os.environ.get("DISPLAY")))
+            kw["off_screen"] = off_screen
             plotter = pv.Plotter(**kw)
         self.plotter = plotter
         self.plotter.set_background(BACKGROUND)
