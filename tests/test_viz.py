@@ -346,3 +346,15 @@ def test_export_html_and_empty_bins(example, tmp_path):
     F.metrics_by_face_bins(["a", "b"], [0.5, None], [None, 0.1])
     F.metrics_by_density_bins(["a", "b"], {"F1": [None, 0.3]})
     F.completion_by_kind({"m": {"constant": None, "all": 0.5}})
+
+
+def test_learning_curves_read_the_training_log_layout():
+    from midsurf_lib.viz.figures import learning_curves
+
+    cols = ["epoch", "loss", "loss_s", "lr", "val_ap", "val_f1", "theta", "is_best", "time_s"]
+    rows = [",".join(cols)] + [f"{e},{1 / (e + 1)},{0.5 / (e + 1)},3e-4,{0.5 + e / 20},{0.4 + e / 20},0.5,{int(e == 3)},{e}"
+                               for e in range(6)]
+    fig = learning_curves("\n".join(rows) + "\n")
+    left, right = ([line.get_label() for line in ax.lines] for ax in fig.axes[:2])
+    assert left[:2] == ["loss", "loss_s"]
+    assert right[:2] == ["val_ap", "val_f1"] and "theta" not in right and right[-1] == "selected (epoch 3)"

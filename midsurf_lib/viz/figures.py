@@ -371,16 +371,20 @@ def learning_curves(
 ) -> Figure:
     """Loss columns (left panel, log scale) and validation metrics (right panel) against ``x``.
 
-    ``log`` is ``{column: array}`` or a CSV path/text (:func:`read_log_csv`). By default,
-    columns containing ``loss`` go left and the other numeric columns (except ``x``,
-    ``lr`` and ``time``) go right.
+    ``log`` is ``{column: array}`` or a CSV path/text (:func:`read_log_csv`), e.g. the
+    ``log.csv`` of :func:`midsurf_lib.train.fit`. By default, columns containing ``loss``
+    go left and the ``val_*`` columns go right (all other numeric columns when there is
+    none, except ``lr``, ``theta`` and times); a column ``is_best`` marks the epoch of the
+    selected checkpoint with a dashed line.
     """
     if not isinstance(log, Mapping):
         log = read_log_csv(log)
     cols = [c for c in log if c != x]
     loss = list(loss) if loss is not None else [c for c in cols if "loss" in c]
-    skip = {"lr", "time", "seconds", "step"}
-    metrics = list(metrics) if metrics is not None else [c for c in cols if c not in loss and c not in skip]
+    skip = {"lr", "time", "time_s", "seconds", "step", "theta", "is_best"}
+    if metrics is None:
+        metrics = [c for c in cols if c.startswith("val_")] or [c for c in cols if c not in loss and c not in skip]
+    metrics = list(metrics)
     xs = np.asarray(log[x], float) if x in log else np.arange(len(next(iter(log.values()))))
     fig = _fig(8.0, 3.4)
     a1, a2 = fig.subplots(1, 2)
@@ -395,6 +399,11 @@ def learning_curves(
     a2.set_xlabel(x)
     a2.set_ylim(0, 1.02)
     a2.set_title("validation")
+    if "is_best" in log and np.nansum(log["is_best"]) > 0:
+        best = xs[np.flatnonzero(np.asarray(log["is_best"]) > 0)[-1]]
+        for a in (a1, a2):
+            a.axvline(best, color="k", ls="--", lw=0.8)
+        a2.plot([], [], color="k", ls="--", lw=0.8, label=f"selected ({x} {best:g})")
     for a in (a1, a2):
         if a.lines:
             a.legend(fontsize=7)
