@@ -51,11 +51,16 @@ def headless_vtk() -> None:
     """Without a display, make VTK open its EGL window directly.
 
     VTK's Linux wheels try X first and print "bad X server connection" before falling
-    back to EGL; naming the EGL window skips the attempt. Must run before the first
-    render window exists; harmless when ``DISPLAY`` is set or the variable is already.
+    back to EGL; naming the EGL window skips the attempt. Only done when ``libEGL`` is
+    installed. Must run before the first render window exists; does nothing when
+    ``DISPLAY`` is set or the variable already is.
     """
-    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
-        os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY") or "VTK_DEFAULT_OPENGL_WINDOW" in os.environ:
+        return
+    import ctypes.util
+
+    if ctypes.util.find_library("EGL"):  # otherwise leave VTK its own fallback (OSMesa)
+        os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkEGLRenderWindow"
 
 
 def resolve(backend: str | None = None) -> str:
