@@ -24,8 +24,11 @@ Algorithm
    an opposing normal; the hit distance ``t`` is refined on the exact surface (plane
    intersection for planar faces, gmsh closest point plus tangent plane otherwise). The
    node moves to ``p - a t n`` with ``a = alpha`` when meshing side A and ``1 - alpha``
-   for side B. Triangles whose three nodes see the other side are kept: the patch is
-   trimmed to where the sides oppose. A triangle carries the mean of its nodes'
+   for side B. Triangles whose three nodes see the other side are kept, and triangles
+   straddling the trim line are clipped at the crossing found by bisection with rays:
+   the patch is trimmed to where the sides oppose, along a clean line. Groups whose
+   sides never oppose are skipped and reported (``ShellModel.failed_groups``). A
+   triangle carries the mean of its nodes'
    thicknesses (the median where they differ by more than 10 %, so a thickness step is
    not smeared). Curved walls follow the curvature because every node moves along its
    own normal.
@@ -36,16 +39,19 @@ Algorithm
    wins. Boundary nodes move to their plane along ``d`` (one plane) or to the point
    where their own surface meets two planes (corners of three walls). This is the
    *extend and trim* rule: for planar walls the nodes land exactly on the intersection
-   line of the mid-planes (both extension and pull-back of an overshoot). Nodes closer
+   line of the mid-planes (extension up to ``join_reach`` thicknesses, which also
+   bridges unpaired fillets, and pull-back of an overshoot by at most half a
+   thickness). Only pieces adjacent in the solid are joined. Nodes closer
    than ``weld_tol`` times the thickness are then welded and every boundary node lying
    on another piece's boundary edge is inserted into that edge (the triangle is split),
    so the junction is conforming: T-junctions share nodes between all three pieces.
    Tangent junctions (a flange meeting a bend) need no extension; welding and stitching
-   connect them.
+   connect them. Parallel walls that continue with an offset (a joggle, separately
+   paired steps) are connected by a ruled strip between their facing boundaries.
 5. **Gap report.** Two pieces form a junction when their faces are adjacent in the
-   solid (sharing an edge, directly or through a lateral face) and their meshes come
-   within reach of each other (adjacency through a lateral face counts only when no
-   third piece links the two directly). For every junction the smallest distance
+   solid (sharing an edge, directly or through a lateral face) and their boundaries
+   come within ``gap_window`` thicknesses of each other (adjacency through a lateral
+   face counts only when no third piece links the two directly). For every junction the smallest distance
    between the two boundaries is measured (0 when they share nodes); junctions whose
    pieces share no node, touching or not, are listed in :attr:`ShellModel.gaps`.
    :attr:`ShellModel.n_components` counts connected components.

@@ -40,6 +40,10 @@ class MidSurfaceConfig:
     weld_tol : float
         Nodes closer than ``weld_tol * t_min`` are merged; boundary nodes closer than
         that to another piece's boundary edge are inserted into it.
+    gap_window : float
+        Pieces adjacent in the solid whose boundaries stay farther apart than
+        ``gap_window * t + h`` are not a junction (a whole wall is missing between
+        them, e.g. an unpaired curved wall) and are not listed as gaps.
     gap_tol : float
         Connected junctions whose boundaries still stay more than ``gap_tol * t`` apart
         are reported in :attr:`ShellModel.gaps` too.
@@ -59,6 +63,7 @@ class MidSurfaceConfig:
     join_reach: float = 2.5
     min_join_angle_deg: float = 20.0
     weld_tol: float = 0.1
+    gap_window: float = 4.0
     gap_tol: float = 0.01
     thickness_tol: float = 0.01
     youngs_modulus: float = 210_000.0
@@ -72,6 +77,7 @@ class MidSurfaceConfig:
             "join_reach",
             "min_join_angle_deg",
             "weld_tol",
+            "gap_window",
             "gap_tol",
             "thickness_tol",
             "youngs_modulus",

@@ -449,13 +449,13 @@ def _junction_gaps(nodes, tris, tri_piece, pieces, piece_t, pairs, config, h):
         piece_nodes[p] = set(np.unique(tris[tri_piece == p]).tolist())
     for i, j in sorted(pairs):
         t = float(max(piece_t[i], piece_t[j]))
-        reach = config.join_reach * t + h
+        window = config.gap_window * t + h
         connected = bool(piece_nodes[i] & piece_nodes[j])
         if connected:
             gap = 0.0
         else:
             gap = min(_boundary_distance(nodes, be[ep == i], be[ep == j]), _boundary_distance(nodes, be[ep == j], be[ep == i]))
-        if gap > 2 * reach:  # not close in space: no junction between these pieces
+        if gap > window:  # not close in space: no junction between these pieces
             continue
         out.append(Gap(pieces[i].group, pieces[j].group, float(gap), t, connected))
     return out
