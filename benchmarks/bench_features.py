@@ -165,13 +165,13 @@ def main(argv=None) -> None:
 
     parts = [large_part_step(args.contract_target)]
     if REAL.is_dir():
-        from midsurf_lib.brep import load_step
+        from midsurf_lib.brep import face_map, read_step_shape
 
         for p in sorted(REAL.glob("*.step")):
             try:
-                if 200 <= load_step(p).n_faces <= 300:
+                if 200 <= face_map(read_step_shape(p)).Extent() <= 300:
                     parts.append(p)
-            except Exception:  # multi-solid or broken files are not benchmark material
+            except Exception:  # broken files are not benchmark material
                 pass
     print("## speed contract: compute_features vs OCCT read + tessellate (best of %d)" % args.repeat)
     print("| part | faces | triangles | OCCT read+mesh [s] | load_step [s] | features [s] | features / OCCT |")

@@ -240,6 +240,7 @@ def min_face_distance(
     thickness: float = np.inf,
     refine_thickness: float = 8.0,
     refine_triangles: int = 12,
+    chunk_rows: int = 2_000_000,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Minimum distance between every two faces (see the module docstring for the
     definition and its error bound).
@@ -274,6 +275,9 @@ def min_face_distance(
         walls, and their number grows about linearly with the face count.
     refine_thickness : float
     refine_triangles : int
+    chunk_rows : int
+        Memory bound: candidate pairs are processed in chunks of at most this many
+        (pair, query point) rows.
 
     Returns
     -------
@@ -322,15 +326,18 @@ def min_face_distance(
     ci, cj = iu[cand], ju[cand]
     swap = q_count[ci] > q_count[cj]
     small, big = np.where(swap, cj, ci), np.where(swap, ci, cj)
-    if len(small):
-        cloud, rows, qi, nn, delta = _cloud_pass(
-            cKDTree, q_pts, q_start, q_count, small, big, n, model.bbox, best[small, big]
-        )
-        best[small, big] = np.minimum(best[small, big], cloud)
+    # pairs in chunks of at most ``chunk_rows`` (pair, point) rows: bounded memory
+    cum = np.cumsum(q_count[small])
+    start = 0
+    while start < len(small):
+        stop = max(start + 1, int(np.searchsorted(cum, cum[start] - q_count[small[start]] + chunk_rows, side="right")))
+        s_, b_ = small[start:stop], big[start:stop]
+        cloud, rows, qi, nn, delta = _cloud_pass(cKDTree, q_pts, q_start, q_count, s_, b_, n, model.bbox, best[s_, b_])
+        best[s_, b_] = np.minimum(best[s_, b_], cloud)
         # keep the refine_points rows of each pair with the smallest neighbour distance
         o = np.lexsort((delta, rows))
         rows, qi, nn = rows[o], qi[o], nn[o]
-        first = np.searchsorted(rows, np.arange(len(small)))
+        first = np.searchsorted(rows, np.arange(len(s_)))
         keep = (np.arange(len(rows)) - first[rows]) < refine_points
         rows, qi, nn = rows[keep], qi[keep], nn[keep]
         exact = _exact_pass(
@@ -339,11 +346,12 @@ def min_face_distance(
             q_pts,
             np.concatenate([rows, rows]),
             np.concatenate([qi, nn]),
-            np.concatenate([big[rows], small[rows]]),
-            len(small),
+            np.concatenate([b_[rows], s_[rows]]),
+            len(s_),
             refine_triangles,
         )
-        best[small, big] = np.minimum(best[small, big], exact)
+        best[s_, b_] = np.minimum(best[s_, b_], exact)
+        start = stop
     best = np.minimum(best, best.T)
     best[adjacent] = 0.0
     np.fill_diagonal(best, 0.0)
