@@ -13,6 +13,7 @@ from midsurf_lib.errors import MidSurfError
 from midsurf_lib.midsurface.config import MidSurfaceConfig
 from midsurf_lib.midsurface.join import (
     _bridge,
+    _clean,
     _components,
     _extend,
     _junction_candidates,
@@ -247,6 +248,8 @@ def build_midsurface(
         nodes = _extend(nodes, normals, tris, tri_piece, node_piece, piece_t, pairs, config, h)
         nodes, tris, tri_piece, thick = _weld_and_stitch(nodes, tris, tri_piece, thick, config.weld_tol * t_min)
         tris, tri_piece, thick = _bridge(nodes, tris, tri_piece, thick, pieces, piece_t, pairs, config)
+    else:
+        nodes, tris, tri_piece, thick = _clean(nodes, tris, tri_piece, thick)
     lap("join")
     junctions = _junction_gaps(nodes, tris, tri_piece, pieces, piece_t, pairs, config, h)
     gaps = tuple(g for g in junctions if not g.connected or g.size > config.gap_tol * g.thickness)

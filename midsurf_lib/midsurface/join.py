@@ -238,9 +238,7 @@ def _weld(nodes, tris, tri_piece, thick, tol):
         multi = cnt[lab] > 1
         nodes = np.where(multi[:, None], centre[lab], nodes)
         # representative: first node of each cluster
-        first = np.full(lab.max() + 1, -1)
-        for i in range(len(lab) - 1, -1, -1):
-            first[lab[i]] = i
+        _, first = np.unique(lab, return_index=True)
         tris = first[lab][tris]
     return _clean(nodes, tris, tri_piece, thick)
 
