@@ -448,3 +448,13 @@ def test_unpaired_fillet_junction_is_extended_to_the_mid_plane_intersection(cq):
     short = build_midsurface(m, comp, config=MidSurfaceConfig(join_reach=1.0))
     # each flange stops r + t/2 = 3 mm short of the other mid-plane: edges 3 sqrt(2) apart
     assert short.n_components == 2 and short.gaps[0].size == pytest.approx(3 * math.sqrt(2), abs=0.05)
+
+
+def test_views_and_report(open_box):
+    _, _, s = open_box
+    poly = s.to_pyvista()
+    assert poly.n_cells == s.n_triangles and "thickness" in poly.cell_data
+    assert s.to_meshio().cells[0].data.shape == (s.n_triangles, 3)
+    assert set(s.timings) >= {"gmsh_mesh", "join", "total"} and s.timings["total"] > 0
+    assert "5 groups" in s.summary() and s.failed_groups == () and s.unmeshed_faces == ()
+    assert not s.nodes.flags.writeable and not s.thickness.flags.writeable
