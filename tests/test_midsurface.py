@@ -458,3 +458,22 @@ def test_views_and_report(open_box):
     assert set(s.timings) >= {"gmsh_mesh", "join", "total"} and s.timings["total"] > 0
     assert "5 groups" in s.summary() and s.failed_groups == () and s.unmeshed_faces == ()
     assert not s.nodes.flags.writeable and not s.thickness.flags.writeable
+
+
+def test_tube_on_a_plate_joins_along_a_circle(cq):
+    # a curved T-junction: tube r 18/20 standing on a 2 mm plate
+    part = cq.Workplane().box(80, 80, T).translate((0, 0, T / 2))
+    part = part.union(cq.Workplane().circle(20).circle(18).extrude(30).translate((0, 0, T)))
+    m = model_from_shape(solid(part), name="tube_on_plate")
+    comp = planar_groups(m, T + 0.1)
+    outer, inner = sorted(cylinder_faces(m), key=lambda i: -m.area[i])
+    groups = [*comp.groups, ((outer,), (inner,))]
+    s = build_midsurface(m, groups)
+    assert s.n_components == 1 and s.gaps == ()
+    seam = shared_nodes(s, 0, len(groups) - 1)
+    assert len(seam) > 2 * math.pi * 19 / s.element_size * 0.8
+    assert np.allclose(seam[:, 2], T / 2)
+    # on the tube's mid-surface within a tenth of the wall (planar extension onto a
+    # curved neighbour is linearised at the neighbour's boundary nodes)
+    assert np.allclose(np.hypot(seam[:, 0], seam[:, 1]), 19.0, atol=0.1 * T)
+    assert s.area() == pytest.approx(80 * 80 + 2 * math.pi * 19 * (30 + T / 2), rel=0.002)
