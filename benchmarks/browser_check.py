@@ -145,7 +145,7 @@ def run_check(out: Path, timeout_s: float, new_theta: float, log) -> dict:
             try:
                 viewer.locator(".midsurf-partners").first.wait_for(timeout=15_000)
                 result["partners_shown"] = viewer.locator(".midsurf-partners tr").count() - 1
-            except Exception:
+            except Exception:  # noqa: BLE001 - an informational check, recorded as 0
                 result["partners_shown"] = 0
             # click the middle of the 3D view: a picked triangle selects its face
             box = frame_el.bounding_box()
@@ -214,7 +214,7 @@ def main(argv=None) -> int:
     with open(out / "jupyterlab.log", "wb") as log:
         try:
             result = run_check(out, args.timeout, args.theta, log)
-        except Exception as exc:  # report, do not hide
+        except Exception as exc:  # noqa: BLE001 - reported in result.json, not hidden
             result = {"pass": False, "error": f"{type(exc).__name__}: {exc}"}
     (out / "result.json").write_text(json.dumps(result, indent=1) + "\n")
     print(json.dumps(result, indent=1))

@@ -104,6 +104,7 @@ except (ImportError, MidSurfError) as exc:
 
 # %%
 from IPython.display import Image
+
 from midsurf_lib.viz.figures import figure_png, score_heatmap
 
 Image(figure_png(score_heatmap(scores, labels=relations, theta=theta, title=f"{method}: {model.name}")))

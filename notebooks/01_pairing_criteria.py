@@ -72,6 +72,7 @@ for (i, j), d, n, o in list(zip(pairs[positive], distance_mm[positive], features
 
 # %%
 from IPython.display import Image
+
 from midsurf_lib.viz.figures import criteria_scatter, figure_png
 
 Image(figure_png(criteria_scatter(distance_mm, features.criteria[:, CRIT_NORMAL], positive, xlabel="distance [mm]",

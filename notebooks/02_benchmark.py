@@ -62,6 +62,7 @@ for s in samples:
 
 # %%
 from IPython.display import Markdown
+
 from midsurf_lib.dataset import dataset_stats, format_stats_table
 
 stats = dataset_stats(ROOT)
@@ -96,6 +97,7 @@ print("m-to-n groups per model:", {n: k for n, k in m_to_n.items() if k})
 
 # %%
 from IPython.display import Image
+
 from midsurf_lib.viz.figures import figure_png, grouping_panel
 from midsurf_lib.viz.scene import render_image
 
@@ -112,6 +114,7 @@ Image(figure_png(grouping_panel(pictures, ncols=4, title="families of data/sampl
 
 # %%
 import numpy as np
+
 from midsurf_lib.viz.figures import thickness_histogram
 
 thicknesses = np.concatenate([np.asarray(s.meta.thicknesses, float) for s in samples])

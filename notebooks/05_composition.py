@@ -43,10 +43,10 @@ SEED = 0
 
 # %%
 import numpy as np
+from IPython.display import Image
 
 from midsurf_lib.compose import compose, groups_equal, side_labels
 from midsurf_lib.viz.figures import figure_png, support_graph
-from IPython.display import Image
 
 edges = [(0, 2), (1, 2), (3, 5), (3, 6), (4, 6), (4, 7), (8, 9)]
 groups = compose(edges)
@@ -94,8 +94,8 @@ Image(figure_png(support_graph(edges + [(5, 7)], failing, n_faces=11)))
 
 # %%
 from midsurf_lib.viz.examples import load_example
-from midsurf_lib.viz.scene import render_image
 from midsurf_lib.viz.figures import grouping_panel
+from midsurf_lib.viz.scene import render_image
 
 example = load_example(max_faces=60 if FAST else None)
 reference = example.reference

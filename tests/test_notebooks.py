@@ -133,8 +133,8 @@ def test_notebook_house_rules(path):
     nb = jupytext.read(path)
     md = [c.source for c in nb.cells if c.cell_type == "markdown"]
     code = [c.source for c in nb.cells if c.cell_type == "code"]
-    assert re.search(r"what you will learn", md[0], re.I), "open with what the reader will learn"
-    assert re.search(r"what to try next", md[-1], re.I), "end with what to try next"
+    assert re.search(r"what you will learn", md[0], re.IGNORECASE), "open with what the reader will learn"
+    assert re.search(r"what to try next", md[-1], re.IGNORECASE), "end with what to try next"
     assert any("parameters" in c.metadata.get("tags", []) for c in nb.cells), "needs a 'parameters' cell"
     for src in code:
         tree = ast.parse("\n".join(line for line in src.splitlines() if not line.lstrip().startswith(("%", "!"))))

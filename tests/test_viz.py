@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import colorsys
-import os
 
 import numpy as np
 import pytest
-
 import pyvista
 
 pyvista.OFF_SCREEN = True

@@ -33,7 +33,7 @@ _LAZY = {
     "load_example": "examples",
 }
 
-__all__ = [
+__all__ = [  # noqa: RUF022 - eager names first, then the lazy ones (_LAZY)
     "configure_backend",
     "fast_mode",
     "PairViewerState",
@@ -41,8 +41,19 @@ __all__ = [
     "relations_matrix",
     "retained_edges",
     "scores_from_pairs",
-    *_LAZY,
+    "PairScene",
+    "face_colors",
+    "render_png",
+    "render_image",
+    "export_html",
+    "nonblank_fraction",
+    "PairViewer",
+    "pair_viewer",
+    "save_figure",
+    "figure_png",
+    "load_example",
 ]
+assert set(__all__[7:]) == set(_LAZY)
 
 
 def __getattr__(name):

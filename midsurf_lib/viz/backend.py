@@ -26,7 +26,7 @@ import importlib.util
 import os
 import warnings
 
-__all__ = ["BACKENDS", "fast_mode", "trame_available", "resolve", "configure", "current", "headless_vtk"]
+__all__ = ["BACKENDS", "configure", "current", "fast_mode", "headless_vtk", "resolve", "trame_available"]
 
 BACKENDS = ("trame", "static")
 
@@ -95,7 +95,7 @@ def configure(backend: str | None = None) -> str:
         # deployment (JupyterHub) sets pyvista.global_theme.trame.server_proxy_enabled.
         try:
             pyvista.set_jupyter_backend("trame")
-        except Exception as exc:  # pragma: no cover - depends on the installed extras
+        except Exception as exc:  # noqa: BLE001  # pragma: no cover - depends on the installed extras
             warnings.warn(f"trame backend unavailable ({exc}); using static", stacklevel=2)
             name = "static"
             pyvista.OFF_SCREEN = True

@@ -21,7 +21,7 @@ import numpy as np
 
 from midsurf_lib.compose import Composition, compose
 
-__all__ = ["Example", "SAMPLES_DIR", "REALDATA_DIR", "samples_dir", "load_example", "real_parts", "shelled_box"]
+__all__ = ["REALDATA_DIR", "SAMPLES_DIR", "Example", "load_example", "real_parts", "samples_dir", "shelled_box"]
 
 _REPO = Path(__file__).resolve().parents[2]
 #: The committed sample dataset of a source checkout.

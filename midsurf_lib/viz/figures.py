@@ -18,26 +18,26 @@ import csv
 import io
 import os
 import tempfile
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
 
 __all__ = [
-    "save_figure",
-    "figure_png",
-    "score_heatmap",
-    "threshold_sweep",
     "completion_by_kind",
-    "metrics_by_face_bins",
-    "metrics_by_density_bins",
-    "thickness_histogram",
-    "read_log_csv",
-    "learning_curves",
-    "grouping_panel",
     "criteria_scatter",
+    "figure_png",
+    "grouping_panel",
+    "learning_curves",
+    "metrics_by_density_bins",
+    "metrics_by_face_bins",
+    "read_log_csv",
+    "save_figure",
+    "score_heatmap",
     "support_graph",
+    "thickness_histogram",
+    "threshold_sweep",
 ]
 
 #: Face-count bins of the breakdowns (DESIGN.md): [3,21) [21,50) [50,100) [100,150) [150,200) [200,250].

@@ -27,26 +27,29 @@ import colorsys
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from midsurf_lib.compose import Composition
 
+if TYPE_CHECKING:
+    import pyvista
+
 __all__ = [
     "LATERAL_RGB",
     "NON_BIPARTITE_RGB",
     "SELECTED_RGB",
-    "group_hue",
-    "face_colors",
-    "score_per_face",
-    "model_mesh",
-    "midsurface_mesh",
     "PairScene",
+    "export_html",
+    "face_colors",
+    "group_hue",
+    "midsurface_mesh",
+    "model_mesh",
+    "nonblank_fraction",
     "render_image",
     "render_png",
-    "export_html",
-    "nonblank_fraction",
+    "score_per_face",
 ]
 
 LATERAL_RGB = (0.72, 0.72, 0.72)
@@ -98,7 +101,7 @@ def score_per_face(P: np.ndarray, selected: int | None = None) -> np.ndarray:
     return row
 
 
-def model_mesh(model) -> "pyvista.PolyData":
+def model_mesh(model) -> pyvista.PolyData:
     """The model's tessellation as a ``pyvista.PolyData`` with cell data ``face_id``."""
     import pyvista as pv
 
@@ -107,7 +110,7 @@ def model_mesh(model) -> "pyvista.PolyData":
     return mesh
 
 
-def midsurface_mesh(mid: Any) -> "pyvista.PolyData":
+def midsurface_mesh(mid: Any) -> pyvista.PolyData:
     """A mid-surface as ``pyvista.PolyData``.
 
     Accepts a ``PolyData``, a ``(vertices [V, 3], triangles [T, 3])`` tuple, a mapping
@@ -135,9 +138,9 @@ def midsurface_mesh(mid: Any) -> "pyvista.PolyData":
     return mesh
 
 
-def _face_outline(mesh, faces) -> "pyvista.PolyData | None":
+def _face_outline(mesh, faces) -> pyvista.PolyData | None:
     """Boundary edges of the union of the given faces (``None`` when empty)."""
-    faces = np.asarray(sorted(set(int(f) for f in faces)), dtype=np.int64)
+    faces = np.asarray(sorted({int(f) for f in faces}), dtype=np.int64)
     if faces.size == 0:
         return None
     cells = np.flatnonzero(np.isin(mesh.cell_data["face_id"], faces))

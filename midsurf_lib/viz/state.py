@@ -20,15 +20,15 @@ so everything a user can do is tested here without a screen.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Callable, Iterable
 
 import numpy as np
 
 from midsurf_lib.compose import Composition, compose, side_labels
 from midsurf_lib.errors import MidSurfError
 
-__all__ = ["Partner", "PairViewerState", "scores_from_pairs", "relations_matrix", "retained_edges"]
+__all__ = ["PairViewerState", "Partner", "relations_matrix", "retained_edges", "scores_from_pairs"]
 
 
 def scores_from_pairs(values: np.ndarray, n_faces: int) -> np.ndarray:
@@ -171,7 +171,7 @@ class PairViewerState:
         self.theta = float(theta)
         self.selected: int | None = None
         self.dirty = False
-        self._listeners: list[Callable[["PairViewerState", str], None]] = []
+        self._listeners: list[Callable[[PairViewerState, str], None]] = []
         self._recompose()
 
     # ---------------------------------------------------------------- internals
@@ -192,7 +192,7 @@ class PairViewerState:
         for fn in list(self._listeners):
             fn(self, what)
 
-    def observe(self, callback: Callable[["PairViewerState", str], None]) -> None:
+    def observe(self, callback: Callable[[PairViewerState, str], None]) -> None:
         """Call ``callback(state, what)`` after every change (``what``: theta, select, annotate, mode, load)."""
         self._listeners.append(callback)
 
@@ -208,7 +208,7 @@ class PairViewerState:
         return {
             "theta": self.theta,
             "mode": self.mode,
-            "edges": int(len(self.edges)),
+            "edges": len(self.edges),
             "groups": len(c.groups),
             "lateral": len(c.lateral_faces(self.n_faces)),
             "non_bipartite": len(c.non_bipartite),
@@ -225,14 +225,14 @@ class PairViewerState:
         )
 
     # ---------------------------------------------------------------- actions
-    def set_theta(self, theta: float) -> "PairViewerState":
+    def set_theta(self, theta: float) -> PairViewerState:
         """Re-threshold and recompose. Returns ``self``."""
         self.theta = float(theta)
         self._recompose()
         self._emit("theta")
         return self
 
-    def set_mode(self, mode: str) -> "PairViewerState":
+    def set_mode(self, mode: str) -> PairViewerState:
         """Compose the thresholded scores (``"scores"``) or the annotation set (``"annotate"``)."""
         if mode not in self.MODES:
             raise MidSurfError(f"mode must be one of {self.MODES}, got {mode!r}")
@@ -288,7 +288,7 @@ class PairViewerState:
         self._emit("annotate")
         return present
 
-    def adopt_edges(self) -> "PairViewerState":
+    def adopt_edges(self) -> PairViewerState:
         """Replace the annotation set with the current thresholded edges (start editing from a prediction)."""
         self.annotations = {(int(a), int(b)) for a, b in retained_edges(self.P, self.theta)}
         self.dirty = True
@@ -308,7 +308,7 @@ class PairViewerState:
         self.dirty = False
         return out
 
-    def load_annotations(self, path: str | os.PathLike, one_based: bool = False) -> "PairViewerState":
+    def load_annotations(self, path: str | os.PathLike, one_based: bool = False) -> PairViewerState:
         """Replace the annotation set with a relations file (validated against ``n_faces``)."""
         from midsurf_lib.dataset import read_relations
 

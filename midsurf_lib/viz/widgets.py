@@ -36,11 +36,11 @@ from midsurf_lib.viz.state import PairViewerState
 
 __all__ = [
     "PairViewer",
+    "fixed_threshold_rule",
     "pair_viewer",
     "partner_table_html",
-    "summary_html",
-    "fixed_threshold_rule",
     "rule_report",
+    "summary_html",
     "threshold_explorer",
 ]
 
@@ -183,7 +183,7 @@ class PairViewer:
              w.HBox(list(self.layer_boxes.values())), w.HTML("<b>annotation</b>"), annotate],
             layout=w.Layout(min_width="360px"),
         )
-        width, height = self.scene.plotter.window_size
+        width = self.scene.plotter.window_size[0]
         self._view.layout = w.Layout(width=f"{width}px", min_width=f"{min(width, 360)}px", flex="0 0 auto")
         self.widget = w.HBox([self._view, controls], layout=w.Layout(flex_flow="row wrap", align_items="flex-start"))
         self.widget.add_class("midsurf-pair-viewer")
@@ -200,8 +200,10 @@ class PairViewer:
                 callback=on_pick, use_picker=True, picker="cell", show_message=False,
                 show_point=False, left_clicking=True,
             )
-        except Exception:  # pragma: no cover - picking is a convenience
-            pass
+        except Exception as exc:  # noqa: BLE001 - picking is a convenience; the face box still works
+            import warnings
+
+            warnings.warn(f"3D picking unavailable: {exc}", stacklevel=2)
 
     # ------------------------------------------------------------------ reactions
     def _set_layer(self, name: str, on: bool) -> None:
