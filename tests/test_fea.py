@@ -111,6 +111,20 @@ def test_shell_mass_matrix_carries_the_mass(plate_shell_result):
     assert ones @ (model.M @ ones) == pytest.approx(expected, rel=1e-9)
 
 
+def test_shell_per_element_thickness():
+    mesh = plate_shell(40.0, 24.0, 2.0, 4.0)
+    centroid_x = mesh.nodes[mesh.triangles].mean(axis=1)[:, 0]
+    stepped = ShellMesh(mesh.nodes, mesh.triangles, np.where(centroid_x < 20.0, 1.0, 3.0))
+    result = shell_modes(stepped, config=FAST)
+    expected = STEEL.rho * 20.0 * 24.0 * (1.0 + 3.0) * MM_TO_M**3
+    assert result.mesh_info["mass_kg"] == pytest.approx(expected, rel=1e-9)
+    assert result.mesh_info["thicknesses_mm"] == (1.0, 3.0)
+    assert result.rigid_ok
+    uniform = shell_modes(ShellMesh(mesh.nodes, mesh.triangles, np.full(mesh.n_triangles, 1.0)), config=FAST)
+    thick = shell_modes(ShellMesh(mesh.nodes, mesh.triangles, np.full(mesh.n_triangles, 3.0)), config=FAST)
+    assert uniform.frequencies[0] < result.frequencies[0] < thick.frequencies[0]
+
+
 # ---------------------------------------------------------------- linear algebra
 
 
