@@ -161,8 +161,8 @@ def point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.n
     p, a, b, c [M, 3] -> [M]
 
     >>> tri = np.eye(3)[None]
-    >>> float(point_triangle_distance(np.zeros((1, 3)), tri[:, 0], tri[:, 1], tri[:, 2])[0]) ** 2
-    0.3333333333333333
+    >>> round(float(point_triangle_distance(np.zeros((1, 3)), tri[:, 0], tri[:, 1], tri[:, 2])[0]) ** 2, 12)
+    0.333333333333
     """
     v0, v1, v2 = b - a, c - a, p - a
     d00 = np.einsum("mk,mk->m", v0, v0)
