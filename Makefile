@@ -27,3 +27,6 @@ figures: $(STAMP)
 
 clean-venv:
 	rm -rf $(VENV)
+
+# make browser-check: JupyterLab + headless Chromium check of notebook 00
+include notebooks/browser.mk

@@ -36,3 +36,5 @@ dependencies:
       - trame>=3
       - trame-vtk>=2.8
       - trame-vuetify>=2.7
+      - trame-pyvista>=0.3
+      - anywidget>=0.9

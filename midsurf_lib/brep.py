@@ -402,6 +402,28 @@ def save_step(shape: Any, path: str | os.PathLike, deterministic: bool = True) -
     shape = _as_topods(shape)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    with _quiet_occt():
+        return _save_step(shape, path, deterministic)
+
+
+class _quiet_occt:
+    """Silence OCCT's message printers (the STEP writer's statistics) inside a block."""
+
+    def __enter__(self):
+        from OCP.Message import Message, Message_Gravity
+
+        self._printers = [(p, p.GetTraceLevel()) for p in Message.DefaultMessenger_s().Printers()]
+        for p, _ in self._printers:
+            p.SetTraceLevel(Message_Gravity.Message_Fail)
+        return self
+
+    def __exit__(self, *exc):
+        for p, level in self._printers:
+            p.SetTraceLevel(level)
+        return False
+
+
+def _save_step(shape, path: Path, deterministic: bool) -> Path:
     writer = STEPControl_Writer()
     Interface_Static.SetCVal_s("write.step.unit", "MM")
     Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
