@@ -15,8 +15,8 @@ library's public functions, so a notebook cell still reads as the library call i
 from __future__ import annotations
 
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -24,13 +24,13 @@ from midsurf_lib.compose import Composition
 from midsurf_lib.errors import MidSurfError
 
 __all__ = [
-    "scratch_dir",
     "pair_evidence",
-    "route_faces",
+    "read_table",
     "route_composition",
+    "route_faces",
     "sample_scorer",
     "scorer_records",
-    "read_table",
+    "scratch_dir",
     "worst_records",
     "write_edited_copy",
 ]
@@ -61,13 +61,18 @@ def pair_evidence(features, i: int, j: int) -> dict:
     with the column names of :mod:`midsurf_lib.features.bundle` (order of ``i, j`` does
     not matter: pair quantities are symmetric).
     """
-    from midsurf_lib.features.bundle import CRITERIA_NAMES, ETA_NAMES, SHAPE_NAMES, pair_position
+    from midsurf_lib.features.bundle import (
+        CRITERIA_NAMES,
+        ETA_NAMES,
+        SHAPE_NAMES,
+        pair_position,
+    )
 
     a, b = sorted((int(i), int(j)))
     if a == b or not 0 <= a < b < features.n_faces:
         raise MidSurfError(f"pair_evidence: ({i}, {j}) is not a pair of two faces of {features.name}")
     p = int(pair_position(a, b, features.n_faces))
-    named = lambda names, row: {n: float(v) for n, v in zip(names, row)}  # noqa: E731
+    named = lambda names, row: {n: float(v) for n, v in zip(names, row)}
     return {
         "criteria": named(CRITERIA_NAMES, features.criteria[p]),
         "shape": named(SHAPE_NAMES, features.shape[p]),
