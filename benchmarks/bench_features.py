@@ -159,12 +159,13 @@ def main(argv=None) -> None:
     ap.add_argument("--sizes", type=int, nargs="*", default=[250, 500, 1000, 2000])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--contract-target", type=int, default=290, help="make_large_part target for the ~250-face part")
+    ap.add_argument("--no-contract", action="store_true", help="only the scaling part")
     ap.add_argument("--json", default="", help="also write the raw numbers here")
     args = ap.parse_args(argv)
     WORK.mkdir(parents=True, exist_ok=True)
 
-    parts = [large_part_step(args.contract_target)]
-    if REAL.is_dir():
+    parts = [] if args.no_contract else [large_part_step(args.contract_target)]
+    if REAL.is_dir() and not args.no_contract:
         from midsurf_lib.brep import face_map, read_step_shape
 
         for p in sorted(REAL.glob("*.step")):
@@ -173,10 +174,11 @@ def main(argv=None) -> None:
                     parts.append(p)
             except Exception:  # broken files are not benchmark material
                 pass
-    print("## speed contract: compute_features vs OCCT read + tessellate (best of %d)" % args.repeat)
-    print("| part | faces | triangles | OCCT read+mesh [s] | load_step [s] | features [s] | features / OCCT |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
     rows = []
+    if parts:
+        print("## speed contract: compute_features vs OCCT read + tessellate (best of %d)" % args.repeat)
+        print("| part | faces | triangles | OCCT read+mesh [s] | load_step [s] | features [s] | features / OCCT |")
+        print("|---|---:|---:|---:|---:|---:|---:|")
     for p in parts:
         r = contract_row(p, args.repeat)
         rows.append(r)
