@@ -143,15 +143,36 @@ def main() -> None:
                 biggest = solid
             else:
                 del solid
-    print()
-    print("| part | solid DOF | solid time [s] | shell DOF | shell time [s] | DOF ratio | time ratio | freq-rel | max err | matching | rigid (solid/shell) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    header = [
+        "part",
+        "solid DOF",
+        "solid time [s]",
+        "shell DOF",
+        "shell time [s]",
+        "DOF ratio",
+        "time ratio",
+        "freq-rel",
+        "max err",
+        "matching",
+        "rigid (solid/shell)",
+    ]
+    print("\n| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
     for r in rows:
-        print(
-            f"| {r['part']} | {r['solid_dof']:,} | {r['solid_s']:.1f} (eig {r['solid_eig_s']:.1f}) | {r['shell_dof']:,} | "
-            f"{r['shell_s']:.2f} | {r['dof_ratio']:.1f} | {r['time_ratio']:.0f} | {100 * r['freq_rel']:.2f}% | "
-            f"{100 * r['max_rel']:.2f}% | {r['matching']} | {r['rigid']} (max {r['rigid_max_hz']:.3f} Hz) |"
-        )
+        cells = [
+            r["part"],
+            f"{r['solid_dof']:,}",
+            f"{r['solid_s']:.1f} (eig {r['solid_eig_s']:.1f})",
+            f"{r['shell_dof']:,}",
+            f"{r['shell_s']:.2f}",
+            f"{r['dof_ratio']:.1f}",
+            f"{r['time_ratio']:.0f}",
+            f"{100 * r['freq_rel']:.2f}%",
+            f"{100 * r['max_rel']:.2f}%",
+            r["matching"],
+            f"{r['rigid']} (max {r['rigid_max_hz']:.3f} Hz)",
+        ]
+        print("| " + " | ".join(cells) + " |")
     if not args.no_superlu and pardiso_available():
         print(f"\nSuperLU vs PARDISO on the biggest solid ({biggest.n_dof:,} dof):", flush=True)
         s = speedup(biggest, config)

@@ -167,10 +167,11 @@ def test_six_rigid_body_modes_shell(plate_shell_result):
 
 def test_rigid_body_check_counts_exactly_six():
     mesh = l_bracket_shell(**BRACKET, size=4.0, join=False)  # two loose flanges: 12 zero modes
-    with pytest.raises(MidSurfError, match="12 rigid-body modes"):
+    with pytest.raises(MidSurfError, match="12 rigid-body modes.*2 disconnected parts"):
         shell_modes(mesh, config=FAST)
     flagged = shell_modes(mesh, config=dataclasses.replace(FAST, strict_rigid=False))
     assert not flagged.rigid_ok and flagged.n_rigid == 12
+    assert flagged.mesh_info["n_components"] == 2
 
 
 # ---------------------------------------------------------------- physics: shell vs solid
@@ -243,7 +244,8 @@ def test_open_junction_lowers_frequencies():
     spectrum_j = np.sort(np.concatenate([joined.rigid_frequencies, joined.frequencies]))
     spectrum_o = np.sort(np.concatenate([opened.rigid_frequencies, opened.frequencies]))
     # Joining adds constraints, so every eigenvalue can only rise (Rayleigh's theorem).
-    assert np.all(spectrum_o <= spectrum_j + 1e-6 * spectrum_j.max())
+    n = min(len(spectrum_o), len(spectrum_j))
+    assert np.all(spectrum_o[:n] <= spectrum_j[:n] + 1e-6 * spectrum_j.max())
     assert opened.n_rigid == 12 and joined.n_rigid == N_RIGID
     assert opened.frequencies[0] > 0 and spectrum_o[6] < 1.0 < spectrum_j[6]
 

@@ -99,7 +99,7 @@ class FEAConfig:
             pypardiso is installed, else SuperLU), ``"pardiso"`` or ``"superlu"``.
         eig_tol: relative accuracy of the Ritz values asked of ARPACK (``tol`` of
             :func:`scipy.sparse.linalg.eigsh`; 0 means machine precision). The
-            eigenvalue error is of order ``eig_tol^2``, so 1e-8 already gives
+            eigenvalue error is of order ``eig_tol^2``, so 1e-10 already gives
             frequencies far beyond the discretisation error, with fewer solves.
         strict_rigid: when True a model without exactly six rigid-body modes raises
             :class:`~midsurf_lib.errors.MidSurfError`; when False it is only flagged
@@ -113,7 +113,7 @@ class FEAConfig:
     rigid_cutoff_hz: float = 1.0
     shift_hz: float | None = None
     eigensolver: str = "auto"
-    eig_tol: float = 1e-8
+    eig_tol: float = 1e-10
     strict_rigid: bool = True
 
     def __post_init__(self) -> None:
@@ -128,9 +128,7 @@ class FEAConfig:
         if self.shift_hz is not None and not self.shift_hz > 0:
             raise MidSurfError(f"FEAConfig: shift_hz must be positive, got {self.shift_hz}")
         if self.eigensolver not in EIGENSOLVERS:
-            raise MidSurfError(
-                f"FEAConfig: eigensolver must be one of {EIGENSOLVERS}, got {self.eigensolver!r}"
-            )
+            raise MidSurfError(f"FEAConfig: eigensolver must be one of {EIGENSOLVERS}, got {self.eigensolver!r}")
 
     def solid_mesh_size_mm(self, thickness_mm: float) -> float:
         """Solid mesh size [mm] for a wall of the given thickness.

@@ -92,18 +92,24 @@ class _PardisoCholesky:
         self._ct = ctypes
         self._pardiso = lib.pardiso
         self._pardiso.restype = None
-        self._pardiso.argtypes = [ctypes.POINTER(ctypes.c_int64)] + [ctypes.POINTER(ctypes.c_int32)] * 4 + [
-            ctypes.POINTER(ctypes.c_int32),
-            ctypes.c_void_p,
-            ctypes.POINTER(ctypes.c_int32),
-            ctypes.POINTER(ctypes.c_int32),
-            ctypes.POINTER(ctypes.c_int32),
-            ctypes.POINTER(ctypes.c_int32),
-            ctypes.POINTER(ctypes.c_int32),
-            ctypes.POINTER(ctypes.c_int32),
-            ctypes.c_void_p,
-            ctypes.c_void_p,
-            ctypes.POINTER(ctypes.c_int32),
+        i32 = ctypes.POINTER(ctypes.c_int32)
+        self._pardiso.argtypes = [
+            ctypes.POINTER(ctypes.c_int64),  # pt: internal handle
+            i32,  # maxfct
+            i32,  # mnum
+            i32,  # mtype
+            i32,  # phase
+            i32,  # n
+            ctypes.c_void_p,  # a: values
+            i32,  # ia: row pointers
+            i32,  # ja: column indices
+            i32,  # perm
+            i32,  # nrhs
+            i32,  # iparm
+            i32,  # msglvl
+            ctypes.c_void_p,  # b
+            ctypes.c_void_p,  # x
+            i32,  # error
         ]
         upper = sp.triu(A, format="csr")
         upper.sum_duplicates()

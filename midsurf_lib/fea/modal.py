@@ -1,8 +1,9 @@
 """Modal results, rigid-body checks and the shell-vs-solid comparison (freq-rel).
 
 :func:`modal_result` turns ``K`` and ``M`` into a :class:`ModalResult`: it solves for
-``6 + n_modes`` eigenpairs by shift-invert (:mod:`midsurf_lib.fea.linalg`), splits off
-the rigid-body modes by ``|f| < rigid_cutoff_hz`` and checks that there are exactly six.
+``6 * parts + n_modes`` eigenpairs (plus a few guard modes) by shift-invert
+(:mod:`midsurf_lib.fea.linalg`), splits off the rigid-body modes by
+``|f| < rigid_cutoff_hz`` and checks that there are exactly six, from one connected part.
 
 :func:`compare_modes` matches the first ``n`` flexible shell modes to solid modes by the
 modal assurance criterion (MAC) of their translations at the shell nodes (the solid's
@@ -26,6 +27,8 @@ from midsurf_lib.fea.linalg import shift_invert_eigsh, split_rigid
 
 #: Number of rigid-body modes of a free-free connected 3D body.
 N_RIGID = 6
+#: Eigenpairs computed beyond those reported, for robustness of repeated eigenvalues.
+GUARD_MODES = 4
 
 #: A MAC match is trusted only if every matched pair has at least this MAC ...
 MAC_MIN = 0.7
@@ -74,13 +77,43 @@ class ModalResult:
         return float(np.max(np.abs(self.rigid_frequencies))) if self.n_rigid else 0.0
 
 
-def check_rigid_body(rigid_frequencies: np.ndarray, name: str, strict: bool) -> bool:
+def count_components(elements: np.ndarray, n_nodes: int) -> int:
+    """Number of connected parts of a mesh (nodes linked through shared elements).
+
+    Each free part contributes six rigid-body modes, so a healthy model has one.
+    (The dof graph of ``K`` is no substitute: a flat plate's in-plane and bending dofs
+    do not couple.)
+
+    Args:
+        elements: node indices of each element.
+        n_nodes: number of nodes.
+
+    Returns:
+        The number of connected components among the nodes used by elements.
+
+    Shapes:
+        elements: [m, nodes_per_element].
+    """
+    from scipy.sparse.csgraph import connected_components
+
+    el = np.asarray(elements, dtype=np.int64)
+    rows = np.repeat(el[:, 0], el.shape[1] - 1)
+    cols = el[:, 1:].ravel()
+    graph = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n_nodes, n_nodes))
+    n, labels = connected_components(graph, directed=False)
+    used = np.unique(el)
+    return int(len(np.unique(labels[used])))
+
+
+def check_rigid_body(rigid_frequencies: np.ndarray, name: str, strict: bool, n_components: int = 1) -> bool:
     """Check that exactly six modes lie below the rigid-body cut-off.
 
     Args:
         rigid_frequencies: frequencies of the modes below the cut-off [Hz].
         name: what was solved, for the error message.
         strict: raise instead of returning False.
+        n_components: connected parts of the model (see :func:`count_components`),
+            named in the error message.
 
     Returns:
         True when there are exactly six.
@@ -90,14 +123,15 @@ def check_rigid_body(rigid_frequencies: np.ndarray, name: str, strict: bool) -> 
             a junction left open, a mechanism or spurious zero-energy modes).
     """
     n = len(rigid_frequencies)
-    if n == N_RIGID:
+    if n == N_RIGID and n_components == 1:
         return True
     if strict:
-        hint = (
-            "more than six: the model is disconnected (a junction left open?) or has a mechanism"
-            if n > N_RIGID
-            else "fewer than six: the cut-off is too low or the solve did not converge"
-        )
+        if n_components > 1:
+            hint = f"the mesh has {n_components} disconnected parts (a junction left open?)"
+        elif n > N_RIGID:
+            hint = "more than six: a mechanism or spurious zero-energy modes"
+        else:
+            hint = "fewer than six: the cut-off is too low or the solve did not converge"
         raise MidSurfError(
             f"{name}: found {n} rigid-body modes below the cut-off, expected {N_RIGID} ({hint}); "
             f"frequencies {np.round(rigid_frequencies, 4).tolist()} Hz"
@@ -113,6 +147,7 @@ def modal_result(
     model: Any = None,
     name: str = "model",
     shift_hz: float | None = None,
+    n_components: int = 1,
 ) -> ModalResult:
     """Solve the free-free eigenproblem and split rigid-body from flexible modes.
 
@@ -126,6 +161,8 @@ def modal_result(
         name: what was solved, for error messages.
         shift_hz: shift of the shift-invert solve [Hz]; ``None`` uses
             ``config.shift_hz`` (which must then be set).
+        n_components: connected parts of the mesh (:func:`count_components`); six
+            zero modes are solved for per part.
 
     Returns:
         The modal result.
@@ -133,16 +170,20 @@ def modal_result(
     Shapes:
         K, M: [n, n].
     """
-    k = N_RIGID + config.n_modes
     shift = config.shift_hz if shift_hz is None else shift_hz
     if shift is None:
         raise MidSurfError(f"{name}: no shift given (set FEAConfig.shift_hz or pass shift_hz)")
+    # Every part has six zero modes; GUARD_MODES more than needed keep ARPACK from
+    # stopping before the last copy of a repeated (zero) eigenvalue has emerged.
+    k = min(N_RIGID * n_components + config.n_modes + GUARD_MODES, K.shape[0] - 2)
     pairs = shift_invert_eigsh(K, M, k=k, shift_hz=shift, solver=config.eigensolver, tol=config.eig_tol)
     freqs = pairs.frequencies
     rigid, flexible = split_rigid(freqs, config.rigid_cutoff_hz)
-    ok = check_rigid_body(freqs[rigid], name, config.strict_rigid)
+    flexible &= np.cumsum(flexible) <= config.n_modes  # the guard modes are not reported
+    ok = check_rigid_body(freqs[rigid], name, config.strict_rigid, n_components)
     info = dict(mesh_info)
     info.update(
+        n_components=n_components,
         solver=pairs.solver,
         shift_hz=shift,
         factor_time_s=pairs.factor_time,

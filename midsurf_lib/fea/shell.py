@@ -27,7 +27,7 @@ import scipy.sparse as sp
 
 from midsurf_lib.errors import MidSurfError
 from midsurf_lib.fea.config import STEEL, FEAConfig, Material, mm_to_m
-from midsurf_lib.fea.modal import ModalResult, modal_result
+from midsurf_lib.fea.modal import ModalResult, count_components, modal_result
 
 #: Degrees of freedom per shell node (u, v, w, rx, ry, rz).
 SHELL_DOF = 6
@@ -73,8 +73,7 @@ class ShellMesh:
         tris = tris.astype(np.int64)
         if tris.min() < 0 or tris.max() >= len(nodes):
             raise MidSurfError(
-                f"ShellMesh: triangle indices out of range [0, {len(nodes)}): "
-                f"min {tris.min()}, max {tris.max()}"
+                f"ShellMesh: triangle indices out of range [0, {len(nodes)}): min {tris.min()}, max {tris.max()}"
             )
         if np.any((tris[:, 0] == tris[:, 1]) | (tris[:, 1] == tris[:, 2]) | (tris[:, 0] == tris[:, 2])):
             raise MidSurfError("ShellMesh: a triangle repeats a node")
@@ -161,7 +160,7 @@ def assemble_shell(mesh: ShellMesh, material: Material = STEEL) -> ShellModel:
     Shapes:
         mesh.nodes [n, 3] -> K, M [6n, 6n].
     """
-    from pyfe3d import INT, DOUBLE, Tria3DSG, Tria3DSGData, Tria3DSGProbe
+    from pyfe3d import DOUBLE, INT, Tria3DSG, Tria3DSGData, Tria3DSGProbe
     from pyfe3d.shellprop_utils import isotropic_plate
 
     n = mesh.n_nodes
@@ -288,4 +287,5 @@ def shell_modes(
     size = float(np.linalg.norm(np.ptp(mesh.nodes, axis=0)))
     shift = config.shift_for(float(mesh.thickness.min()), size, material)
     name = f"shell ({mesh.n_triangles} triangles)"
-    return modal_result(model.K, model.M, config, info, model=model, name=name, shift_hz=shift)
+    parts = count_components(mesh.triangles, mesh.n_nodes)
+    return modal_result(model.K, model.M, config, info, model=model, name=name, shift_hz=shift, n_components=parts)

@@ -33,7 +33,7 @@ from scipy.spatial import cKDTree
 
 from midsurf_lib.errors import MidSurfError
 from midsurf_lib.fea.config import STEEL, FEAConfig, Material, mm_to_m
-from midsurf_lib.fea.modal import ModalResult, modal_result
+from midsurf_lib.fea.modal import ModalResult, count_components, modal_result
 
 #: gmsh element type of the 4-node (linear) tetrahedron.
 _GMSH_TET4 = 4
@@ -308,7 +308,8 @@ def solid_modes(
     }
     name = f"solid {os.path.basename(os.fspath(step_path))}"
     shift = config.shift_for(thickness_mm, diag, material)
-    return modal_result(model.K, model.M, config, info, model=model, name=name, shift_hz=shift)
+    parts = count_components(mesh.tets, mesh.n_points)
+    return modal_result(model.K, model.M, config, info, model=model, name=name, shift_hz=shift, n_components=parts)
 
 
 def _locate(mesh_m: np.ndarray, tets: np.ndarray, x: np.ndarray, tol: float = 1e-6, k: int = 32):
