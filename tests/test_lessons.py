@@ -84,3 +84,7 @@ def test_write_edited_copy_round_trips(tmp_path):
     root = lessons.write_edited_copy(tmp_path / "edited", sample, [(0, 1), (2, 3)])
     back = Dataset(root)
     assert back.split()["test"] == ["m"] and back.sample("m").relations.tolist() == [[0, 1], [2, 3]]
+
+
+def test_figures_dir_is_the_repository_folder():
+    assert lessons.figures_dir().name == "figures" and (lessons.figures_dir().parent / "midsurf_lib").is_dir()

@@ -24,6 +24,7 @@ from midsurf_lib.compose import Composition
 from midsurf_lib.errors import MidSurfError
 
 __all__ = [
+    "figures_dir",
     "pair_evidence",
     "read_table",
     "route_composition",
@@ -34,6 +35,11 @@ __all__ = [
     "worst_records",
     "write_edited_copy",
 ]
+
+
+def figures_dir() -> Path:
+    """The repository's ``figures/`` folder, where ``midsurf experiments run`` writes tables."""
+    return Path(__file__).resolve().parents[2] / "figures"
 
 
 def scratch_dir(prefix: str = "midsurf_lesson_") -> Path:
