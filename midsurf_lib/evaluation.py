@@ -35,15 +35,35 @@ class SplitItem:
     kind: str
 
 
-def load_items(dataset_root, split: str, cache_dir, feature_config=None) -> list[SplitItem]:
-    """Features (cached), relations and kinds of every model of one split."""
+def load_items(dataset_root, split: str, cache_dir, feature_config=None, skip_errors: bool = False):
+    """Features (cached), relations and kinds of every model of one split.
+
+    Returns ``list[SplitItem]``; with ``skip_errors`` a model whose STEP or labels cannot
+    be processed is left out instead of raising, and ``(items, skipped)`` is returned
+    with ``skipped`` the ``(name, reason)`` of each model left out.
+    """
     from midsurf_lib.dataset import Dataset
-    from midsurf_lib.train import load_split
+    from midsurf_lib.errors import MidSurfError
+    from midsurf_lib.features import FeatureConfig, load_or_compute
 
     ds = Dataset(dataset_root)
-    names = ds.split()[split]
-    pairs = load_split(dataset_root, split, cache_dir, feature_config)
-    return [SplitItem(n, f, r, ds.meta(n).kind) for n, (f, r) in zip(names, pairs)]
+    items, skipped = [], []
+    for name in ds.split()[split]:
+        try:
+            s = ds.sample(name)
+            f = load_or_compute(s.step_path, cache_dir, feature_config or FeatureConfig())
+            if len(s.relations) and int(s.relations.max()) >= f.n_faces:
+                raise MidSurfError(
+                    f"{s.step_path.with_suffix('.txt')}: face id {int(s.relations.max())} out of range "
+                    f"(model has {f.n_faces} faces)"
+                )
+        except MidSurfError as exc:
+            if not skip_errors:
+                raise
+            skipped.append((name, str(exc)))
+            continue
+        items.append(SplitItem(name, f, s.relations, s.meta.kind))
+    return (items, skipped) if skip_errors else items
 
 
 def evaluate_scores(items: Sequence[SplitItem], score: Callable, theta: float) -> list[ModelRecord]:

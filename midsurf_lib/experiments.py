@@ -117,6 +117,7 @@ class _Suite:
         self._items: dict[str, list[SplitItem]] = {}
         self._models: dict[str, object] = {}
         self.results: dict[str, tuple] = {}
+        self.skipped: dict[str, list] = {}
 
     def log(self, msg: str) -> None:
         print(f"[experiments {time.strftime('%H:%M:%S')}] {msg}", flush=True)
@@ -124,7 +125,10 @@ class _Suite:
     def items(self, split: str) -> list[SplitItem]:
         if split not in self._items:
             t0 = time.perf_counter()
-            its = load_items(self.cfg.data, split, self.cfg.cache)
+            its, skipped = load_items(self.cfg.data, split, self.cfg.cache, skip_errors=True)
+            for name, why in skipped:
+                self.log(f"{split}: left out {name} ({why})")
+            self.skipped[split] = [name for name, _ in skipped]
             if self.cfg.max_models:
                 its = its[: self.cfg.max_models]
             self._items[split] = its
@@ -299,7 +303,9 @@ COMPLETION_COLS = ["completion_constant", "completion_variable", "completion_mul
 def write_tables(suite: _Suite, wall_s: float) -> None:
     cfg, res = suite.cfg, suite.results
     fig = Path(cfg.figures)
-    prov = (f"Command: `{suite.command}`; data `{cfg.data}` (test split, {len(suite.items('test'))} models); "
+    left_out = suite.skipped.get("test", [])
+    prov = (f"Command: `{suite.command}`; data `{cfg.data}` (test split, {len(suite.items('test'))} models"
+            + (f"; left out as unreadable: {', '.join(left_out)}" if left_out else "") + "); "
             f"total wall time of this run {wall_s / 60:.1f} min on 2 CPU cores.")  # fmt: skip
 
     def row(stage):

@@ -49,12 +49,21 @@ def _ship(result, dest: Path, command: str) -> None:
 
 
 def cmd_train(args) -> int:
+    from midsurf_lib.evaluation import load_items
     from midsurf_lib.scorer import ABLATIONS, ScorerConfig
-    from midsurf_lib.train import TrainConfig, fit, load_split
+    from midsurf_lib.train import TrainConfig, fit
 
     t0 = time.perf_counter()
-    train = load_split(args.data, "train", args.cache)
-    val = load_split(args.data, "val", args.cache)
+    splits = {}
+    for split in ("train", "val"):
+        if args.skip_broken:
+            items, skipped = load_items(args.data, split, args.cache, skip_errors=True)
+        else:
+            items, skipped = load_items(args.data, split, args.cache), []
+        for name, why in skipped:
+            print(f"skipped {split} model {name}: {why}", file=sys.stderr)
+        splits[split] = [(it.features, it.relations) for it in items]
+    train, val = splits["train"], splits["val"]
     print(f"features ready: {len(train)} train / {len(val)} val models ({time.perf_counter() - t0:.1f} s)")
     n_attr = int(train[0][0].node_attr.shape[1])
     if args.ablation:
@@ -79,7 +88,11 @@ def cmd_evaluate(args) -> int:
     from midsurf_lib.pipeline import load_scorer
 
     scorer = load_scorer(args.checkpoint)
-    items = load_items(args.data, args.split, args.cache)
+    items, skipped = load_items(args.data, args.split, args.cache, skip_errors=True)
+    for name, why in skipped:
+        print(f"skipped {args.split} model {name}: {why}", file=sys.stderr)
+    if skipped and not args.skip_broken:
+        raise MidSurfError(f"{len(skipped)} {args.split} model(s) failed to load (listed above); pass --skip-broken to leave them out")
     theta = scorer.theta if args.theta is None else args.theta
     records = evaluate_scores(items, scorer.score, theta)
     print(report_markdown(f"{scorer.name} on {args.split}", records))
@@ -138,6 +151,7 @@ def register(sub) -> None:
     p.add_argument("--ablation", default=None, help="train an ablation variant (see scorer.ABLATIONS)")
     p.add_argument("--threads", type=int, default=None)
     p.add_argument("--ship", default=None, help="also write the selected checkpoint here")
+    p.add_argument("--skip-broken", action="store_true", help="leave out (and list) models that fail to load")
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("evaluate", help="evaluate a checkpoint on a dataset split")
@@ -147,4 +161,5 @@ def register(sub) -> None:
     p.add_argument("--cache", default=DEFAULT_CACHE)
     p.add_argument("--theta", type=float, default=None)
     p.add_argument("--out", default=None, help="folder for metrics.json and metrics.md")
+    p.add_argument("--skip-broken", action="store_true", help="leave out (and list) models that fail to load")
     p.set_defaults(func=cmd_evaluate)
