@@ -12,9 +12,14 @@ Measures, in one run:
   each in a fresh subprocess; the peak is ``VmHWM`` after resetting it just before the
   forward (``/proc/self/clear_refs``), next to the RSS held before the forward (inputs).
 
+With ``--baseline REV`` every measurement is also taken with ``midsurf_lib/scorer.py``
+as of git revision ``REV`` (loaded from ``git show``, same weights), interleaved with the
+current code in the same run, and the speed-up ratios are printed. Step times are
+reported as wall time and as process CPU time (more robust on a shared machine).
+
 Usage::
 
-    python benchmarks/bench_train.py [--threads 1] [--reps 3] [--skip-2000]
+    python benchmarks/bench_train.py [--threads 1] [--reps 3] [--skip-2000] [--baseline REV]
 
 Prints a Markdown table and ratios; numbers depend on the machine and its load.
 """
@@ -22,43 +27,81 @@ Prints a Markdown table and ratios; numbers depend on the machine and its load.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
 
+import midsurf_lib.scorer as current
 from midsurf_lib.metrics import pair_labels
-from midsurf_lib.scorer import MidSurfNet, ScorerConfig, ScorerInput
 from midsurf_lib.train import TrainConfig, synthetic_model, total_loss
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def load_scorer(rev: str | None):
+    """The scorer module: current, or ``midsurf_lib/scorer.py`` at git revision ``rev``."""
+    if not rev:
+        return current
+    name = "midsurf_lib._scorer_baseline"
+    if name in sys.modules:
+        return sys.modules[name]
+    src = subprocess.run(["git", "-C", str(REPO), "show", f"{rev}:midsurf_lib/scorer.py"],
+                         capture_output=True, text=True, check=True).stdout  # fmt: skip
+    spec = importlib.util.spec_from_loader(name, loader=None)
+    mod = importlib.util.module_from_spec(spec)
+    mod.__file__ = f"<git {rev}>/midsurf_lib/scorer.py"
+    sys.modules[name] = mod
+    exec(compile(src, mod.__file__, "exec"), mod.__dict__)  # noqa: S102 - a past revision of our own module
+    return mod
 
 STEP_SIZES = (10, 25, 50, 90, 130, 190, 250)
 REPORT_SIZES = (50, 130, 250)
 
 
-def step_time(n: int, reps: int, cfg: TrainConfig | None = None) -> float:
-    """Median seconds of one optimisation step on a synthetic model with ``n`` faces."""
-    cfg = cfg or TrainConfig()
+def _step_setup(mod, n: int, cfg: TrainConfig):
     feats, rel = synthetic_model(n, seed=n)
-    inp = ScorerInput.from_features(feats)
+    inp = mod.ScorerInput.from_features(feats)
     labels = torch.as_tensor(pair_labels(rel, n))
     torch.manual_seed(0)
-    net = MidSurfNet(ScorerConfig(node_attr_dim=feats.node_attr.shape[1]))
+    net = mod.MidSurfNet(mod.ScorerConfig(node_attr_dim=feats.node_attr.shape[1]))
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, betas=cfg.betas, eps=cfg.eps, weight_decay=cfg.weight_decay)
-    times = []
-    for k in range(reps + 1):
-        t0 = time.perf_counter()
+
+    def step():
+        t0, c0 = time.perf_counter(), time.process_time()
         loss, _ = total_loss(net(inp), labels, cfg.loss_weights)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(net.parameters(), cfg.clip)
         opt.step()
-        if k:  # first step is warm-up
-            times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+        return time.perf_counter() - t0, time.process_time() - c0
+
+    return step
+
+
+def step_times(n: int, reps: int, mods: dict, cfg: TrainConfig | None = None) -> dict:
+    """Median (wall, CPU) seconds of one optimisation step per scorer module, on a
+    synthetic model with ``n`` faces; the modules' steps are interleaved."""
+    cfg = cfg or TrainConfig()
+    steps = {k: _step_setup(m, n, cfg) for k, m in mods.items()}
+    times = {k: [] for k in mods}
+    for rep in range(reps + 1):
+        for k, step in steps.items():
+            t = step()
+            if rep:  # first step is warm-up (and builds the per-input caches)
+                times[k].append(t)
+    return {k: tuple(float(np.median([t[i] for t in v])) for i in (0, 1)) for k, v in times.items()}
+
+
+def step_time(n: int, reps: int, cfg: TrainConfig | None = None) -> float:
+    """Median wall seconds of one optimisation step (current scorer)."""
+    return step_times(n, reps, {"current": current}, cfg)["current"][0]
 
 
 def table1_face_counts(n_models: int = 1102, lo: int = 3, hi: int = 250, a: float = 1.5, b: float = 1.385):
@@ -87,28 +130,28 @@ def _reset_peak() -> None:
         pass
 
 
-def _inference_child(n: int, threads: int) -> None:
+def _inference_child(n: int, threads: int, rev: str | None) -> None:
     torch.set_num_threads(threads)
+    mod = load_scorer(rev)
     feats, _ = synthetic_model(n, seed=n)
-    inp = ScorerInput.from_features(feats)
+    inp = mod.ScorerInput.from_features(feats)
     del feats
     torch.manual_seed(0)
-    net = MidSurfNet(ScorerConfig(node_attr_dim=inp.node_attr.shape[1])).eval()
+    net = mod.MidSurfNet(mod.ScorerConfig(node_attr_dim=inp.node_attr.shape[1])).eval()
     before = _proc_status_mb("VmRSS")
     _reset_peak()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with torch.no_grad():
         s = net(inp).s
-    dt = time.perf_counter() - t0
+    dt, dc = time.perf_counter() - t0, time.process_time() - c0
     peak = _proc_status_mb("VmHWM")
-    print(json.dumps({"n": n, "pairs": int(s.numel()), "seconds": dt, "peak_mb": peak, "before_mb": before}))
+    print(json.dumps({"n": n, "pairs": int(s.numel()), "seconds": dt, "cpu_seconds": dc, "peak_mb": peak,
+                      "before_mb": before}))  # fmt: skip
 
 
-def inference(n: int, threads: int) -> dict:
-    out = subprocess.run(
-        [sys.executable, __file__, "--child", str(n), "--threads", str(threads)],
-        capture_output=True, text=True, check=True,
-    )  # fmt: skip
+def inference(n: int, threads: int, rev: str | None = None) -> dict:
+    cmd = [sys.executable, __file__, "--child", str(n), "--threads", str(threads)]
+    out = subprocess.run(cmd + (["--baseline", rev] if rev else []), capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -117,36 +160,73 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--skip-2000", action="store_true")
+    ap.add_argument("--baseline", default=None, help="git revision of midsurf_lib/scorer.py to compare against")
     ap.add_argument("--child", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child is not None:
-        return _inference_child(args.child, args.threads)
+        return _inference_child(args.child, args.threads, args.baseline)
     torch.set_num_threads(args.threads)
     print(f"torch {torch.__version__}, threads {args.threads}, cpus {os.cpu_count()}, "
           f"load average {os.getloadavg()[0]:.2f}")  # fmt: skip
+    mods = {"current": current}
+    if args.baseline:
+        mods = {"baseline": load_scorer(args.baseline), "current": current}
     steps = {}
     for n in STEP_SIZES:
-        steps[n] = step_time(n, args.reps)
-        print(f"step N={n:4d} ({n * (n - 1) // 2:6d} pairs): {steps[n] * 1e3:8.1f} ms", flush=True)
+        steps[n] = step_times(n, args.reps, mods)
+        line = ", ".join(f"{k} {w * 1e3:8.1f} ms (cpu {c * 1e3:8.1f})" for k, (w, c) in steps[n].items())
+        print(f"step N={n:4d} ({n * (n - 1) // 2:6d} pairs): {line}", flush=True)
     sizes = np.array(STEP_SIZES, float)
-    logt = np.log([steps[n] for n in STEP_SIZES])
     faces = table1_face_counts()
-    proj = np.exp(np.interp(np.log(np.maximum(faces, sizes[0])), np.log(sizes), logt))
-    epoch = float(proj.sum())
     print(f"face counts: mean {faces.mean():.1f}, min {faces.min()}, max {faces.max()}")
-    print(f"projected epoch (1102 models): {epoch:.0f} s = {epoch / 60:.1f} min; 100 epochs: {100 * epoch / 3600:.1f} h")
-    inf = [inference(n, args.threads) for n in ((250,) if args.skip_2000 else (250, 2000))]
-    print("\n| N | pairs | train step (ms) |\n|---|---|---|")
+    epochs = {}
+    for k in mods:
+        logt = np.log([steps[n][k][0] for n in STEP_SIZES])
+        proj = np.exp(np.interp(np.log(np.maximum(faces, sizes[0])), np.log(sizes), logt))
+        epochs[k] = float(proj.sum())
+        print(f"projected epoch ({k}, 1102 models): {epochs[k]:.0f} s = {epochs[k] / 60:.1f} min; "
+              f"100 epochs: {100 * epochs[k] / 3600:.1f} h")  # fmt: skip
+    inf_sizes = (250,) if args.skip_2000 else (250, 2000)
+    inf = {k: [] for k in mods}
+    for n in inf_sizes:
+        for k in mods:
+            inf[k].append(inference(n, args.threads, args.baseline if k == "baseline" else None))
+            r = inf[k][-1]
+            print(f"inference N={n} {k}: {r['seconds']:.2f} s (cpu {r['cpu_seconds']:.2f} s)", flush=True)
+    cols = list(mods)
+    print("\n| N | pairs | " + " | ".join(f"train step {k} (ms, wall / cpu)" for k in cols)
+          + (" | speed-up (wall / cpu) |" if len(cols) > 1 else " |"))
+    print("|---|---|" + "---|" * (len(cols) + (len(cols) > 1)))
     for n in REPORT_SIZES:
-        print(f"| {n} | {n * (n - 1) // 2} | {steps[n] * 1e3:.0f} |")
-    print("\n| N | pairs | inference (s) | peak RSS during forward (MB) | RSS before forward (MB) |\n|---|---|---|---|---|")
-    for r in inf:
-        print(f"| {r['n']} | {r['pairs']} | {r['seconds']:.2f} | {r['peak_mb']:.0f} | {r['before_mb']:.0f} |")
-    print(f"\nratio step(250)/step(50) = {steps[250] / steps[50]:.1f} (pairs ratio {31125 / 1225:.1f}); "
-          f"step(250)/step(130) = {steps[250] / steps[130]:.1f} (pairs ratio {31125 / 8385:.1f})")  # fmt: skip
-    if len(inf) > 1:
-        print(f"ratio inference(2000)/inference(250) = {inf[1]['seconds'] / inf[0]['seconds']:.1f} "
-              f"(pairs ratio {inf[1]['pairs'] / inf[0]['pairs']:.1f})")  # fmt: skip
+        row = " | ".join(f"{steps[n][k][0] * 1e3:.0f} / {steps[n][k][1] * 1e3:.0f}" for k in cols)
+        if len(cols) > 1:
+            b, c = steps[n]["baseline"], steps[n]["current"]
+            row += f" | {b[0] / c[0]:.2f}x / {b[1] / c[1]:.2f}x"
+        print(f"| {n} | {n * (n - 1) // 2} | {row} |")
+    print("\n| N | pairs | scorer | inference (s, wall / cpu) | peak RSS during forward (MB) | RSS before forward (MB) |"
+          "\n|---|---|---|---|---|---|")  # fmt: skip
+    for idx, n in enumerate(inf_sizes):
+        for k in cols:
+            r = inf[k][idx]
+            print(f"| {r['n']} | {r['pairs']} | {k} | {r['seconds']:.2f} / {r['cpu_seconds']:.2f} | "
+                  f"{r['peak_mb']:.0f} | {r['before_mb']:.0f} |")  # fmt: skip
+    if len(cols) > 1:
+        print()
+        for n in REPORT_SIZES:
+            b, c = steps[n]["baseline"], steps[n]["current"]
+            print(f"speed-up train step N={n}: wall {b[0] / c[0]:.2f}x, cpu {b[1] / c[1]:.2f}x")
+        for idx, n in enumerate(inf_sizes):
+            b, c = inf["baseline"][idx], inf["current"][idx]
+            print(f"speed-up inference N={n}: wall {b['seconds'] / c['seconds']:.2f}x, "
+                  f"cpu {b['cpu_seconds'] / c['cpu_seconds']:.2f}x")  # fmt: skip
+        print(f"speed-up projected epoch: {epochs['baseline'] / epochs['current']:.2f}x")
+    cur = {n: steps[n]["current"][0] for n in STEP_SIZES}
+    print(f"\nratio step(250)/step(50) = {cur[250] / cur[50]:.1f} (pairs ratio {31125 / 1225:.1f}); "
+          f"step(250)/step(130) = {cur[250] / cur[130]:.1f} (pairs ratio {31125 / 8385:.1f})")  # fmt: skip
+    if len(inf_sizes) > 1:
+        r = inf["current"]
+        print(f"ratio inference(2000)/inference(250) = {r[1]['seconds'] / r[0]['seconds']:.1f} "
+              f"(pairs ratio {r[1]['pairs'] / r[0]['pairs']:.1f})")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -83,10 +83,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 from torch import Tensor, nn
 from torch_geometric.nn import MessagePassing
 
@@ -283,6 +284,10 @@ class ScorerInput:
     edge_index: Tensor
     edge_attr: Tensor
     dist: Tensor
+    #: Per-input structures that depend only on the graph and the block plan (index
+    #: tensors, route-set structure, finiteness check), filled lazily by the scorer. Not
+    #: an init field, so ``replace`` / :meth:`to` start with an empty cache.
+    cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def n_pairs(self) -> int:
@@ -326,8 +331,17 @@ class ScorerInput:
             )
         if self.edge_attr.shape[0] != self.edge_index.shape[1] or self.edge_attr.shape[-1] != cfg.edge_attr_dim:
             raise MidSurfError(f"{self.name}: edge_attr has shape {tuple(self.edge_attr.shape)}")
+        # finiteness is checked once per tensor state: the stamp holds each tensor's
+        # identity, storage and in-place version counter, so a modified tensor is rechecked
+        stamp = tuple(
+            (id(t), t.data_ptr(), t._version)
+            for t in (getattr(self, k) for k in ("criteria", "shape", "eta", "node_attr", "edge_attr"))
+        )
+        if self.cache.get("finite") == stamp:
+            return
         for key in ("criteria", "shape", "eta", "node_attr", "edge_attr"):
             _check_finite(self.name, key, getattr(self, key))
+        self.cache["finite"] = stamp
 
 
 def as_input(data) -> ScorerInput:
@@ -566,6 +580,248 @@ def _route_mean(t: Tensor, dist: Tensor, pi: Tensor, pj: Tensor, i0: int, i1: in
     return total * (keep / cnt.clamp(min=1.0))[:, None]
 
 
+# ------------------------------------------------------------- fast decode structures
+#
+# The decode path below is the same function as ``_topo_pair`` followed by
+# ``topo_mlp`` (identical parameters), rearranged for speed:
+#
+# * the first Topo-Pair Linear is split by blocks of z (W z = sum_b W_b z_b); the terms
+#   that are linear in the tokens are projected *before* the gather:
+#   ``W_sum (t_i + t_j) = A_i + A_j`` and ``W_mean mean_P t = mean_P B`` with
+#   ``A = t W_sum^T``, ``B = t W_mean^T``;
+# * those two terms are one weighted bag sum per pair over the table ``[A; B]``
+#   (entries i, j with weight 1 and the route faces k of P_ij with weight 1/|P_ij|):
+#   a sparse product evaluated with ``embedding_bag`` (its backward is the bag sum of
+#   the transposed structure), instead of the dense ``[C, N]`` mask product;
+# * the route max recursion runs on per-channel int16/int32 *ranks* of the packed keys
+#   (same order: value, then smaller face id), with one ``index_copy_`` per level for the
+#   first predecessor of every target and ``scatter_reduce(amax)`` only for the others;
+# * everything that depends only on the graph (pair indices, route sets, level
+#   structure) is built once per input and block plan and kept in ``ScorerInput.cache``
+#   (for inputs up to ``_CACHE_MAX_FACES`` faces; larger inputs build it per block).
+
+_CACHE_MAX_FACES = 600
+
+
+class _Bag:
+    """Weighted bag structure of one block: bag ``c`` sums ``w[e] * table[idx[e]]`` over
+    its entries ``e in [off[c], off[c+1])``; the transpose is built on first backward."""
+
+    __slots__ = ("_t", "idx", "n_bags", "off", "w")
+
+    def __init__(self, idx: Tensor, off: Tensor, w: Tensor, n_bags: int):
+        self.idx, self.off, self.w, self.n_bags = idx, off, w, n_bags
+        self._t = None
+
+    def transposed(self, n_rows: int):
+        if self._t is None or self._t[3] != n_rows:
+            counts = torch.diff(self.off, append=self.off.new_tensor([self.idx.numel()]))
+            bag_of = torch.repeat_interleave(torch.arange(self.n_bags, device=self.idx.device), counts)
+            order = torch.argsort(self.idx, stable=True)
+            cnt = torch.bincount(self.idx, minlength=n_rows)
+            self._t = (bag_of[order], torch.cumsum(cnt, 0) - cnt, self.w[order], n_rows)
+        return self._t[:3]
+
+
+class _BagSum(torch.autograd.Function):
+    """``out[c] = sum_e w[e] table[idx[e]]`` with an exact transposed-bag backward."""
+
+    @staticmethod
+    def forward(ctx, table: Tensor, bag: _Bag) -> Tensor:
+        ctx.bag, ctx.n_rows = bag, table.shape[0]
+        return F.embedding_bag(bag.idx, table, bag.off, mode="sum", per_sample_weights=bag.w.to(table.dtype))
+
+    @staticmethod
+    def backward(ctx, grad: Tensor):
+        tidx, toff, tw = ctx.bag.transposed(ctx.n_rows)
+        g = F.embedding_bag(tidx, grad.contiguous(), toff, mode="sum", per_sample_weights=tw.to(grad.dtype))
+        return g, None
+
+
+def _block_pairs(n: int, i0: int, i1: int, dev) -> tuple[Tensor, Tensor]:
+    """``(pi, pj)`` of the upper-triangle rows ``[i0, i1)`` in pair order."""
+    rows = torch.arange(i0, i1, device=dev)
+    counts = n - 1 - rows
+    pi = torch.repeat_interleave(rows, counts)
+    start = torch.cumsum(counts, 0) - counts
+    pj = torch.arange(pi.numel(), device=dev) - torch.repeat_interleave(start, counts) + pi + 1
+    return pi, pj
+
+
+def _compact_dist(dist: Tensor) -> Tensor:
+    """``dist`` in the narrowest integer type with the sentinel ``N`` replaced by
+    ``S = 2 * max finite + 1``; ``D_ik + D_kj = D_ij`` holds for exactly the same
+    ``(i, j, k)`` (a finite sum never reaches ``S``, ``S + x = S`` only for ``x = 0``)."""
+    n = dist.shape[0]
+    finite = dist < n
+    dmax = int(dist[finite].max()) if bool(finite.any()) else 0
+    sent = 2 * dmax + 1
+    for dt in (torch.int8, torch.int16, torch.int32):
+        if 2 * sent < torch.iinfo(dt).max:
+            break
+    return torch.where(finite, dist, torch.full_like(dist, sent)).to(dt)
+
+
+def _route_sets(dd: Tensor, pi: Tensor, pj: Tensor, i0: int, i1: int) -> tuple[Tensor, Tensor]:
+    """Nonzeros ``(c, k)`` of ``[D_ik + D_kj = D_ij]`` without the endpoints ``k = i, j``
+    (sorted by pair, then face); ``dd`` from :func:`_compact_dist`."""
+    n = dd.shape[0]
+    c_n = pi.numel()
+    mask = torch.empty((c_n, n), dtype=torch.bool, device=dd.device)
+    cpu = dd.device.type == "cpu"  # numpy's small-int compare and flatnonzero are several times faster
+    a, m = (dd.numpy(), mask.numpy()) if cpu else (dd, mask)
+    eq = np.equal if cpu else torch.eq
+    r0 = 0
+    for i in range(i0, i1):
+        r1 = r0 + n - 1 - i
+        eq(a[i + 1 :] + a[i], a[i, i + 1 :, None], out=m[r0:r1])
+        r0 = r1
+    flat = torch.from_numpy(np.flatnonzero(m)) if cpu else mask.view(-1).nonzero().squeeze(1)
+    c, k = flat // n, flat % n
+    keep = (k != pi[c]) & (k != pj[c])  # drop the endpoints (always in the mask)
+    return c[keep], k[keep]
+
+
+def _build_bag(n: int, dd, pi: Tensor, pj: Tensor, i0: int, i1: int, endpoint: bool, route: bool) -> _Bag:
+    """Bag of the endpoint-sum (table rows ``[0, N)``) and route-mean (rows ``[N, 2N)``,
+    or ``[0, N)`` without endpoints) terms; ``dd`` from :func:`_compact_dist` (route only)."""
+    c_n = pi.numel()
+    dev = pi.device
+    e = 2 if endpoint else 0
+    length = torch.full((c_n,), e, dtype=torch.int64, device=dev)
+    if route:
+        c, k = _route_sets(dd, pi, pj, i0, i1)
+        s = torch.bincount(c, minlength=c_n)
+        length += s
+    off = torch.cumsum(length, 0) - length
+    total = int(length.sum())
+    idx = torch.empty(total, dtype=torch.int64, device=dev)
+    w = torch.empty(total, dtype=torch.float32, device=dev)
+    if endpoint:
+        idx[off], idx[off + 1] = pi, pj
+        w[off], w[off + 1] = 1.0, 1.0
+    if route and c.numel():
+        pos = torch.arange(c.numel(), device=dev) + e * (c + 1)
+        idx[pos] = k + (n if endpoint else 0)
+        w[pos] = (1.0 / s.to(torch.float32))[c]
+    return _Bag(idx, off, w, c_n)
+
+
+def _route_levels(dist: Tensor, edge_index: Tensor, i0: int, i1: int) -> list:
+    """Level structure of the max recursion for rows ``[i0, i1)``: per level
+    ``D_ia = 2, 3, ...`` the ``(b, flat (row, b), flat (row, a))`` of the first
+    predecessor of every target and of the remaining predecessors."""
+    n = dist.shape[0]
+    j = i1 - i0
+    if not (edge_index.numel() and j):
+        return []
+    src, dst = edge_index[0], edge_index[1]
+    dr = dist[i0:i1].to(torch.int64)
+    lev_a, lev_b = dr.index_select(1, src), dr.index_select(1, dst)
+    ok = (lev_b == lev_a - 1) & (lev_a >= 2) & (lev_a < n)
+    jj, ee = ok.nonzero(as_tuple=True)
+    if not jj.numel():
+        return []
+    level = lev_a[jj, ee]
+    target = jj * n + src[ee]
+    order = torch.argsort(level * (j * n) + target, stable=True)
+    level, target = level[order], target[order]
+    b_node = dst[ee[order]]
+    source = jj[order] * n + b_node
+    first = torch.ones_like(target, dtype=torch.bool)
+    first[1:] = target[1:] != target[:-1]
+    _, counts = torch.unique_consecutive(level, return_counts=True)
+    out, start = [], 0
+    for cnt in counts.tolist():
+        sl = slice(start, start + cnt)
+        start += cnt
+        f = first[sl]
+        rest = ~f
+        b1 = (b_node[sl][rest], source[sl][rest], target[sl][rest]) if bool(rest.any()) else None
+        out.append(((b_node[sl][f], source[sl][f], target[sl][f]), b1))
+    return out
+
+
+def _token_ranks(tokens: Tensor) -> tuple[Tensor, Tensor]:
+    """Per-channel ranks of the packed keys (:func:`_ordered_keys`) and the inverse
+    ``face[rank, c]``; rank order is value order with ties to the smaller face id."""
+    n, d = tokens.shape
+    order = torch.argsort(_ordered_keys(tokens), dim=0)
+    kdt = torch.int16 if n < torch.iinfo(torch.int16).max else torch.int32
+    rank = torch.empty((n, d), dtype=kdt, device=tokens.device)
+    rank.scatter_(0, order, torch.arange(n, dtype=kdt, device=tokens.device)[:, None].expand(n, d).contiguous())
+    return rank, order
+
+
+@torch.no_grad()
+def _route_max_faces(rank: Tensor, order: Tensor, levels: list, j: int, flat: Tensor) -> Tensor:
+    """Maximising face ``[C, d]`` of the route sets at the flat ``(row, a)`` positions
+    ``flat`` (value ``N``: empty set)."""
+    n, d = rank.shape
+    key = torch.full((j * n, d), -1, dtype=rank.dtype, device=rank.device)
+    for (b0, s0, t0), rest in levels:
+        key.index_copy_(0, t0, torch.maximum(rank.index_select(0, b0), key.index_select(0, s0)))
+        if rest is not None:
+            b1, s1, t1 = rest
+            cand = torch.maximum(rank.index_select(0, b1), key.index_select(0, s1))
+            key.scatter_reduce_(0, t1[:, None].expand_as(cand), cand, reduce="amax", include_self=True)
+    sel = key.index_select(0, flat)
+    face = order.gather(0, sel.clamp(min=0).to(torch.int64))
+    return face.masked_fill_(sel < 0, n)
+
+
+class _BlockPlan:
+    """Static structure of one decode block (rows ``[i0, i1)``, pair slice ``sl``)."""
+
+    __slots__ = ("bag", "flat", "i0", "i1", "levels", "pi", "pj", "sl")
+
+    def __init__(self, inp: ScorerInput, cfg: ScorerConfig, i0: int, i1: int, sl: slice):
+        n = inp.n_faces
+        dev = inp.dist.device
+        self.i0, self.i1, self.sl = i0, i1, sl
+        self.pi, self.pj = _block_pairs(n, i0, i1, dev)
+        self.bag = None
+        if cfg.use_endpoint or cfg.use_route:
+            dd = None
+            if cfg.use_route:
+                dd = inp.cache.get(("compact_dist", str(dev)))
+                if dd is None:
+                    dd = inp.cache[("compact_dist", str(dev))] = _compact_dist(inp.dist)
+            self.bag = _build_bag(n, dd, self.pi, self.pj, i0, i1, cfg.use_endpoint, cfg.use_route)
+        self.levels, self.flat = None, None
+        if cfg.use_route:
+            self.levels = _route_levels(inp.dist, inp.edge_index, i0, i1)
+            self.flat = (self.pi - i0) * n + self.pj
+
+
+def _block_plans(inp: ScorerInput, cfg: ScorerConfig):
+    """Block plans of ``inp`` (cached on the input for at most ``_CACHE_MAX_FACES`` faces;
+    otherwise built one block at a time)."""
+    n = inp.n_faces
+    key = ("plans", cfg.pair_chunk, cfg.route_rows_budget, cfg.topology_stream,
+           cfg.use_endpoint, cfg.use_route, str(inp.dist.device))  # fmt: skip
+    plans = inp.cache.get(key)
+    if plans is not None:
+        yield from plans
+        return
+    cache = n <= _CACHE_MAX_FACES
+    built, start = [], 0
+    for i0, i1 in _row_blocks(n, cfg.pair_chunk, cfg.route_rows_budget):
+        c_pairs = (i1 - i0) * (2 * n - 1 - i0 - i1) // 2
+        sl = slice(start, start + c_pairs)
+        start += c_pairs
+        if cfg.topology_stream:
+            plan = _BlockPlan(inp, cfg, i0, i1, sl)
+        else:
+            plan = _BlockPlan.__new__(_BlockPlan)
+            plan.i0, plan.i1, plan.sl = i0, i1, sl
+        if cache:
+            built.append(plan)
+        yield plan
+    if cache:
+        inp.cache[key] = built
+
+
 # ---------------------------------------------------------------------------- model
 
 
@@ -684,20 +940,59 @@ class MidSurfNet(nn.Module):
             parts.append(inp.eta[sl])
         return torch.cat(parts, dim=-1)
 
+    def _topo_weights(self, tokens: Tensor):
+        """Per-forward pieces of the split first Topo-Pair layer: the bag table
+        ``[A; B]`` (projected tokens) and the weight of the dense blocks of ``z``."""
+        cfg = self.config
+        d = cfg.token_dim
+        w = self.topo_mlp[0].weight  # [H, topo_pair_dim], column blocks in z order
+        table, dense, col = [], [], 0
+        if cfg.use_endpoint:
+            table.append(tokens @ w[:, :d].t())  # A = t W_sum^T
+            dense.append(w[:, d : 3 * d])  # |t_i - t_j|, t_i * t_j
+            col = 3 * d
+        if cfg.use_route:
+            table.append(tokens @ w[:, col : col + d].t())  # B = t W_mean^T
+            dense.append(w[:, col + d : col + 2 * d])  # max
+            col += 2 * d
+        if cfg.use_eta:
+            dense.append(w[:, col : col + 4])
+        tab = torch.cat(table, dim=0) if len(table) > 1 else (table[0] if table else None)
+        return tab, torch.cat(dense, dim=1).t() if len(dense) > 1 else dense[0].t()
+
+    def _topo_hidden(self, t_pad, table, w_dense, ranks, inp: ScorerInput, plan: _BlockPlan) -> Tensor:
+        """First Topo-Pair layer ``W z + b`` of one block without materialising ``z``."""
+        cfg = self.config
+        n = inp.n_faces
+        t = t_pad[:n]
+        parts = []
+        if cfg.use_endpoint:
+            ti, tj = t.index_select(0, plan.pi), t.index_select(0, plan.pj)
+            parts += [(ti - tj).abs(), ti * tj]
+        if cfg.use_route:
+            face = _route_max_faces(ranks[0], ranks[1], plan.levels, plan.i1 - plan.i0, plan.flat)
+            parts.append(torch.gather(t_pad, 0, face))
+        if cfg.use_eta:
+            parts.append(inp.eta[plan.sl])
+        z = torch.cat(parts, dim=-1) if len(parts) > 1 else parts[0]
+        h = torch.addmm(self.topo_mlp[0].bias, z, w_dense)
+        if plan.bag is not None:
+            h = h + _BagSum.apply(table, plan.bag)
+        return h
+
     def decode(self, tokens: Tensor | None, inp: ScorerInput) -> ScorerOutput:
         """Pair logits from tokens and pair features, block by block (see module docs)."""
         cfg = self.config
-        n = inp.n_faces
         keys = ("s", "g", "u", "a", "v", "b", "r", "omega", "rho")
         acc: dict[str, list] = {k: [] for k in keys}
-        t_pad = None
+        t_pad = table = w_dense = ranks = None
         if tokens is not None:
             t_pad = torch.cat([tokens, tokens.new_zeros(1, tokens.shape[1])], dim=0)
-        start = 0
-        for i0, i1 in _row_blocks(n, cfg.pair_chunk, cfg.route_rows_budget):
-            c_pairs = sum(n - 1 - i for i in range(i0, i1))
-            sl = slice(start, start + c_pairs)
-            start += c_pairs
+            table, w_dense = self._topo_weights(tokens)
+            if cfg.use_route:
+                ranks = _token_ranks(tokens.detach())
+        for plan in _block_plans(inp, cfg):
+            sl = plan.sl
             out = {}
             if cfg.geometry_stream:
                 out["g"], out["b"], out["a"], out["v"], out["r"] = self._geometry(inp.criteria[sl], inp.shape[sl])
@@ -705,7 +1000,8 @@ class MidSurfNet(nn.Module):
                 x = inp.shape[sl]
                 out["v"] = x[:, SHAPE_AVAIL].amax(dim=-1)
             if cfg.topology_stream:
-                y = self.topo_mlp(self._topo_pair(t_pad, inp, i0, i1, sl))
+                h = self._topo_hidden(t_pad, table, w_dense, ranks, inp, plan)
+                y = self.topo_mlp[1:](h)
                 out["u"] = y[:, 0]
                 if cfg.use_rho:
                     out["rho"] = torch.sigmoid(y[:, 1])

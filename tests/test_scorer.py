@@ -403,3 +403,118 @@ def test_route_pooling_exact_on_random_graphs(case):
     got = torch.gather(torch.cat([tt, torch.zeros(1, 3)]), 0, sel).numpy()
     np.testing.assert_array_equal(got, val)
     np.testing.assert_allclose(_route_mean(tt, dd, pi, pj, 0, n - 1).numpy(), mean, atol=1e-5)
+
+
+# ------------------------------------------------- fast decode == frozen reference
+
+
+def _reference_outputs(net, inp):
+    """Frozen copy of the pre-optimisation decode: materialise ``z`` (dense route-mean
+    mask, packed-key max recursion), apply the whole ``topo_mlp``, then the gate."""
+    from midsurf_lib.features.bundle import SHAPE_AVAIL
+    from midsurf_lib.scorer import (
+        _decode_keys,
+        _route_max_keys,
+        _route_mean,
+        _row_blocks,
+    )
+
+    cfg = net.config
+    n = inp.n_faces
+    tokens = net.encode(inp) if cfg.topology_stream else None
+    acc = {k: [] for k in ("s", "g", "u", "a", "v", "b", "r", "omega", "rho")}
+    start = 0
+    for i0, i1 in _row_blocks(n, cfg.pair_chunk, cfg.route_rows_budget):
+        c = sum(n - 1 - i for i in range(i0, i1))
+        sl = slice(start, start + c)
+        start += c
+        out = {}
+        if cfg.geometry_stream:
+            out["g"], out["b"], out["a"], out["v"], out["r"] = net._geometry(inp.criteria[sl], inp.shape[sl])
+        else:
+            out["v"] = inp.shape[sl][:, SHAPE_AVAIL].amax(dim=-1)
+        if cfg.topology_stream:
+            t = tokens
+            t_pad = torch.cat([t, t.new_zeros(1, t.shape[1])])
+            rows = torch.arange(i0, i1)
+            pi = torch.repeat_interleave(rows, n - 1 - rows)
+            pj = torch.cat([torch.arange(i + 1, n) for i in range(i0, i1)])
+            parts = []
+            if cfg.use_endpoint:
+                ti, tj = t[pi], t[pj]
+                parts += [ti + tj, (ti - tj).abs(), ti * tj]
+            if cfg.use_route:
+                parts.append(_route_mean(t, inp.dist, pi, pj, i0, i1))
+                keys = _route_max_keys(t.detach(), inp.dist, inp.edge_index, rows)
+                parts.append(torch.gather(t_pad, 0, _decode_keys(keys.index_select(0, (pi - i0) * n + pj), n)))
+            if cfg.use_eta:
+                parts.append(inp.eta[sl])
+            y = net.topo_mlp(torch.cat(parts, dim=-1))
+            out["u"] = y[:, 0]
+            if cfg.use_rho:
+                out["rho"] = torch.sigmoid(y[:, 1])
+        if cfg.fused:
+            g, u = out["g"], out["u"]
+            if cfg.fusion == "pair":
+                m = [g, u, (g - u).abs(), torch.sigmoid(g), torch.sigmoid(u)] + ([out["rho"]] if cfg.use_rho else [])
+                omega = torch.sigmoid(net.gate_mlp(torch.stack(m, dim=-1)).squeeze(-1))
+            else:
+                omega = torch.sigmoid(net.gate_logit).expand_as(g)
+            out["omega"], out["s"] = omega, g + omega * (u - g)
+        else:
+            out["s"] = out["g"] if cfg.geometry_stream else out["u"]
+        for k, vals in acc.items():
+            vals.append(out.get(k))
+    return {k: (torch.cat(v) if v and v[0] is not None else None) for k, v in acc.items()}
+
+
+def _loss(out):
+    get = out.get if isinstance(out, dict) else lambda k: getattr(out, k)
+    return sum(get(k).square().sum() for k in ("s", "g", "u", "a") if get(k) is not None)
+
+
+@pytest.mark.parametrize("name", list(ABLATIONS))
+@pytest.mark.parametrize("n,seed,small", [(2, 0, False), (5, 1, False), (19, 2, False), (40, 3, True)])
+def test_fast_decode_matches_frozen_reference(name, n, seed, small):
+    """Outputs and parameter gradients equal the materialised-z decode (float32 round-off)."""
+    cfg = replace(ABLATIONS[name], node_attr_dim=8)
+    if small:  # several blocks, several rows per route block
+        cfg = replace(cfg, pair_chunk=150, route_rows_budget=400)
+    f, _ = synthetic_model(n, seed=seed)
+    net = _randomise(_model(cfg, seed=seed), scale=0.3, seed=seed)
+    inp = ScorerInput.from_features(f)
+    out = net(inp)
+    ref = _reference_outputs(net, ScorerInput.from_features(f))
+    for k, v in ref.items():
+        got = getattr(out, k)
+        assert (got is None) == (v is None), k
+        if v is not None:
+            torch.testing.assert_close(got, v, rtol=1e-5, atol=2e-5, msg=k)
+    g_fast = torch.autograd.grad(_loss(out), list(net.parameters()), allow_unused=True)
+    g_ref = torch.autograd.grad(_loss(ref), list(net.parameters()), allow_unused=True)
+    for (pname, _), a, b in zip(net.named_parameters(), g_fast, g_ref):
+        assert (a is None) == (b is None), pname
+        if a is not None:
+            torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-4 * (1 + float(b.abs().max())), msg=pname)
+    # the second forward reads the cached per-input structures and is bit-identical
+    with torch.no_grad():
+        again = net(inp)
+    assert torch.equal(again.s, out.s.detach())
+
+
+def test_cached_input_still_rejects_modified_values():
+    f, _ = synthetic_model(7, seed=0)
+    inp = ScorerInput.from_features(f)
+    net = _model()
+    net(inp)
+    assert inp.cache  # structures and the finiteness stamp are kept
+    assert not replace(inp).cache  # replace starts a fresh cache
+    inp.criteria[2, 0] = float("nan")  # in place: the version counter changes
+    with pytest.raises(MidSurfError, match="criteria"):
+        net(inp)
+
+
+def test_state_dict_layout_is_unchanged():
+    keys = {k: tuple(v.shape) for k, v in _model(ScorerConfig(node_attr_dim=22)).state_dict().items()}
+    assert keys["topo_mlp.0.weight"] == (128, 484) and keys["topo_mlp.0.bias"] == (128,)
+    assert len(keys) == 58 and sum(int(np.prod(s)) for s in keys.values()) == 220_807
