@@ -1,0 +1,167 @@
+# ---
+# jupyter:
+#   jupytext:
+#     cell_metadata_filter: tags,-all
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 09 · From face groups to a shell model, and its modal check
+#
+# **What you will learn.**
+#
+# * how `build_midsurface` turns opposing face groups `(A_k, B_k)` into a shell mesh: one
+#   patch halfway between the two sides of each group, with the local wall thickness on
+#   every triangle, and patches joined at the junctions;
+# * how to export it (VTU for ParaView, with `thickness` and `group_id` cell data);
+# * the FEA case study: the free-free modes of the **shell** model against a **solid**
+#   tetrahedral reference of the same part, compared mode by mode (matched by MAC), and
+#   summarised as `freq-rel`, the mean relative error of the first five flexible
+#   frequencies.
+#
+# Fast mode meshes the solid coarsely (elements about 1.5 wall thicknesses long, quadratic
+# tetrahedra) and asks for fewer digits from the eigensolver, so the whole check takes
+# well under a minute; the full setting uses two elements through the thickness.
+
+# %% tags=["parameters"]
+# needs: samples, midsurf_lib.fea.solid_modes
+from midsurf_lib.fea import FEAConfig
+from midsurf_lib.viz import configure_backend, fast_mode
+from midsurf_lib.viz.examples import samples_dir
+from midsurf_lib.viz.lessons import scratch_dir
+
+FAST = fast_mode()
+BACKEND = configure_backend()
+ROOT = samples_dir()
+SAMPLE = "synth_00009"          # a constant-thickness sheet-metal part (21 faces)
+WORK = scratch_dir("midsurf_09_")
+FEA = FEAConfig(n_modes=6 if FAST else 10, eig_tol=1e-6 if FAST else 1e-10, strict_rigid=False)
+COARSEN = 3.0 if FAST else 1.0  # solid mesh size = COARSEN * t / 2 (1.0: two elements through t)
+N_COMPARE = 5                   # flexible modes in freq-rel
+
+# %% [markdown]
+# ## 1 · The part and its reference groups
+
+# %%
+import numpy as np
+
+from midsurf_lib.dataset import Dataset
+
+sample = Dataset(ROOT).sample(SAMPLE)
+model = sample.load_model()
+reference = sample.reference()
+thickness = min(sample.meta.thicknesses)
+print(f"{SAMPLE} ({sample.meta.generator}, {sample.meta.kind}): {model.n_faces} faces, "
+      f"{len(reference.groups)} groups, designed thickness {list(sample.meta.thicknesses)} mm")
+
+# %% [markdown]
+# ## 2 · Build the mid-surface
+# `alpha = 0.5` puts the surface halfway between sides A and B. The summary lists per
+# group how much of each side found its opposite (coverage) and the thickness range.
+# Without joining (`join=False`) every patch stops where its two sides stop opposing,
+# and the junctions stay open: several disconnected pieces, useless for FEA.
+
+# %%
+from midsurf_lib.midsurface import build_midsurface
+
+shell = build_midsurface(model, reference)
+open_shell = build_midsurface(model, reference, join=False)
+print(shell.summary())
+print(f"joined: {shell.n_triangles} triangles; unjoined: {open_shell.n_triangles} triangles")
+
+# %%
+from IPython.display import Image
+
+from midsurf_lib.viz.figures import figure_png, grouping_panel
+from midsurf_lib.viz.scene import render_image
+
+views = {"reference groups": render_image(model, reference, window_size=(360, 280)),
+         "mid-surface (coloured by thickness)": render_image(model, reference, midsurface=shell, layers={"midsurface": True},
+                                                             window_size=(360, 280))}
+Image(figure_png(grouping_panel(views, title=SAMPLE)))
+
+# %% [markdown]
+# ## 3 · Export
+# `to_vtu` writes an unstructured grid with the cell data `thickness` and `group_id`;
+# `to_inp` and `to_bdf` write Abaqus and Nastran decks with one shell section per
+# thickness class.
+
+# %%
+vtu_path = shell.to_vtu(WORK / f"{SAMPLE}_midsurface.vtu")
+print(vtu_path, f"{vtu_path.stat().st_size / 1024:.0f} KiB")
+
+# %% [markdown]
+# ## 4 · Shell modes
+# Free-free: no supports, so six rigid-body modes near 0 Hz come first and are split off;
+# a shell with an open junction would show more than six. The shell elements carry the
+# per-triangle thickness of the mid-surface.
+
+# %%
+from midsurf_lib.fea import shell_modes
+
+shell_result = shell_modes(shell.to_shell_mesh(), config=FEA)
+print(f"shell: {shell_result.n_dof} dofs, {shell_result.n_rigid} rigid modes (ok: {shell_result.rigid_ok}), "
+      f"flexible {np.round(shell_result.frequencies[:N_COMPARE], 1)} Hz, {shell_result.solve_time:.1f} s")
+
+# %% [markdown]
+# ## 5 · The solid reference
+# gmsh meshes the STEP solid with tetrahedra; scikit-fem assembles linear elasticity
+# (steel). The mesh size follows the thinnest wall: `h = thickness / 2`, which this
+# notebook scales by `COARSEN` in fast mode.
+
+# %%
+from midsurf_lib.fea import solid_modes
+
+solid_result = solid_modes(sample.step_path, thickness_mm=thickness * COARSEN, config=FEA)
+info = solid_result.mesh_info
+print(f"solid: {info['n_elements']} tets, h {info['mesh_size_mm']:.2f} mm, {solid_result.n_dof} dofs, "
+      f"mass {info['mass_kg']:.4f} kg (STEP {info['step_mass_kg']:.4f} kg), {solid_result.solve_time:.1f} s")
+
+# %% [markdown]
+# ## 6 · Compare: freq-rel
+# Each shell mode is matched with the solid mode whose shape is most alike (MAC on the
+# translations, the solid sampled at the shell nodes); where no reliable match exists the
+# comparison falls back to sorted order and says why.
+
+# %%
+from IPython.display import Markdown
+
+from midsurf_lib.fea import compare_modes
+from midsurf_lib.metrics import markdown_table
+
+comparison = compare_modes(shell_result, solid_result, n=N_COMPARE)
+freq_rel = comparison.freq_rel
+rows = [{"mode": k + 1, "shell Hz": fs, "solid Hz": fo, "rel. error": e, "MAC": m}
+        for k, (fs, fo, e, m) in enumerate(zip(comparison.shell_hz, comparison.solid_hz, comparison.rel_errors, comparison.mac))]
+print(f"freq-rel = {freq_rel:.4f} ({100 * freq_rel:.2f} %), matching by {comparison.matching} {comparison.reason}")
+Markdown(markdown_table(rows, floatfmt=".3f"))
+
+# %% [markdown]
+# ## Results
+
+# %%
+assert len(shell.triangles) > 0 and shell.n_nodes > 0 and vtu_path.exists()
+assert np.all(np.asarray(shell.thickness) > 0)
+assert len(shell_result.frequencies) >= N_COMPARE and len(solid_result.frequencies) >= N_COMPARE
+assert abs(info["mass_kg"] - info["step_mass_kg"]) < 0.05 * info["step_mass_kg"]
+assert len(comparison.rel_errors) == N_COMPARE and 0.0 <= freq_rel < 0.2
+print("all results present")
+
+# %% [markdown]
+# ## What to try next
+# * Set `COARSEN = 1.0` (two elements through the thickness): how much does `freq_rel`
+#   change, and how much slower is the solid?
+# * Try a variable-thickness sample (`SAMPLE = "synth_00004"`, a tapered wall): the shell
+#   carries the local thickness per triangle.
+# * Build the mid-surface from *predicted* groups (`pair_model(model, scorer).composition`)
+#   and compare its `freq_rel` with the reference groups'.
+# * Open the VTU file in ParaView and colour by `thickness`.
