@@ -92,7 +92,14 @@ def _scaling_child(n: int, queue) -> None:
     import numpy as np
 
     from midsurf_lib.brep import load_step
-    from midsurf_lib.features import FeatureConfig, compute_features, criteria, pair_index, shape, topology
+    from midsurf_lib.features import (
+        FeatureConfig,
+        compute_features,
+        criteria,
+        pair_index,
+        shape,
+        topology,
+    )
 
     path = large_part_step(n)
     occt = occt_read_and_mesh(path)
@@ -131,7 +138,7 @@ def _scaling_child(n: int, queue) -> None:
             "target": n,
             "faces": m.n_faces,
             "pairs": f.n_pairs,
-            "triangles": int(len(m.tri_faces)),
+            "triangles": len(m.tri_faces),
             "occt": occt,
             "load": load,
             "stages": stages,
@@ -167,16 +174,17 @@ def main(argv=None) -> None:
     parts = [] if args.no_contract else [large_part_step(args.contract_target)]
     if REAL.is_dir() and not args.no_contract:
         from midsurf_lib.brep import face_map, read_step_shape
+        from midsurf_lib.errors import MidSurfError
 
         for p in sorted(REAL.glob("*.step")):
             try:
                 if 200 <= face_map(read_step_shape(p)).Extent() <= 300:
                     parts.append(p)
-            except Exception:  # broken files are not benchmark material
-                pass
+            except MidSurfError as exc:  # broken files are not benchmark material
+                print(f"skipping {p.name}: {exc}")
     rows = []
     if parts:
-        print("## speed contract: compute_features vs OCCT read + tessellate (best of %d)" % args.repeat)
+        print(f"## speed contract: compute_features vs OCCT read + tessellate (best of {args.repeat})")
         print("| part | faces | triangles | OCCT read+mesh [s] | load_step [s] | features [s] | features / OCCT |")
         print("|---|---:|---:|---:|---:|---:|---:|")
     for p in parts:

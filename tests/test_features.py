@@ -23,12 +23,20 @@ from midsurf_lib.features import (
     FeatureConfig,
     PairFeatures,
     compute_features,
+    criteria,
     pair_index,
     pair_position,
+    raycast,
     route_mask,
+    shape,
+    topology,
 )
-from midsurf_lib.features import criteria, raycast, shape, topology
-from midsurf_lib.features.cache import build_cache, cache_path, config_key, load_or_compute
+from midsurf_lib.features.cache import (
+    build_cache,
+    cache_path,
+    config_key,
+    load_or_compute,
+)
 
 FAST = FeatureConfig(rays_per_face=256)
 

@@ -57,7 +57,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from midsurf_lib.features.raycast import first_hits, stratified_ray_origins, triangle_normals
+from midsurf_lib.features.raycast import (
+    first_hits,
+    stratified_ray_origins,
+    triangle_normals,
+)
 
 __all__ = [
     "RayStats",
@@ -146,7 +150,7 @@ def cast_inward_rays(model, rays_per_face: int = 512, ray_eps: float = 1e-5, bac
         cos_area=cos_area,
         path_min=path.reshape(n, n),
         thickness=thickness,
-        n_rays=int(len(pts)),
+        n_rays=len(pts),
     )
 
 
