@@ -1,0 +1,179 @@
+# ---
+# jupyter:
+#   jupytext:
+#     cell_metadata_filter: tags,-all
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 10 · Failure cases: find them, read the evidence, fix the labels
+#
+# **What you will learn.**
+#
+# * how to rank the evaluated parts from worst to best (not completed first, then by
+#   pair F1) and open the worst one;
+# * how to list its mistakes: false positives (retained pairs that are not support
+#   relations) and false negatives (relations below `theta`), and see what they do to the
+#   composed groups;
+# * how to read one pair's **evidence**: its criteria, shape comparisons, structural
+#   statistics and route context, the inputs the scorer saw;
+# * how to edit pairs in the viewer's **annotation mode** (`PairViewerState`), save them
+#   in the MidSurf format to a new dataset folder and read it back with `Dataset`.
+#
+# The scorer is the shipped checkpoint when present, else a model trained here for one
+# epoch in fast mode, which makes plenty of mistakes to look at.
+
+# %% tags=["parameters"]
+# needs: samples
+from midsurf_lib.viz import configure_backend, fast_mode
+from midsurf_lib.viz.examples import samples_dir
+from midsurf_lib.viz.lessons import scratch_dir
+
+FAST = fast_mode()
+BACKEND = configure_backend()
+ROOT = samples_dir()
+CACHE = ROOT.parent / "cache" / "features"
+WORK = scratch_dir("midsurf_10_")
+FALLBACK_EPOCHS = 1 if FAST else 30
+N_WORST = 5
+
+# %% [markdown]
+# ## 1 · Rank the parts
+
+# %%
+from midsurf_lib.evaluation import load_items
+from midsurf_lib.viz.lessons import sample_scorer, scorer_records, worst_records
+
+items = {s: load_items(ROOT, s, CACHE) for s in ("train", "val", "test")}
+pairs = {s: [(it.features, it.relations) for it in its] for s, its in items.items()}
+scorer = sample_scorer(pairs["train"], pairs["val"], epochs=FALLBACK_EPOCHS, out_dir=WORK / "run")
+evaluated = {it.name: it for s in (("train", "val", "test") if scorer.info["source"] == "checkpoint" else ("val", "test"))
+             for it in items[s]}
+records = scorer_records(list(evaluated.values()), scorer, scorer.theta)
+worst = worst_records(records, N_WORST)
+print(f"MidSurfNet ({scorer.info['source']}), theta {scorer.theta:.3f}; worst {len(worst)} of {len(records)} parts:")
+for r in worst:
+    print(f"  {r.name} {r.kind:10s} {r.n_faces:3d} faces  F1 {r.prf.f1:.3f}  FP {r.prf.fp:3d}  FN {r.prf.fn:3d}  "
+          f"groups {r.matched}/{r.n_ref_groups} matched  completed {r.completed}")
+
+# %% [markdown]
+# ## 2 · The mistakes of the worst part
+
+# %%
+import numpy as np
+
+from midsurf_lib.compose import compose
+from midsurf_lib.dataset import Dataset
+from midsurf_lib.pipeline import decide
+
+case = evaluated[worst[0].name]
+sample = Dataset(ROOT).sample(case.name)
+model = sample.load_model()
+scores = scorer.score(case.features)
+predicted_edges = decide(scores, scorer.theta)
+labelled = {tuple(sorted(map(int, r))) for r in case.relations}
+retained = {tuple(map(int, e)) for e in predicted_edges}
+false_pos, false_neg = sorted(retained - labelled), sorted(labelled - retained)
+predicted = compose(predicted_edges)
+print(f"{case.name}: {len(retained)} retained, {len(labelled)} labelled; {len(false_pos)} FP, {len(false_neg)} FN")
+print(f"predicted groups {len(predicted.groups)}, non-bipartite {len(predicted.non_bipartite)}; reference {len(sample.reference().groups)}")
+print("highest-scoring FP:", sorted(false_pos, key=lambda p: -scores[p])[:5])
+print("lowest-scoring FN:", sorted(false_neg, key=lambda p: scores[p])[:5])
+
+# %%
+from IPython.display import Image
+
+from midsurf_lib.viz.figures import figure_png, grouping_panel, score_heatmap
+from midsurf_lib.viz.scene import render_image
+
+views = {"reference": render_image(model, sample.reference(), window_size=(360, 280)),
+         f"predicted at theta {scorer.theta:.2f}": render_image(model, predicted, window_size=(360, 280))}
+Image(figure_png(grouping_panel(views, title=case.name)))
+
+# %%
+Image(figure_png(score_heatmap(scores, labels=case.relations, theta=scorer.theta, title=f"{case.name}: scores")))
+
+# %% [markdown]
+# ## 3 · One pair's evidence
+# Take the most confident mistake (the highest-scoring false positive, else the
+# lowest-scoring false negative) and print what the scorer read about it. Compare with
+# notebook 03: close, opposed, overlapping faces that are *not* labelled are often two
+# skins of different walls, or a skin and a rib face.
+
+# %%
+from midsurf_lib.viz.lessons import pair_evidence, route_composition
+
+mistakes = sorted(false_pos, key=lambda p: -scores[p]) or sorted(false_neg, key=lambda p: scores[p])
+focus = mistakes[0] if mistakes else tuple(map(int, case.relations[0]))
+evidence = pair_evidence(case.features, *focus)
+print(f"pair {focus}: p = {scores[focus]:.3f}, labelled: {focus in labelled}")
+for block in ("criteria", "shape", "eta"):
+    print(f"  {block}: " + ", ".join(f"{k} {v:+.3f}" for k, v in evidence[block].items()))
+print(f"  route context ({len(evidence['route'])} faces): {evidence['route'].tolist()}")
+Image(figure_png(grouping_panel({f"pair {focus} and its route": render_image(model, route_composition(case.features, *focus),
+                                                                             window_size=(420, 320))}, title=case.name)))
+
+# %% [markdown]
+# ## 4 · Fix the pairs in annotation mode
+# The viewer's state can be driven from code as well as by clicking. Start the
+# annotation set from the prediction (`adopt_edges`), then toggle every false positive
+# off and every false negative on. The composition recomputes after each edit; in
+# JupyterLab, do the same by clicking faces in the viewer's *annotate* mode.
+
+# %%
+from midsurf_lib.viz.widgets import PairViewer
+
+viewer = PairViewer(model, scores, theta=scorer.theta, annotations=case.relations, backend=BACKEND)
+state = viewer.state.set_mode("annotate").adopt_edges()
+for i, j in false_pos + false_neg:
+    state.toggle_relation(i, j)
+print(state.summary_text())
+viewer
+
+# %% [markdown]
+# ## 5 · Save in the MidSurf format and read it back
+# `write_edited_copy` writes a one-model dataset (STEP copied, relations replaced,
+# metadata kept, `split.json`); `save_annotations` writes a relations file on its own,
+# here 1-based for tools that count from one.
+
+# %%
+from midsurf_lib.compose import groups_equal
+from midsurf_lib.viz.lessons import write_edited_copy
+
+edited_root = write_edited_copy(WORK / "edited", sample, sorted(state.annotations))
+reread = Dataset(edited_root).sample(case.name)
+one_based = state.save_annotations(WORK / f"{case.name}_1based.txt", one_based=True)
+print(f"wrote {edited_root}: {sorted(p.name for p in edited_root.iterdir())}")
+print(f"re-read {len(reread.relations)} relations; equals the labels: {groups_equal(reread.reference(), sample.reference())}")
+
+# %% [markdown]
+# ## Results
+
+# %%
+assert len(worst) == min(N_WORST, len(records)) and worst[0].prf.f1 <= max(r.prf.f1 for r in records)
+assert not worst[0].completed or all(r.completed for r in records)
+assert set(false_pos).isdisjoint(labelled) and set(false_neg) <= labelled
+assert set(evidence) == {"criteria", "shape", "eta", "route"}
+assert state.annotations == labelled and state.mode == "annotate"
+assert {tuple(map(int, r)) for r in reread.relations} == labelled
+assert groups_equal(reread.reference(), sample.reference()) and one_based.exists()
+print("all results present")
+
+# %% [markdown]
+# ## What to try next
+# * Open the second-worst part (`worst[1]`): are its mistakes of the same kind?
+# * Instead of fixing every mistake, toggle only the false positives off: which groups
+#   appear, and is the part completed?
+# * Lower `theta` until a non-bipartite component appears on the worst part; which pair
+#   closes the odd cycle?
+# * Label a real part from `../shared/realdata` with the viewer and save it next to the
+#   samples with `write_edited_copy`.
