@@ -619,7 +619,8 @@ class _Bag:
             bag_of = torch.repeat_interleave(torch.arange(self.n_bags, device=self.idx.device), counts)
             order = torch.argsort(self.idx, stable=True)
             cnt = torch.bincount(self.idx, minlength=n_rows)
-            self._t = (bag_of[order], torch.cumsum(cnt, 0) - cnt, self.w[order], n_rows)
+            dt = self.idx.dtype
+            self._t = (bag_of[order].to(dt), (torch.cumsum(cnt, 0) - cnt).to(dt), self.w[order], n_rows)
         return self._t[:3]
 
 
@@ -704,6 +705,8 @@ def _build_bag(n: int, dd, pi: Tensor, pj: Tensor, i0: int, i1: int, endpoint: b
         pos = torch.arange(c.numel(), device=dev) + e * (c + 1)
         idx[pos] = k + (n if endpoint else 0)
         w[pos] = (1.0 / s.to(torch.float32))[c]
+    if total < torch.iinfo(torch.int32).max:  # int32 halves the cache; embedding_bag takes it
+        idx, off = idx.to(torch.int32), off.to(torch.int32)
     return _Bag(idx, off, w, c_n)
 
 
@@ -739,7 +742,8 @@ def _route_levels(dist: Tensor, edge_index: Tensor, i0: int, i1: int) -> list:
         rest = ~f
         b1 = (b_node[sl][rest], source[sl][rest], target[sl][rest]) if bool(rest.any()) else None
         out.append(((b_node[sl][f], source[sl][f], target[sl][f]), b1))
-    return out
+    # int32 halves the cache; index_select takes it as is, index_copy_ / scatter get int64
+    return [tuple(None if g is None else tuple(x.to(torch.int32) for x in g) for g in lv) for lv in out]
 
 
 def _token_ranks(tokens: Tensor) -> tuple[Tensor, Tensor]:
@@ -760,11 +764,11 @@ def _route_max_faces(rank: Tensor, order: Tensor, levels: list, j: int, flat: Te
     n, d = rank.shape
     key = torch.full((j * n, d), -1, dtype=rank.dtype, device=rank.device)
     for (b0, s0, t0), rest in levels:
-        key.index_copy_(0, t0, torch.maximum(rank.index_select(0, b0), key.index_select(0, s0)))
+        key.index_copy_(0, t0.to(torch.int64), torch.maximum(rank.index_select(0, b0), key.index_select(0, s0)))
         if rest is not None:
             b1, s1, t1 = rest
             cand = torch.maximum(rank.index_select(0, b1), key.index_select(0, s1))
-            key.scatter_reduce_(0, t1[:, None].expand_as(cand), cand, reduce="amax", include_self=True)
+            key.scatter_reduce_(0, t1.to(torch.int64)[:, None].expand_as(cand), cand, reduce="amax", include_self=True)
     sel = key.index_select(0, flat)
     face = order.gather(0, sel.clamp(min=0).to(torch.int64))
     return face.masked_fill_(sel < 0, n)
@@ -791,7 +795,8 @@ class _BlockPlan:
         self.levels, self.flat = None, None
         if cfg.use_route:
             self.levels = _route_levels(inp.dist, inp.edge_index, i0, i1)
-            self.flat = (self.pi - i0) * n + self.pj
+            self.flat = ((self.pi - i0) * n + self.pj).to(torch.int32)
+        self.pi, self.pj = self.pi.to(torch.int32), self.pj.to(torch.int32)
 
 
 def _block_plans(inp: ScorerInput, cfg: ScorerConfig):
