@@ -96,7 +96,12 @@ Markdown(tables["table3_learned_baselines"])
 # count the distinct groupings it returns.
 
 # %%
-from midsurf_lib.baselines.rules import ClassicalConfig, grouping_outcomes, run, threshold_grid
+from midsurf_lib.baselines.rules import (
+    ClassicalConfig,
+    grouping_outcomes,
+    run,
+    threshold_grid,
+)
 from midsurf_lib.dataset import Dataset
 from midsurf_lib.evaluation import load_items
 

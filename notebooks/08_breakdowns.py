@@ -76,7 +76,7 @@ from midsurf_lib.features import CRIT_OVERLAP_MIN
 from midsurf_lib.metrics import best_threshold, pair_labels
 from midsurf_lib.viz.state import scores_from_pairs
 
-overlap_score = lambda f: scores_from_pairs(f.criteria[:, CRIT_OVERLAP_MIN], f.n_faces)  # noqa: E731
+overlap_score = lambda f: scores_from_pairs(f.criteria[:, CRIT_OVERLAP_MIN], f.n_faces)
 overlap_theta = best_threshold(np.concatenate([f.criteria[:, CRIT_OVERLAP_MIN] for f, _ in pairs["val"]]),
                                np.concatenate([pair_labels(r, f.n_faces) for f, r in pairs["val"]])).theta
 overlap_records = scorer_records(evaluated, overlap_score, overlap_theta)

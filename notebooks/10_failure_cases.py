@@ -69,8 +69,6 @@ for r in worst:
 # ## 2 · The mistakes of the worst part
 
 # %%
-import numpy as np
-
 from midsurf_lib.compose import compose
 from midsurf_lib.dataset import Dataset
 from midsurf_lib.pipeline import decide
@@ -130,6 +128,8 @@ Image(figure_png(grouping_panel({f"pair {focus} and its route": render_image(mod
 # JupyterLab, do the same by clicking faces in the viewer's *annotate* mode.
 
 # %%
+from IPython.display import display
+
 from midsurf_lib.viz.widgets import PairViewer
 
 viewer = PairViewer(model, scores, theta=scorer.theta, annotations=case.relations, backend=BACKEND)
@@ -137,7 +137,7 @@ state = viewer.state.set_mode("annotate").adopt_edges()
 for i, j in false_pos + false_neg:
     state.toggle_relation(i, j)
 print(state.summary_text())
-viewer
+display(viewer)
 
 # %% [markdown]
 # ## 5 · Save in the MidSurf format and read it back
