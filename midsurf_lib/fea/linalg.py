@@ -4,8 +4,9 @@ The generalized problem ``K phi = lambda M phi`` (``lambda = omega^2``) of a fre
 structure has six zero eigenvalues, so ``K`` itself is singular. With a negative shift
 ``sigma`` the operator ``A = K - sigma M`` is symmetric positive definite; ARPACK's
 shift-invert mode (:func:`scipy.sparse.linalg.eigsh` with ``sigma``) needs
-``A^{-1} x`` many times, and the factorisation of ``A`` dominates the cost of a solid
-reference. :func:`factorize` hides the choice of factorisation behind one function:
+``A^{-1} x`` many times; with SuperLU the factorisation of ``A`` dominates the cost of
+a solid reference (benchmarks/RESULTS.md, section FEA). :func:`factorize` hides the
+choice of factorisation behind one function:
 
 - ``"pardiso"``: Intel MKL PARDISO through the ``pypardiso`` package, used as a
   symmetric positive definite solver (``mtype=2``, upper triangle only);
@@ -255,7 +256,13 @@ def shift_invert_eigsh(
     name = resolve_solver(solver)
     t0 = time.perf_counter()
     A = (K - sigma * M).tocsc()
-    solve = factorize(A, name)
+    try:
+        solve = factorize(A, name)
+    except MidSurfError:
+        if solver != "auto":
+            raise
+        name = "superlu"  # "auto": PARDISO installed but failed on this matrix
+        solve = factorize(A, name)
     t1 = time.perf_counter()
     op = spla.LinearOperator((n, n), matvec=solve, dtype=float)
     v0 = np.random.default_rng(0).standard_normal(n)
