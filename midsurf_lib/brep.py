@@ -444,6 +444,9 @@ def _save_step(shape, path: Path, deterministic: bool) -> Path:
                 r"(= PRODUCT\(')[^']*(',\s*')[^']*(')", lambda m: f"{m.group(1)}{stem}{m.group(2)}{stem}{m.group(3)}", text
             )
             Path(tmp).write_text(text, encoding="latin-1")
+        from midsurf_lib.dataset import default_file_mode
+
+        os.chmod(tmp, default_file_mode())
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
