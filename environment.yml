@@ -33,6 +33,7 @@ dependencies:
       - embreex>=4.3
       - scikit-fem>=10
       - pyfe3d>=0.6
+      - pypardiso>=0.4
       - trame>=3
       - trame-vtk>=2.8
       - trame-vuetify>=2.7
