@@ -84,8 +84,8 @@ print(f"topo-pair feature z_ij: {SCORER.topo_pair_dim} numbers; gate input: {SCO
 # %% [markdown]
 # One forward pass of the *untrained* network on a training part. Every intermediate is
 # returned (`ScorerOutput`): the gate starts nearly closed (`omega ~ sigmoid(-3) = 0.047`),
-# so at first the fused logit is essentially the geometry logit, and the shape
-# correction is small and bounded (`|r| < 1`).
+# so at first the fused logit is essentially the geometry logit; the shape correction
+# starts at (or near) zero and can never exceed `|r| < 1`.
 
 # %%
 features0, relations0 = data["train"][0]
@@ -127,7 +127,7 @@ print(f"{result.epochs_run} epochs; selected epoch {result.best['epoch']}: val A
 # ## 5 · Learning curves
 # Left: the four loss terms per epoch (log scale). Right: validation AP, F1, precision and
 # recall; the dashed line marks the selected checkpoint. With a handful of parts and
-# epochs the curves are short and noisy; on the benchmark they flatten after ~60 epochs.
+# epochs the curves are short and noisy; run the paper's 100 epochs to see them settle.
 
 # %%
 from IPython.display import Image

@@ -90,10 +90,12 @@ Markdown(table)
 # %% [markdown]
 # ## 3 · Reading the table
 # Each row has its own threshold, picked on validation by the same F1 rule, so the
-# pair F1 compares operating points fairly; macro AP is threshold-free. In the paper the
-# full model is best; dropping the geometry stream costs most, dropping the route
-# pooling or the statistics costs less but shows on multi-wall parts. Here, each
-# variant's selected threshold:
+# pair F1 compares operating points fairly; macro AP is threshold-free. For orientation,
+# the paper's Table 4 (full benchmark, 100 epochs): the full model reaches F1 0.873;
+# without the criterion features it falls furthest of the single-mechanism rows (0.819);
+# either stream alone is clearly weaker (geometry only 0.813, with high precision;
+# topology only 0.794, with high recall); a single global gate weight comes close (0.862).
+# Here, each variant's selected threshold:
 
 # %%
 thresholds = {name: round(float(res.theta), 3) for name, res in trained.items()}
