@@ -101,6 +101,7 @@ def test_family_builds_valid_labelled_solid(family):
         pytest.fail(f"{family}: no build in 10 attempts")
     ts = part.shape
     assert BRepCheck_Analyzer(ts.shape).IsValid()
+    assert gen._n_solids(ts.shape) == 1
     assert all(tags for tags in ts.tags), "every face carries a construction tag"
     res = label_part(ts, part.book)
     assert len(res.relations) >= 1

@@ -4,7 +4,7 @@ Model ``i`` of a run with seed ``s`` is a pure function of ``(s, i)``: attempt `
 draws the kind, the family and its parameters from ``np.random.default_rng([s, i, a])``,
 builds and labels the part, and is rejected (next attempt) when the build fails, the
 solid is invalid, the face count leaves ``[min_faces, max_faces]``, the relation count
-leaves ``[1, max_relations]``, the composed reference groups are not bipartite, or the
+leaves ``[1, max_relations]``, the result is not exactly one solid, the composed reference groups are not bipartite, or the
 achieved kind differs from the drawn one. Duplicates and near-duplicates (same face
 count, volume and area within one quantisation bin of an earlier model, see
 :func:`dedup_key`) are regenerated with the next attempt; the earlier index wins, so the
@@ -31,6 +31,9 @@ import numpy as np
 from OCP.BRepCheck import BRepCheck_Analyzer
 from OCP.BRepGProp import BRepGProp
 from OCP.GProp import GProp_GProps
+from OCP.TopAbs import TopAbs_SOLID
+from OCP.TopExp import TopExp
+from OCP.TopTools import TopTools_IndexedMapOfShape
 
 from midsurf_lib.compose import compose
 from midsurf_lib.dataset import SPLITS, ModelMeta, dataset_stats, format_stats_table, write_sample, write_split
@@ -188,6 +191,12 @@ def classify(book: WallBook, walls) -> tuple[str, list[float]]:
     return "constant", thick
 
 
+def _n_solids(shape) -> int:
+    m = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape, TopAbs_SOLID, m)
+    return m.Extent()
+
+
 def _mass(shape) -> tuple[float, float]:
     vp, sp = GProp_GProps(), GProp_GProps()
     BRepGProp.VolumeProperties_s(shape, vp)
@@ -248,6 +257,8 @@ def try_build(seed: int, index: int, attempt: int, cfg: GenerateConfig) -> Gener
     ts = part.shape
     n_faces = ts.n_faces
     if not (cfg.min_faces <= n_faces <= cfg.face_cap):
+        return None
+    if _n_solids(ts.shape) != 1:  # a cut can sever a piece (notch across a tab, vents across a lip)
         return None
     if not BRepCheck_Analyzer(ts.shape).IsValid():
         return None
