@@ -67,7 +67,7 @@ from midsurf_lib.viz.lessons import read_table
 
 stored = {k: read_table(STORED / f"{k}.md") for k in ("table2_rule_based", "table3_learned_baselines")}
 use_stored = not FAST and all(stored.values())
-rows = {} if use_stored else run_suite(SUITE)
+rows = {} if use_stored else run_suite(SUITE, command="notebooks/06_baselines.py (fast mode)" if FAST else "notebooks/06_baselines.py")
 tables = stored if use_stored else {k: read_table(WORK / "figures" / "tables" / f"{k}.md") for k in stored}
 print("showing", "the stored full-suite tables" if use_stored else f"a small suite run in {WORK}")
 print({stage: round(r["f1"], 3) for stage, r in rows.items()})

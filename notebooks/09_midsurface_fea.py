@@ -68,7 +68,8 @@ print(f"{SAMPLE} ({sample.meta.generator}, {sample.meta.kind}): {model.n_faces} 
 # `alpha = 0.5` puts the surface halfway between sides A and B. The summary lists per
 # group how much of each side found its opposite (coverage) and the thickness range.
 # Without joining (`join=False`) every patch stops where its two sides stop opposing,
-# and the junctions stay open: several disconnected pieces, useless for FEA.
+# and the junctions stay open: one disconnected piece per group (count the components),
+# which a free-free modal analysis would see as separate bodies.
 
 # %%
 from midsurf_lib.midsurface import build_midsurface
@@ -76,7 +77,8 @@ from midsurf_lib.midsurface import build_midsurface
 shell = build_midsurface(model, reference)
 open_shell = build_midsurface(model, reference, join=False)
 print(shell.summary())
-print(f"joined: {shell.n_triangles} triangles; unjoined: {open_shell.n_triangles} triangles")
+print(f"joined: {shell.n_components} component(s), {shell.n_nodes} nodes; not joined: {open_shell.n_components} components, "
+      f"{open_shell.n_nodes} nodes")
 
 # %%
 from IPython.display import Image
@@ -150,7 +152,7 @@ Markdown(markdown_table(rows, floatfmt=".3f"))
 
 # %%
 assert len(shell.triangles) > 0 and shell.n_nodes > 0 and vtu_path.exists()
-assert np.all(np.asarray(shell.thickness) > 0)
+assert np.all(np.asarray(shell.thickness) > 0) and shell.n_components == 1 and open_shell.n_components > 1
 assert len(shell_result.frequencies) >= N_COMPARE and len(solid_result.frequencies) >= N_COMPARE
 assert abs(info["mass_kg"] - info["step_mass_kg"]) < 0.05 * info["step_mass_kg"]
 assert len(comparison.rel_errors) == N_COMPARE and 0.0 <= freq_rel < 0.2
