@@ -54,7 +54,7 @@ class SuiteConfig:
     threads: int | None = None
     max_models: int | None = None
     realdata: str | None = str(REPO.parent / "shared" / "realdata")
-    stages: tuple = ("midsurfnet", "rules", "learned", "ablations", "realdata")
+    stages: tuple = ("midsurfnet", "rules", "learned", "ablations", "realdata", "fea")
 
     @property
     def ablation_epochs_(self) -> int:
@@ -439,6 +439,38 @@ def write_realdata(suite: _Suite) -> None:
                  "(load + features + method). " f"Command: `{suite.command}`.")  # fmt: skip
 
 
+def write_fea_case(suite: _Suite, n_models: int = 4, max_faces: int = 60) -> None:
+    """Four test parts of different families: MidSurfNet's composition and two distinct
+    rule-based outcomes of each, shell vs solid (``figures/fea_case.png``)."""
+    from midsurf_lib.baselines.rules import grouping_outcomes, threshold_grid
+    from midsurf_lib.checkpoint import load_checkpoint
+    from midsurf_lib.compose import Composition, compose
+    from midsurf_lib.fea.case_study import run_case, write_case
+    from midsurf_lib.scorer import predict
+
+    net = load_checkpoint(suite.out / "midsurfnet" / "train" / "best.pt")
+    grid = threshold_grid(t_wall=(1.5, 2.5, 4.0), tau_o=(0.3, 0.6))
+    chosen, families = {}, set()
+    for it in sorted(suite.items("test"), key=lambda it: it.features.n_faces):
+        meta = suite.ds.meta(it.name)
+        if meta.generator in families or it.features.n_faces > max_faces:
+            continue
+        ours = compose(predict(net.model, it.features, net.theta)[1])
+        alts = [Composition(o.groups, ()) for o in grouping_outcomes(suite.model(it.name), it.features, threshold_grid=grid)
+                if not o.failed and o.groups and o.groups != ours.groups][:2]  # fmt: skip
+        if len(alts) < 2:
+            continue
+        chosen[it.name] = (it, meta, {"MidSurfNet": ours, "rule-based A": alts[0], "rule-based B": alts[1]})
+        families.add(meta.generator)
+        if len(chosen) == n_models:
+            break
+    rows = {}
+    for name, (it, meta, comps) in chosen.items():
+        suite.log(f"FEA case: {name} ({meta.generator})")
+        rows[name] = run_case(suite.ds.sample(name).step_path, suite.model(name), comps, min(meta.thicknesses))
+    write_case(suite.out / "fea_case", suite.cfg.figures, rows, command=suite.command)
+
+
 def run_suite(cfg: SuiteConfig, command: str = "") -> dict:
     t0 = time.perf_counter()
     suite = _Suite(cfg, command)
@@ -455,6 +487,8 @@ def run_suite(cfg: SuiteConfig, command: str = "") -> dict:
     write_grouping_stability(suite)
     if "realdata" in cfg.stages:
         write_realdata(suite)
+    if "fea" in cfg.stages:
+        write_fea_case(suite)
     return {k: summary_row(info["method"], recs) for k, (recs, info) in suite.results.items()}
 
 
@@ -502,10 +536,8 @@ def cmd_figures(args) -> int:
                       stages=d.stages if args.realdata else tuple(s for s in d.stages if s != "realdata"))  # fmt: skip
     found = regenerate_figures(cfg)
     print(f"regenerated tables and figures in {cfg.figures}/ from {len(found)} stage(s): {', '.join(found)}")
-    try:
-        from midsurf_lib.fea.case_study import regenerate as fea_regenerate
-    except ImportError:
-        return 0
+    from midsurf_lib.fea.case_study import regenerate as fea_regenerate
+
     fea_regenerate(Path(cfg.out) / "fea_case", Path(cfg.figures))
     return 0
 
