@@ -143,7 +143,8 @@ Image(figure_png(learning_curves(log, metrics=["val_ap", "val_f1", "val_precisio
 # The operating threshold is chosen once, on validation pairs pooled over all validation
 # models: the cut with the highest F1 (ties to higher precision), over the distinct
 # score values, so tied pairs always fall on the same side. The same `theta` is then
-# used on every test part.
+# used on every test part. (After a few epochs the scores still crowd around 0.5, so the
+# curves change abruptly there; the sweep finds the cut all the same.)
 
 # %%
 from midsurf_lib.metrics import best_threshold
@@ -153,7 +154,7 @@ from midsurf_lib.viz.figures import threshold_sweep
 val_p = np.concatenate([predict(result.model, f, result.theta)[0][np.triu_indices(f.n_faces, 1)] for f, _ in data["val"]])
 val_y = np.concatenate([pair_labels(r, f.n_faces) for f, r in data["val"]])
 chosen = best_threshold(val_p, val_y)
-grid = np.linspace(0.0, 1.0, 101)
+grid = np.unique(np.r_[0.0, val_p, 1.0])  # every distinct score is a candidate cut
 sweep = np.array([[(val_y & (val_p >= t)).sum() / max((val_p >= t).sum(), 1), (val_y & (val_p >= t)).sum() / val_y.sum()]
                   for t in grid])
 Image(figure_png(threshold_sweep(grid, sweep[:, 0], sweep[:, 1], selected=chosen.theta, title="validation pairs")))
