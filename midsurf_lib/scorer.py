@@ -45,10 +45,12 @@ Pair-conditioned gate (Sec. 4.3)
 Memory
     Route pooling never materialises an ``N x N x N`` tensor. Pairs are decoded in blocks
     of consecutive rows of the upper triangle (so block outputs concatenate in pair
-    order; at most ``pair_chunk`` pairs each). Mean pooling is one product
-    ``M @ [t | 1]`` per block with the ``[C, N]`` mask ``M = [D_ik + D_kj = D_ij]``, which
-    always holds the two endpoints, removed analytically (:func:`_route_mean`). Max
-    pooling is exact and cheap through the recursion
+    order; at most ``pair_chunk`` pairs each). Mean pooling uses the route sets
+    ``{k != i, j : D_ik + D_kj = D_ij}`` as a sparse bag per pair (the decode never
+    materialises ``z``: the first Topo-Pair layer is applied block-wise, and its
+    sum / mean blocks act on projected tokens, see "fast decode structures" below;
+    :func:`_route_mean` is the dense-mask form of the same mean). Max pooling is exact
+    and cheap through the recursion
 
     .. math::
 
@@ -60,7 +62,8 @@ Memory
     ``i``; it yields the *index* of the maximising face per channel (smallest face id on
     exact ties), and the pooled value is gathered from the tokens with gradients. Cost
     ``O(N E d)`` time and ``O(J N d)`` memory for ``J`` rows per block (exact for float32
-    tokens, which the packed keys compare bit-exactly).
+    tokens, which the packed keys compare bit-exactly; the decode runs it on int16
+    per-channel ranks of those keys, the same order).
 
 Choices where the paper is open (all kept in :class:`ScorerConfig`)
     * MLPs use SiLU; geometry MLPs are plain ``Linear``/SiLU stacks
