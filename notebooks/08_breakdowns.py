@@ -127,11 +127,14 @@ Image(figure_png(metrics_by_density_bins([r["bin"] for r in by_density],
                                          {k: [r[k] for r in by_density] for k in ("precision", "recall", "f1")},
                                          counts=[r["models"] for r in by_density], title="MidSurfNet by pair density")))
 
+# %% [markdown]
+# The same numbers as a table (non-empty bins only).
+
 # %%
 from IPython.display import Markdown
 
-Markdown(markdown_table([r for r in by_faces + by_density if r["models"]],
-                        ["bin", "models", "precision", "recall", "f1", "fp_gt", "completion"]))
+table_rows = [{"by": by, **r} for by, rows in (("faces", by_faces), ("density %", by_density)) for r in rows if r["models"]]
+Markdown(markdown_table(table_rows, ["by", "bin", "models", "precision", "recall", "f1", "fp_gt", "completion"]))
 
 # %% [markdown]
 # ## Results
