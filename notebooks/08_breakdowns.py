@@ -67,7 +67,9 @@ for r in records:
 
 # %% [markdown]
 # For comparison, one classical criterion used as a score: `min(o_ij, o_ji)`, with its
-# threshold chosen on the validation pairs by the same F1 rule.
+# threshold chosen on the validation pairs by the same F1 rule. (A scorer trained for one
+# epoch has learned little beyond this criterion yet, and its decisions may coincide
+# with it pair for pair; the shipped checkpoint does not.)
 
 # %%
 import numpy as np
