@@ -69,7 +69,7 @@ for r in records:
 # For comparison, one classical criterion used as a score: `min(o_ij, o_ji)`, with its
 # threshold chosen on the validation pairs by the same F1 rule. (A scorer trained for one
 # epoch has learned little beyond this criterion yet, and its decisions may coincide
-# with it pair for pair; the shipped checkpoint does not.)
+# with it pair for pair; a fully trained checkpoint should differ.)
 
 # %%
 import numpy as np
