@@ -167,3 +167,6 @@ print("all results present")
 # * Build the mid-surface from *predicted* groups (`pair_model(model, scorer).composition`)
 #   and compare its `freq_rel` with the reference groups'.
 # * Open the VTU file in ParaView and colour by `thickness`.
+# * `midsurf_lib.fea.case_study.run_case` repeats sections 4-6 for several compositions
+#   of one part (MidSurfNet's and rule-based ones) against one solid reference, as in the
+#   paper's FEA figure.
