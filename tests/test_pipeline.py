@@ -1,0 +1,98 @@
+"""End-to-end chain and CLI: train a tiny model on the samples, pair, evaluate, demo."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from midsurf_lib.cli import main
+from midsurf_lib.errors import MidSurfError
+from midsurf_lib.pipeline import Scorer, decide, load_scorer, pair_model, pair_step
+
+from conftest import SAMPLES
+
+pytestmark = pytest.mark.skipif(not (SAMPLES / "split.json").exists(), reason="data/samples absent")
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A 2-epoch MidSurfNet trained through the CLI on the sample split (shipped to a tmp path)."""
+    root = tmp_path_factory.mktemp("run")
+    cache, ship = root / "cache", root / "model.pt"
+    rc = main(["train", "--data", str(SAMPLES), "--out", str(root / "run"), "--cache", str(cache), "--epochs", "2",
+               "--threads", "1", "--ship", str(ship)])  # fmt: skip
+    assert rc == 0 and ship.exists() and ship.with_suffix(".json").exists()
+    return ship, cache
+
+
+def test_decide_is_symmetric_threshold():
+    P = np.array([[0, 0.9, 0.2], [0.9, 0, 0.6], [0.2, 0.6, 0]])
+    assert decide(P, 0.5).tolist() == [[0, 1], [1, 2]]
+    assert decide(P, 0.95).shape == (0, 2)
+    with pytest.raises(MidSurfError, match="NaN"):
+        decide(np.full((2, 2), np.nan), 0.5)
+
+
+def test_pair_step_and_cli(trained, tmp_path, capsys):
+    ship, _ = trained
+    step = sorted(SAMPLES.glob("*.step"))[0]
+    res = pair_step(step, load_scorer(ship))
+    n = res.model.n_faces
+    np.testing.assert_array_equal(res.scores, res.scores.T)
+    assert np.all(res.scores[res.edges[:, 0], res.edges[:, 1]] >= res.theta)
+    faces = {f for a, b in res.composition.groups for f in a + b} | set(res.lateral_faces)
+    faces |= {f for c in res.composition.non_bipartite for f in c}
+    assert faces == set(range(n))
+    assert set(res.timings) == {"load", "features", "score", "compose"}
+    out = tmp_path / "pair.json"
+    assert main(["pair", str(step), "--checkpoint", str(ship), "--json", str(out), "--png", str(tmp_path / "g.png")]) == 0
+    data = json.loads(out.read_text())
+    assert data["n_faces"] == n and data["groups"] == [[list(a), list(b)] for a, b in res.composition.groups]
+    assert (tmp_path / "g.png").stat().st_size > 5000
+
+
+def test_evaluate_cli_writes_reports(trained, tmp_path, capsys):
+    ship, cache = trained
+    rc = main(["evaluate", "--checkpoint", str(ship), "--data", str(SAMPLES), "--split", "test", "--cache", str(cache),
+               "--out", str(tmp_path / "ev")])  # fmt: skip
+    assert rc == 0
+    data = json.loads((tmp_path / "ev" / "metrics.json").read_text())
+    assert data["summary"]["models"] == 3 and 0.0 <= data["summary"]["f1"] <= 1.0
+    assert set(data["completion"]) == {"constant", "variable", "multi-wall", "all"}
+    assert "By face count" in (tmp_path / "ev" / "metrics.md").read_text()
+
+
+def test_bad_checkpoint_and_bad_step(tmp_path, capsys):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint at all")
+    with pytest.raises(MidSurfError, match="not a MidSurfNet checkpoint"):
+        load_scorer(bad)
+    assert main(["pair", str(tmp_path / "missing.step"), "--checkpoint", str(bad)]) == 2
+    assert "not a MidSurfNet checkpoint" in capsys.readouterr().err
+
+
+def test_pair_model_with_any_scorer(cq):
+    from midsurf_lib.brep import model_from_shape
+
+    model = model_from_shape(cq.Workplane().box(40, 30, 2), "plate")
+    big = tuple(sorted(int(f) for f in np.argsort(model.area)[-2:]))
+
+    def oracle(features):  # a scorer that knows the answer
+        P = np.zeros((features.n_faces,) * 2)
+        P[big[0], big[1]] = P[big[1], big[0]] = 1.0
+        return P
+
+    res = pair_model(model, Scorer("oracle", oracle, 0.5))
+    assert res.composition.groups == (((big[0],), (big[1],)),)
+    assert res.lateral_faces == tuple(sorted(set(range(6)) - set(big)))
+    with pytest.raises(MidSurfError, match="scorer returned shape"):
+        pair_model(model, Scorer("broken", lambda f: np.zeros((2, 2)), 0.5))
+
+
+def test_demo_runs_on_samples(capsys):
+    assert main(["demo"]) == 0
+    out = capsys.readouterr().out
+    assert "Total models" in out and "12" in out
