@@ -44,22 +44,9 @@ def large_part_step(n: int, seed: int = 0) -> Path:
 
 def occt_read_and_mesh(path: Path) -> float:
     """Seconds OCCT alone needs to read the file and tessellate it like the kit does."""
-    from OCP.Bnd import Bnd_Box
-    from OCP.BRepBndLib import BRepBndLib
-    from OCP.BRepMesh import BRepMesh_IncrementalMesh
+    from midsurf_lib.brep import occt_baseline_seconds
 
-    from midsurf_lib.brep import SampleConfig, _select_solid, read_step_shape
-
-    cfg = SampleConfig()
-    t0 = time.perf_counter()
-    solid = _select_solid(read_step_shape(path), str(path), None)
-    box = Bnd_Box()
-    BRepBndLib.Add_s(solid, box, True)
-    x0, y0, z0, x1, y1, z1 = box.Get()
-    diag = ((x1 - x0) ** 2 + (y1 - y0) ** 2 + (z1 - z0) ** 2) ** 0.5
-    defl = min(cfg.linear_deflection * diag, cfg.max_linear_deflection)
-    BRepMesh_IncrementalMesh(solid, defl, False, cfg.angular_deflection, True).Perform()
-    return time.perf_counter() - t0
+    return occt_baseline_seconds(path)
 
 
 def contract_row(path: Path, repeat: int) -> dict:

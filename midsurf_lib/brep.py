@@ -86,6 +86,7 @@ __all__ = [
     "read_step_shape",
     "face_map",
     "file_hash",
+    "occt_baseline_seconds",
 ]
 
 #: Surface-type names, indexed by ``Model.surface_type`` (GeomAbs_SurfaceType order).
@@ -424,34 +425,27 @@ class _quiet_occt:
 
 
 def _save_step(shape, path: Path, deterministic: bool) -> Path:
+    from midsurf_lib.dataset import atomic_write_bytes
+
     writer = STEPControl_Writer()
     Interface_Static.SetCVal_s("write.step.unit", "MM")
     Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
     # OCCT numbers products per process ("... translator 7.9 N"): name it after the file.
     Interface_Static.SetCVal_s("write.step.product.name", path.stem)
     writer.Transfer(shape, STEPControl_AsIs)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        if writer.Write(tmp) != IFSelect_RetDone:
+    with tempfile.TemporaryDirectory() as tmp:
+        raw = Path(tmp) / "out.step"
+        if writer.Write(str(raw)) != IFSelect_RetDone:
             raise MidSurfError(f"{path}: STEP writer failed")
-        if deterministic:
-            text = Path(tmp).read_text(encoding="latin-1")
-            text = re.sub(r"(FILE_NAME\('[^']*',')[^']*(')", r"\g<1>1970-01-01T00:00:00\g<2>", text, count=1)
-            # OCCT appends a per-process counter to product names ("part 1", "part 2").
-            stem = re.sub(r"[^A-Za-z0-9_.-]", "_", path.stem)
-            text = re.sub(
-                r"(= PRODUCT\(')[^']*(',\s*')[^']*(')", lambda m: f"{m.group(1)}{stem}{m.group(2)}{stem}{m.group(3)}", text
-            )
-            Path(tmp).write_text(text, encoding="latin-1")
-        from midsurf_lib.dataset import default_file_mode
-
-        os.chmod(tmp, default_file_mode())
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+        text = raw.read_text(encoding="latin-1")
+    if deterministic:
+        text = re.sub(r"(FILE_NAME\('[^']*',')[^']*(')", r"\g<1>1970-01-01T00:00:00\g<2>", text, count=1)
+        # OCCT appends a per-process counter to product names ("part 1", "part 2").
+        stem = re.sub(r"[^A-Za-z0-9_.-]", "_", path.stem)
+        text = re.sub(
+            r"(= PRODUCT\(')[^']*(',\s*')[^']*(')", lambda m: f"{m.group(1)}{stem}{m.group(2)}{stem}{m.group(3)}", text
+        )
+    return atomic_write_bytes(path, text.encode("latin-1"))
 
 
 def _as_topods(shape: Any) -> TopoDS_Shape:
@@ -797,6 +791,27 @@ def _check_closed(solid, where: str) -> None:
         raise MidSurfError(f"{where}: open shell: the solid has {n_free} free (unshared) edge(s), so it does not enclose a volume")
 
 
+def _tessellate(shape, diag: float, config: SampleConfig) -> None:
+    defl = min(config.linear_deflection * diag, config.max_linear_deflection)
+    BRepMesh_IncrementalMesh(shape, defl, False, config.angular_deflection, True).Perform()
+
+
+def occt_baseline_seconds(path: str | os.PathLike, config: SampleConfig = SampleConfig()) -> float:
+    """Seconds OCCT alone needs to read a STEP solid and tessellate it as :func:`load_step` does.
+
+    This is the reference the kit's speed targets are stated against (benchmarks/).
+    """
+    from time import perf_counter
+
+    t0 = perf_counter()
+    solid = _select_solid(read_step_shape(path), str(path), None)
+    box = Bnd_Box()
+    BRepBndLib.Add_s(solid, box, True)
+    x0, y0, z0, x1, y1, z1 = box.Get()
+    _tessellate(solid, math.dist((x0, y0, z0), (x1, y1, z1)), config)
+    return perf_counter() - t0
+
+
 def model_from_shape(
     shape: Any,
     name: str = "model",
@@ -831,9 +846,7 @@ def model_from_shape(
     if volume <= 1e-12 * diag**3:
         raise MidSurfError(f"{where}: the solid has no volume ({volume:g})")
 
-    defl = min(config.linear_deflection * diag, config.max_linear_deflection)
-    mesher = BRepMesh_IncrementalMesh(shape, defl, False, config.angular_deflection, True)
-    mesher.Perform()
+    _tessellate(shape, diag, config)
 
     g = config.uv_grid
     s = config.n_surface_samples

@@ -61,7 +61,6 @@ def test_mlp_learns_with_balanced_loss(data):
 
 def test_uvnet_pair_head_is_symmetric_and_trains(cq):
     from midsurf_lib.brep import model_from_shape
-    from midsurf_lib.features.bundle import PairFeatures
     from midsurf_lib.train import synthetic_model
 
     model = model_from_shape(cq.Workplane().box(40, 30, 2), "plate")
