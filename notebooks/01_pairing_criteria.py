@@ -160,5 +160,5 @@ print("all results present")
 # * Pick a multi-wall sample (`load_example("NAME")`) and look for a `d_max` with F1 = 1.
 # * Tighten `N_MAX` to -0.99: which labelled relations are lost (curved or tapered walls)?
 # * Raise `O_MIN`: m-to-n groups, where a face overlaps only part of each partner, fail first.
-# * Notebook 03 (when present) trains MidSurfNet on the same criteria, used as evidence
+# * Notebook 04 trains MidSurfNet on the same criteria, used as evidence
 #   instead of tests.

@@ -129,5 +129,5 @@ print("all results present")
 # * Find the smallest edge you can add to `edges` that makes two groups merge.
 # * In the face-pair viewer of notebook 00, switch to *annotate*, add a relation between
 #   two faces of one side and watch the group turn red.
-# * Notebook 03 (when present) shows how the learned scorer's threshold changes the
+# * Notebook 04 shows how the learned scorer's threshold changes the
 #   support graph, and so the groups, on the same part.

@@ -27,7 +27,7 @@ nbclient = pytest.importorskip("nbclient")
 
 REPO = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((REPO / "notebooks").glob("[0-9][0-9]_*.py"))
-#: Fast-mode budget of one notebook (the whole set should stay under 3 minutes).
+#: Fast-mode budget of one notebook (the whole set takes about 4-6 minutes on 2 cores).
 FAST_LIMIT_S = 60
 #: Top-level modules a notebook may import: the kit, plus numpy and IPython's display.
 ALLOWED_IMPORTS = {"midsurf_lib", "numpy", "IPython"}
