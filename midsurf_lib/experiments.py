@@ -300,13 +300,26 @@ PAIR_COLS = ["method", "precision", "recall", "f1", "macro_ap"]
 COMPLETION_COLS = ["completion_constant", "completion_variable", "completion_multi_wall", "completion_all"]
 
 
+def _budget(res: dict, stages) -> str:
+    """The training budget each stage recorded (epochs or boosting rounds)."""
+    parts = []
+    for s in stages:
+        info = res[s][1]
+        if "epochs" in info:
+            parts.append(f"{info['method']}: {info['epochs']} epochs")
+        elif "rounds" in info:
+            parts.append(f"{info['method']}: {info['rounds']} rounds")
+    return "; ".join(parts)
+
+
 def write_tables(suite: _Suite, wall_s: float) -> None:
     cfg, res = suite.cfg, suite.results
     fig = Path(cfg.figures)
     left_out = suite.skipped.get("test", [])
-    prov = (f"Command: `{suite.command}`; data `{cfg.data}` (test split, {len(suite.items('test'))} models"
+    n_test = len(res["midsurfnet"][0]) if "midsurfnet" in res else len(next(iter(res.values()))[0])
+    prov = (f"Command: `{suite.command}`; data `{cfg.data}` (test split, {n_test} models"
             + (f"; left out as unreadable: {', '.join(left_out)}" if left_out else "") + "); "
-            f"total wall time of this run {wall_s / 60:.1f} min on 2 CPU cores.")  # fmt: skip
+            f"total wall time of the recorded stages {wall_s / 60:.1f} min on 2 CPU cores.")  # fmt: skip
 
     def row(stage):
         recs, info = res[stage]
@@ -321,21 +334,18 @@ def write_tables(suite: _Suite, wall_s: float) -> None:
                      "Table 2 (measured here): rule-based pipelines vs MidSurfNet. Pair metrics before composition; "
                      "completion from each method's own grouping (MidSurfNet: Algorithm 1). Multi-wall is a subset of "
                      "variable. The MidSurfer-style and Woo-style pipelines assume one thickness; they were run on every "
-                     f"category anyway. MidSurfNet: {res['midsurfnet'][1]['epochs'] if 'midsurfnet' in res else '-'} epochs. "
-                     + prov)  # fmt: skip
+                     f"category anyway. {_budget(res, rule_stages)}. " + prov)  # fmt: skip
     learned = [s for s in ("xgboost", "mlp", "uvnet", "midsurfnet") if s in res]
     if learned:
         _write_table(fig, "table3_learned_baselines", [row(s) for s in learned], PAIR_COLS,
-                     f"Table 3 (measured here): learned baselines replacing only the scorer; same split, pair domain, "
-                     f"class weighting and validation threshold rule. MLP / UV-Net-style: {cfg.baseline_epochs_} epochs; "
-                     f"XGBoost: {cfg.xgb_rounds} rounds. " + prov)  # fmt: skip
+                     "Table 3 (measured here): learned baselines replacing only the scorer; same split, pair domain, "
+                     f"class weighting and validation threshold rule. {_budget(res, learned)}. " + prov)  # fmt: skip
     abl = [s for s in res if s.startswith("ablation/")]
     if abl:
         rows = [row(s) for s in abl] + ([row("midsurfnet")] if "midsurfnet" in res else [])
-        note = "" if cfg.ablation_epochs_ == cfg.epochs else (
-            f" Ablations were trained for {cfg.ablation_epochs_} epochs (CPU budget), the full model for {cfg.epochs}.")
         _write_table(fig, "table4_ablations", rows, PAIR_COLS,
-                     "Table 4 (measured here): ablations of the scorer, each with its own validation threshold." + note + " " + prov)
+                     "Table 4 (measured here): ablations of the scorer, each with its own validation threshold. "
+                     f"{_budget(res, abl + (['midsurfnet'] if 'midsurfnet' in res else []))}. " + prov)  # fmt: skip
 
 
 def write_panels(suite: _Suite) -> None:
