@@ -216,7 +216,16 @@ class _PairMLP(nn.Module):
         return self.net(x).squeeze(-1)
 
 
-def _fit_neural(net: nn.Module, logits_fn, train_items, val_items, cfg: LearnedConfig, desc: str):
+def _fit_into(baseline, net: nn.Module, train_items, val_items, t0: float):
+    """Train ``net`` with :func:`_fit_neural` and record the outcome on ``baseline``."""
+    baseline.net = net
+    baseline.val_metrics, baseline.history = _fit_neural(net, net, train_items, val_items, baseline.config)
+    baseline.theta = baseline.val_metrics["theta"]
+    baseline.fit_seconds = time.perf_counter() - t0
+    return baseline
+
+
+def _fit_neural(net: nn.Module, logits_fn, train_items, val_items, cfg: LearnedConfig):
     """One model per step, balanced loss, AdamW + cosine, clipping, (AP, F1, P) selection."""
     from midsurf_lib.train import balanced_loss
 
@@ -268,13 +277,10 @@ class MLPBaseline:
     def fit(self, train: Sequence, val: Sequence) -> "MLPBaseline":
         t0 = time.perf_counter()
         torch.manual_seed(self.config.seed)
-        self.net = _PairMLP(len(HANDCRAFTED_NAMES), self.config.hidden)
+        net = _PairMLP(len(HANDCRAFTED_NAMES), self.config.hidden)
         tr = [(torch.from_numpy(handcrafted(f)), lab) for f, lab in _check_items(train, "train")]
         va = [(torch.from_numpy(handcrafted(f)), lab) for f, lab in _check_items(val, "val")]
-        self.val_metrics, self.history = _fit_neural(self.net, self.net, tr, va, self.config, "mlp")
-        self.theta = self.val_metrics["theta"]
-        self.fit_seconds = time.perf_counter() - t0
-        return self
+        return _fit_into(self, net, tr, va, t0)
 
     def score(self, features: PairFeatures) -> np.ndarray:
         if self.net is None:
@@ -361,13 +367,10 @@ class UVNetPairBaseline:
     def fit(self, train: Sequence, val: Sequence, train_grids: Sequence, val_grids: Sequence) -> "UVNetPairBaseline":
         t0 = time.perf_counter()
         torch.manual_seed(self.config.seed)
-        self.net = _UVNetEncoder()
+        net = _UVNetEncoder()
         tr = [(self._item(f, g), lab) for (f, lab), g in zip(_check_items(train, "train"), train_grids)]
         va = [(self._item(f, g), lab) for (f, lab), g in zip(_check_items(val, "val"), val_grids)]
-        self.val_metrics, self.history = _fit_neural(self.net, self.net, tr, va, self.config, "uvnet")
-        self.theta = self.val_metrics["theta"]
-        self.fit_seconds = time.perf_counter() - t0
-        return self
+        return _fit_into(self, net, tr, va, t0)
 
     def score(self, features: PairFeatures, grids: np.ndarray) -> np.ndarray:
         if self.net is None:
