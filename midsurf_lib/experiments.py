@@ -31,7 +31,8 @@ import numpy as np
 
 from midsurf_lib.dataset import Dataset, atomic_write_text
 from midsurf_lib.errors import MidSurfError
-from midsurf_lib.evaluation import SplitItem, load_items, summary_row
+from midsurf_lib.evaluation import SplitItem, evaluate_scores, load_items, summary_row
+from midsurf_lib.features.cli import DEFAULT_CACHE
 from midsurf_lib.metrics import PRF, ModelRecord, average_precision, breakdown, group_metrics, markdown_table, pair_labels
 
 __all__ = ["SuiteConfig", "run_suite", "register", "record_to_json", "record_from_json"]
@@ -44,7 +45,7 @@ class SuiteConfig:
     """What one suite run uses (every field is on the command line)."""
 
     data: str = "data/generated/midsurf_synth"
-    cache: str = "data/cache/features"
+    cache: str = DEFAULT_CACHE
     out: str = "runs/experiments"
     figures: str = "figures"
     epochs: int = 100
@@ -165,7 +166,7 @@ class _Suite:
         val = [(it.features, it.relations) for it in self.items("val")]
         cfg = TrainConfig(epochs=epochs, num_threads=self.cfg.threads)
         res = fit(train, val, scorer_config, cfg, out_dir=path / "train", command=self.command)
-        records = _score_records(self.items("test"), lambda f: predict(res.model, f, res.theta)[0], res.theta)
+        records = evaluate_scores(self.items("test"), lambda f: predict(res.model, f, res.theta)[0], res.theta)
         info = {"method": label, "epochs": epochs, "theta": res.theta, "val": res.best,
                 "train_s": round(sum(h["time_s"] for h in res.history), 1)}  # fmt: skip
         return records, info
@@ -231,12 +232,12 @@ class _Suite:
         pairs = lambda split: [(it.features, it.relations) for it in self.items(split)]  # noqa: E731
         def xgb(_):
             b = XGBoostBaseline(XGBoostConfig(n_estimators=self.cfg.xgb_rounds)).fit(pairs("train"), pairs("val"))
-            return _score_records(self.items("test"), b.score, b.theta), {"method": b.name, "theta": b.theta,
+            return evaluate_scores(self.items("test"), b.score, b.theta), {"method": b.name, "theta": b.theta,
                                                                           "val": b.val_metrics, "rounds": self.cfg.xgb_rounds}  # fmt: skip
 
         def mlp(_):
             b = MLPBaseline(LearnedConfig(epochs=self.cfg.baseline_epochs_)).fit(pairs("train"), pairs("val"))
-            return _score_records(self.items("test"), b.score, b.theta), {"method": b.name, "theta": b.theta,
+            return evaluate_scores(self.items("test"), b.score, b.theta), {"method": b.name, "theta": b.theta,
                                                                           "val": b.val_metrics, "epochs": self.cfg.baseline_epochs_}  # fmt: skip
 
         def uvnet(_):
@@ -246,7 +247,7 @@ class _Suite:
             b = UVNetPairBaseline(LearnedConfig(epochs=self.cfg.baseline_epochs_))
             b.fit(pairs("train"), pairs("val"), grids["train"], grids["val"])
             score = {it.name: g for it, g in zip(self.items("test"), grids["test"])}
-            recs = _score_records(self.items("test"), lambda f: b.score(f, score[f.name]), b.theta)
+            recs = evaluate_scores(self.items("test"), lambda f: b.score(f, score[f.name]), b.theta)
             return recs, {"method": b.name, "theta": b.theta, "val": b.val_metrics, "epochs": self.cfg.baseline_epochs_}
 
         self.stage("xgboost", xgb)
@@ -273,12 +274,6 @@ class _Suite:
 
 def _slug(row: str) -> str:
     return "".join(c if c.isalnum() else "_" for c in row.lower()).strip("_")
-
-
-def _score_records(items, score, theta) -> list[ModelRecord]:
-    from midsurf_lib.evaluation import evaluate_scores
-
-    return evaluate_scores(items, score, theta)
 
 
 # --------------------------------------------------------------------------- output

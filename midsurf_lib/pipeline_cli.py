@@ -10,8 +10,7 @@ import time
 from pathlib import Path
 
 from midsurf_lib.errors import MidSurfError
-
-DEFAULT_CACHE = "data/cache/features"
+from midsurf_lib.features.cli import DEFAULT_CACHE
 
 
 def cmd_pair(args) -> int:
