@@ -30,7 +30,7 @@ import torch
 from torch import nn
 
 from midsurf_lib.errors import MidSurfError
-from midsurf_lib.features.bundle import PairFeatures, pair_index
+from midsurf_lib.features.bundle import CRITERIA_NAMES, ETA_NAMES, SHAPE_NAMES, PairFeatures, pair_index
 from midsurf_lib.metrics import average_precision, best_threshold, pair_labels
 
 __all__ = [
@@ -45,21 +45,13 @@ __all__ = [
     "selection_metrics",
 ]
 
-HANDCRAFTED_NAMES = None  # filled below from the bundle's channel names
-
-
 def handcrafted(features: PairFeatures) -> np.ndarray:
     """The concatenated handcrafted pair evidence ``[c, x, eta]``, float32 ``[P, 18]``."""
     return np.concatenate([features.criteria, features.shape, features.eta], axis=1).astype(np.float32)
 
 
-def _names():
-    from midsurf_lib.features.bundle import CRITERIA_NAMES, ETA_NAMES, SHAPE_NAMES
-
-    return tuple(CRITERIA_NAMES) + tuple(SHAPE_NAMES) + tuple(ETA_NAMES)
-
-
-HANDCRAFTED_NAMES = _names()
+#: Column names of :func:`handcrafted`.
+HANDCRAFTED_NAMES = tuple(CRITERIA_NAMES) + tuple(SHAPE_NAMES) + tuple(ETA_NAMES)
 
 
 def _to_matrix(n: int, p: np.ndarray) -> np.ndarray:
@@ -263,8 +255,8 @@ def _fit_neural(net: nn.Module, logits_fn, train_items, val_items, cfg: LearnedC
 
 
 @dataclass
-class MLPBaseline:
-    """A plain MLP on ``[c, x, eta]`` trained with the balanced pair loss."""
+class _NeuralBaseline:
+    """State shared by the neural baselines: config, selected theta, record of the fit."""
 
     config: LearnedConfig = field(default_factory=LearnedConfig)
     theta: float = 0.5
@@ -272,6 +264,12 @@ class MLPBaseline:
     history: list = field(default_factory=list)
     fit_seconds: float = 0.0
     net: nn.Module = None
+
+
+@dataclass
+class MLPBaseline(_NeuralBaseline):
+    """A plain MLP on ``[c, x, eta]`` trained with the balanced pair loss."""
+
     name: str = "MLP (handcrafted features)"
 
     def fit(self, train: Sequence, val: Sequence) -> "MLPBaseline":
@@ -339,19 +337,13 @@ class _UVNetEncoder(nn.Module):
 
 
 @dataclass
-class UVNetPairBaseline:
+class UVNetPairBaseline(_NeuralBaseline):
     """UV-Net-style face encoder + symmetric pair head, trained end to end.
 
     ``fit`` takes ``(PairFeatures, relations)`` items like the other baselines plus the
     matching per-face UV grids (:func:`uv_face_grids`), one ``[N, 7, G, G]`` array per item.
     """
 
-    config: LearnedConfig = field(default_factory=LearnedConfig)
-    theta: float = 0.5
-    val_metrics: dict = field(default_factory=dict)
-    history: list = field(default_factory=list)
-    fit_seconds: float = 0.0
-    net: nn.Module = None
     name: str = "UV-Net-style encoder + pair head"
 
     @staticmethod
