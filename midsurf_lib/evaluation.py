@@ -35,7 +35,7 @@ class SplitItem:
     kind: str
 
 
-def load_items(dataset_root, split: str, cache_dir, feature_config=None, skip_errors: bool = False):
+def load_items(dataset_root, split: str, cache_dir, feature_config=None, skip_errors: bool = False, one_based: bool = False):
     """Features (cached), relations and kinds of every model of one split.
 
     Returns ``list[SplitItem]``; with ``skip_errors`` a model whose STEP or labels cannot
@@ -46,7 +46,7 @@ def load_items(dataset_root, split: str, cache_dir, feature_config=None, skip_er
     from midsurf_lib.errors import MidSurfError
     from midsurf_lib.features import FeatureConfig, load_or_compute
 
-    ds = Dataset(dataset_root)
+    ds = Dataset(dataset_root, one_based=one_based)
     items, skipped = [], []
     for name in ds.split()[split]:
         try:

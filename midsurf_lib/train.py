@@ -574,26 +574,13 @@ def load_split(dataset_root, split: str, cache_dir, feature_config=None, one_bas
     """``(PairFeatures, relations)`` for every model of one split of a MidSurf folder.
 
     Features come from :func:`midsurf_lib.features.load_or_compute` (cached on disk by
-    content hash and feature config); relation ids are checked against the face count.
+    content hash and feature config); relation ids are checked against the face count
+    (see :func:`midsurf_lib.evaluation.load_items`).
     """
-    from midsurf_lib.dataset import Dataset
-    from midsurf_lib.features import load_or_compute  # lazy: heavy geometry imports
+    from midsurf_lib.evaluation import load_items  # lazy: heavy geometry imports
 
-    ds = Dataset(dataset_root, one_based=one_based)
-    names = ds.split()[split]
-    out = []
-    for name in names:
-        s = ds.sample(name)
-        f = load_or_compute(s.step_path, cache_dir) if feature_config is None else load_or_compute(
-            s.step_path, cache_dir, feature_config
-        )
-        if len(s.relations) and int(s.relations.max()) >= f.n_faces:
-            raise MidSurfError(
-                f"{s.step_path.with_suffix('.txt')}: face id {int(s.relations.max())} out of range "
-                f"(model has {f.n_faces} faces)"
-            )
-        out.append((f, s.relations))
-    return out
+    items = load_items(dataset_root, split, cache_dir, feature_config, one_based=one_based)
+    return [(it.features, it.relations) for it in items]
 
 
 # ------------------------------------------------------------------- synthetic models
