@@ -14,7 +14,11 @@ What it does, in one run:
    clicks the middle of the 3D view, which must select the face under the pointer);
 4. types a new threshold into the viewer's theta slider, waits, and records the summary
    line (edges, groups, non-bipartite components) and a second screenshot: the slider
-   must change the groups (the summary) and the picture.
+   must change the groups (the *counts* in the summary, not just the theta it prints) and
+   the picture. The new threshold is chosen from the part's own scores (computed here the
+   way notebook 00 computes them): the slider value nearest the model's theta at which
+   the composition has a different number of groups. A confident scorer puts almost every
+   score near 0 or 1, so a fixed value such as 0.95 may change nothing.
 
 Writes ``build/browser_check/result.json`` and the screenshots, prints a summary and
 exits 0 on pass, 1 on fail. Run it with ``make browser-check``.
@@ -25,6 +29,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import secrets
 import shutil
 import socket
@@ -100,10 +105,52 @@ def changed_fraction(a: Path, b: Path) -> float:
     return float((np.abs(ia - ib).sum(axis=2) > 30).mean())
 
 
-def run_check(out: Path, timeout_s: float, new_theta: float, log) -> dict:
+SUMMARY_RE = re.compile(r"(\d+) support edges -> (\d+) groups, (\d+) non-bipartite")
+
+
+def summary_counts(text: str) -> list | None:
+    """``[edges, groups, non_bipartite]`` from the viewer's summary line (None if absent)."""
+    m = SUMMARY_RE.search(text)
+    return [int(g) for g in m.groups()] if m else None
+
+
+def counts_at(scores: np.ndarray, theta: float) -> list:
+    """``[edges, groups, non_bipartite]`` the viewer's state shows for ``scores`` at ``theta``."""
+    from midsurf_lib.viz.state import PairViewerState
+
+    s = PairViewerState(scores, theta=theta).summary()
+    return [s["edges"], s["groups"], s["non_bipartite"]]
+
+
+def pick_theta(scores: np.ndarray, theta: float, step: float = 0.01) -> float:
+    """The slider value (a multiple of ``step``) nearest ``theta`` at which the composition
+    has a different number of groups than at ``theta``."""
+    base = counts_at(scores, theta)
+    grid = np.round(np.arange(0.0, 1.0 + step / 2, step), 6)
+    for cand in sorted(grid, key=lambda t: (abs(t - theta), t)):
+        if counts_at(scores, float(cand))[1] != base[1]:
+            return float(cand)
+    raise RuntimeError(f"no slider value changes the number of groups (at theta {theta}: {base})")
+
+
+def notebook_scores() -> tuple:
+    """The part and scores notebook 00 shows in its second viewer (same calls as the notebook)."""
+    from midsurf_lib.pipeline import load_scorer, pair_model
+    from midsurf_lib.viz.examples import load_example
+
+    example = load_example(None)
+    res = pair_model(example.model, load_scorer())
+    return example.name, res.scores, res.theta
+
+
+def run_check(out: Path, timeout_s: float, new_theta: float | None, log) -> dict:
     from playwright.sync_api import sync_playwright
 
     result: dict = {"pass": False, "chromium": CHROMIUM, "notebook": "notebooks/00_quick_start.ipynb"}
+    part, scores, model_theta = notebook_scores()
+    new_theta = pick_theta(scores, model_theta) if new_theta is None else new_theta
+    base, expected = counts_at(scores, model_theta), counts_at(scores, new_theta)
+    result.update(part=part, model_theta=round(model_theta, 4))
     work = Path(tempfile.mkdtemp(prefix="midsurf_browser_"))
     shutil.copy(NOTEBOOK, work / NOTEBOOK.name)
     port, token = free_port(), secrets.token_hex(16)
@@ -160,20 +207,15 @@ def run_check(out: Path, timeout_s: float, new_theta: float, log) -> dict:
             page.screenshot(path=str(out / "page_before.png"))
             result["summary_before"] = before_txt
             result["nonblank_before"] = round(nonblank(shot0), 4)
-            # move the slider: type a value into its editable readout; if the scores leave
-            # the groups unchanged there (a confident scorer), try the next value
+            # move the slider: type the chosen value into its editable readout
             readout = viewer.locator(".widget-slider .widget-readout").first
-            for theta in dict.fromkeys([new_theta, 0.05, 0.995, 0.3, 0.7]):
-                readout.click()
-                page.keyboard.press("Control+A")
-                page.keyboard.type(f"{theta:.3f}")
-                page.keyboard.press("Enter")
-                deadline = time.time() + 15
-                while time.time() < deadline and summary.inner_text() == before_txt:
-                    time.sleep(0.5)
-                if summary.inner_text() != before_txt:
-                    break
-            new_theta = theta
+            readout.click()
+            page.keyboard.press("Control+A")
+            page.keyboard.type(f"{new_theta:.2f}")
+            page.keyboard.press("Enter")
+            deadline = time.time() + 20
+            while time.time() < deadline and summary_counts(summary.inner_text()) == summary_counts(before_txt):
+                time.sleep(0.5)
             time.sleep(5)  # the new frame reaches the iframe
             after_txt = summary.inner_text()
             shot1 = out / "view_after.png"
@@ -183,9 +225,18 @@ def run_check(out: Path, timeout_s: float, new_theta: float, log) -> dict:
             result["summary_after"] = after_txt
             result["nonblank_after"] = round(nonblank(shot1), 4)
             result["view_changed_fraction"] = round(changed_fraction(shot0, shot1), 4)
-            result["groups_changed"] = after_txt != before_txt
+            result["counts_before"] = summary_counts(before_txt)
+            result["counts_after"] = summary_counts(after_txt)
+            result["counts_expected"] = expected
+            result["groups_changed"] = bool(
+                result["counts_before"] and result["counts_after"] and result["counts_before"][1] != result["counts_after"][1]
+            )
+            result["matches_library"] = result["counts_before"] == base and result["counts_after"] == expected
             result["pass"] = bool(
-                result["nonblank_before"] > 0.05 and result["groups_changed"] and result["view_changed_fraction"] > 0.002
+                result["nonblank_before"] > 0.05
+                and result["groups_changed"]
+                and result["matches_library"]
+                and result["view_changed_fraction"] > 0.002
             )
             browser.close()
     finally:
@@ -203,8 +254,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=str(REPO / "build" / "browser_check"))
     ap.add_argument("--timeout", type=float, default=300, help="seconds for Run All to finish")
-    ap.add_argument("--theta", type=float, default=0.95,
-                    help="threshold typed into the slider (others are tried if the groups stay the same)")
+    ap.add_argument("--theta", type=float, default=None,
+                    help="threshold typed into the slider (default: the nearest value that changes the groups)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
