@@ -475,7 +475,7 @@ def write_fea_case(suite: _Suite, n_models: int = 4, max_dof: float = 3.0e5) -> 
     from midsurf_lib.baselines.rules import grouping_outcomes, threshold_grid
     from midsurf_lib.checkpoint import load_checkpoint
     from midsurf_lib.compose import Composition, compose
-    from midsurf_lib.fea.case_study import run_case, write_case
+    from midsurf_lib.fea.case_study import CaseRow, run_case, write_case
     from midsurf_lib.scorer import predict
 
     net = load_checkpoint(suite.out / "midsurfnet" / "train" / "best.pt")
@@ -499,9 +499,16 @@ def write_fea_case(suite: _Suite, n_models: int = 4, max_dof: float = 3.0e5) -> 
         if len(chosen) == n_models:
             break
     rows = {}
+    parts = suite.out / "fea_case" / "parts"  # one file per solved part, so a killed run resumes
     for name, (it, meta, comps) in chosen.items():
+        done = parts / f"{name}.json"
+        if done.exists():
+            suite.log(f"FEA case: {name} ({meta.generator}): done earlier, loaded")
+            rows[name] = [CaseRow(**r) for r in json.loads(done.read_text())]
+            continue
         suite.log(f"FEA case: {name} ({meta.generator})")
         rows[name] = run_case(suite.ds.sample(name).step_path, suite.model(name), comps, min(meta.thicknesses))
+        atomic_write_text(done, json.dumps([dataclasses.asdict(r) for r in rows[name]], default=float) + "\n")
     write_case(suite.out / "fea_case", suite.cfg.figures, rows, command=suite.command)
 
 
