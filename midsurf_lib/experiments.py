@@ -472,14 +472,16 @@ def write_fea_case(suite: _Suite, n_models: int = 4, max_dof: float = 3.0e5) -> 
 
     Parts are taken in order of their estimated solid size (:func:`estimated_solid_dof`,
     at most ``max_dof``), so the solid references fit this machine."""
-    from midsurf_lib.baselines.rules import grouping_outcomes, threshold_grid
+    from midsurf_lib.baselines.rules import MidSurferConfig, WooConfig, grouping_outcomes, threshold_grid
     from midsurf_lib.checkpoint import load_checkpoint
     from midsurf_lib.compose import Composition, compose
     from midsurf_lib.fea.case_study import CaseRow, run_case, write_case
     from midsurf_lib.scorer import predict
 
     net = load_checkpoint(suite.out / "midsurfnet" / "train" / "best.pt")
-    grid = threshold_grid(t_wall=(1.5, 2.5, 4.0), tau_o=(0.3, 0.6))
+    # the rule-based outcome set: classical criteria over orders and thresholds, and the
+    # MidSurfer-style and Woo-style pipelines at their defaults
+    grid = threshold_grid(t_wall=(1.5, 2.5, 4.0), tau_o=(0.3, 0.6)) + [MidSurferConfig(), WooConfig()]
     chosen, families = {}, set()
     sized = []
     for it in suite.items("test"):
@@ -504,10 +506,12 @@ def write_fea_case(suite: _Suite, n_models: int = 4, max_dof: float = 3.0e5) -> 
         done = parts / f"{name}.json"
         if done.exists():
             suite.log(f"FEA case: {name} ({meta.generator}): done earlier, loaded")
-            rows[name] = [CaseRow(**r) for r in json.loads(done.read_text())]
+            rows[name] = [CaseRow(**{"family": meta.generator, **r}) for r in json.loads(done.read_text())]
             continue
         suite.log(f"FEA case: {name} ({meta.generator})")
         rows[name] = run_case(suite.ds.sample(name).step_path, suite.model(name), comps, min(meta.thicknesses))
+        for r in rows[name]:
+            r.family = meta.generator
         atomic_write_text(done, json.dumps([dataclasses.asdict(r) for r in rows[name]], default=float) + "\n")
     write_case(suite.out / "fea_case", suite.cfg.figures, rows, command=suite.command)
 

@@ -25,7 +25,7 @@ def test_case_rows_figure_and_table(cq, tmp_path):
     write_case(tmp_path / "out", tmp_path / "figs", {"plate": rows}, command="test")
     assert (tmp_path / "figs" / "fea_case.png").stat().st_size > 10_000
     table = (tmp_path / "figs" / "tables" / "fea_case.md").read_text()
-    assert "| plate | right | 1 |" in table
+    assert "| plate | - | right | 1 |" in table  # no family known for a hand-made part
     regenerate(tmp_path / "out", tmp_path / "figs2")
     assert (tmp_path / "figs2" / "fea_case.png").exists()
     assert case_figure({"plate": rows}) is not None

@@ -15,6 +15,7 @@ a Markdown/JSON table and the raw rows, which :func:`regenerate` redraws without
 from __future__ import annotations
 
 import json
+import textwrap
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -48,6 +49,7 @@ class CaseRow:
     triangles: list = field(repr=False, default_factory=list)
     energy: list = field(repr=False, default_factory=list)
     error: str = ""
+    family: str = ""  # the part's generator family, when known (tables and titles)
 
 
 def run_case(step_path, model, compositions: dict, thickness_mm: float, config=None, midsurface_config=None) -> list[CaseRow]:
@@ -112,7 +114,8 @@ def case_figure(rows_by_model: dict):
             x = np.arange(len(row.rel_errors)) + (k - (len(ok) - 1) / 2) * width
             ax.bar(x, 100 * np.asarray(row.rel_errors), width, label=f"{row.label}: {100 * row.freq_rel:.2f}%")
         ax.axhline(ymax, ls="--", lw=0.8, color="0.3")
-        ax.set_title(f"{name}: per-mode error", fontsize=9)
+        family = next((row.family for row in rows if row.family), "")
+        ax.set_title(f"{name}{f' ({family})' if family else ''}: per-mode error", fontsize=9)
         ax.set_xlabel("flexible mode")
         ax.set_ylabel("|f_shell - f_solid| / f_solid [%]")
         ax.legend(fontsize=7)
@@ -121,7 +124,8 @@ def case_figure(rows_by_model: dict):
             a = axes[r, c]
             a.set_axis_off()
             if row.error:
-                a.text(0.5, 0.5, f"{row.label}\nfailed:\n{row.error[:80]}", ha="center", va="center", fontsize=7, wrap=True)
+                why = textwrap.fill(row.error, 38, max_lines=6, placeholder=" ...")
+                a.text(0.5, 0.5, f"{row.label}\nfailed:\n{why}", ha="center", va="center", fontsize=7)
                 continue
             p = np.asarray(row.nodes)
             # view along the smallest principal direction of the mid-surface
@@ -139,16 +143,20 @@ def case_figure(rows_by_model: dict):
 
 
 def _table(rows_by_model: dict) -> str:
-    lines = ["| model | composition | groups | freq-rel | max mode error | shell DOF | solid DOF | DOF ratio | time ratio (solid/shell) | matching |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|---|"]  # fmt: skip
+    lines = ["| model | family | composition | groups | freq-rel | max mode error | shell DOF | solid DOF | DOF ratio "
+             "| solid s | shell s | time ratio (solid/shell) | matching |",
+             "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]  # fmt: skip
     for rows in rows_by_model.values():
         for r in rows:
+            head = f"| {r.model} | {r.family or '-'} | {r.label} | {r.n_groups} |"
             if r.error:
-                lines.append(f"| {r.model} | {r.label} | {r.n_groups} | failed | - | - | {r.solid_dof:,} | - | - | {r.error[:60]} |")
+                why = r.error.replace("|", "/")
+                lines.append(f"{head} failed | - | - | {r.solid_dof:,} | - | {r.solid_s:.1f} | - | - | {why} |")
                 continue
             lines.append(
-                f"| {r.model} | {r.label} | {r.n_groups} | {100 * r.freq_rel:.2f}% | {100 * max(r.rel_errors):.2f}% | "
-                f"{r.shell_dof:,} | {r.solid_dof:,} | {r.solid_dof / r.shell_dof:.1f} | {r.solid_s / max(r.shell_s, 1e-9):.1f} | {r.matching} |"
+                f"{head} {100 * r.freq_rel:.2f}% | {100 * max(r.rel_errors):.2f}% | {r.shell_dof:,} | {r.solid_dof:,} | "
+                f"{r.solid_dof / r.shell_dof:.1f} | {r.solid_s:.1f} | {r.shell_s:.1f} | "
+                f"{r.solid_s / max(r.shell_s, 1e-9):.1f} | {r.matching} |"
             )
     return "\n".join(lines)
 
@@ -174,5 +182,12 @@ def regenerate(out_dir, figures_dir) -> None:
     data = json.loads(src.read_text())
     rows = {m: [CaseRow(**r) for r in rs] for m, rs in data["rows"].items()}
     save_figure(case_figure(rows), Path(figures_dir) / "fea_case.png")
-    caption = f"FEA case study (measured here). Command: `{data.get('command', '')}`."
+    caption = (
+        "FEA case study (measured here): free-free modes of the shell model built from each composition "
+        "against one P2 solid reference per part (two tetrahedra through the thinnest wall). 'rule-based A' and "
+        "'B' are the two most frequent distinct groupings, other than MidSurfNet's, that the rule-based pipelines "
+        "return for the part over processing orders and thresholds. freq-rel: mean relative error of the first "
+        "five flexible frequencies; matching 'mac' pairs modes by MAC, 'sorted' by order where the MAC matching is ambiguous. "
+        f"Command: `{data.get('command', '')}`."
+    )
     atomic_write_text(Path(figures_dir) / "tables" / "fea_case.md", caption + "\n\n" + _table(rows) + "\n")
