@@ -148,6 +148,29 @@ print(f"freq-rel = {freq_rel:.4f} ({100 * freq_rel:.2f} %), matching by {compari
 Markdown(markdown_table(rows, floatfmt=".3f"))
 
 # %% [markdown]
+# ## 7 · The case study on test parts
+# The same check on four test parts of different families, each with MidSurfNet's
+# composition and two alternatives that the rule-based pipelines return for it
+# (`midsurf experiments run --suite paper --stages midsurfnet,fea`). The per-mode errors
+# share one axis per part, and the strain-energy heatmaps (mode 1) share one colour scale
+# per part. A wrong grouping leaves out or misplaces walls, and the frequencies show it.
+# Look at the bracket with thick blocks, too: no composition can make a shell model of a
+# solid block, so every one of its shells misses their mass and stiffness.
+
+# %%
+from IPython.display import Image
+
+from midsurf_lib.viz.lessons import figures_dir, read_table
+
+case_table = read_table(figures_dir() / "tables" / "fea_case.md")
+case_png = figures_dir() / "fea_case.png"
+print("stored case study:", "found" if case_table else "not found (run the command above)")
+Markdown(case_table) if case_table else None
+
+# %%
+Image(filename=str(case_png)) if case_png.exists() else None
+
+# %% [markdown]
 # ## Results
 
 # %%
