@@ -343,10 +343,18 @@ def write_tables(suite: _Suite, wall_s: float) -> None:
                      f"class weighting and validation threshold rule. {_budget(res, learned)}" + prov(learned))  # fmt: skip
     abl = [s for s in res if s.startswith("ablation/")]
     if abl:
+        budgets = sorted({res[s][1]["epochs"] for s in abl if "epochs" in res[s][1]})
+        ref = res["midsurfnet"][1].get("epochs") if "midsurfnet" in res else None
+        note = ""
+        if budgets and ref is not None and ref not in budgets:
+            note = (f"The ablation rows were trained for {'/'.join(map(str, budgets))} epochs each, not the {ref} of "
+                    "the MidSurfNet row (the shipped model) or the paper's 100, to fit the CPU budget: compare them "
+                    "with the Full Model row, trained at the same budget. ")  # fmt: skip
         abl += ["midsurfnet"] if "midsurfnet" in res else []
-        _write_table(fig, "table4_ablations", [row(s) for s in abl], PAIR_COLS,
+        rows4 = [{**row(s), "epochs": res[s][1].get("epochs", "")} for s in abl]
+        _write_table(fig, "table4_ablations", rows4, PAIR_COLS + ["completion_all", "epochs"],
                      "Table 4 (measured here): ablations of the scorer, each with its own validation threshold. "
-                     f"{_budget(res, abl)}" + prov(abl))  # fmt: skip
+                     f"{note}" + prov(abl))  # fmt: skip
 
 
 def write_panels(suite: _Suite) -> None:

@@ -66,3 +66,31 @@ def test_estimated_solid_dof_matches_the_box_it_was_measured_on():
     # 80x20x20 open box, t = 2 (tests/test_fea.py): 305,106 DOF for 10,112 mm^3 at 2 elements through
     assert estimated_solid_dof(10112.0, 2.0) == pytest.approx(305_106, rel=0.01)
     assert estimated_solid_dof(10112.0, 2.0, through=3) == pytest.approx(305_106 * 3.375, rel=0.01)
+
+
+def test_table4_lists_each_rows_epochs_and_says_when_the_budgets_differ(tmp_path):
+    """Ablation rows at a smaller budget than the shipped model's row are marked as such."""
+    from types import SimpleNamespace
+
+    from midsurf_lib.experiments import write_tables
+    from midsurf_lib.metrics import PRF, ModelRecord
+
+    def recs(tp, fp):
+        return [ModelRecord("m0", "constant", 10, 4, PRF(tp, fp, 4 - tp), 0.9, tp == 4 and fp == 0, 1, 1, 1)]
+
+    res = {
+        "ablation/full_model": (recs(4, 0), {"method": "Full Model", "epochs": 3, "command": "cmd-abl"}),
+        "ablation/w_o_shape": (recs(3, 1), {"method": "W/O Shape", "epochs": 3, "command": "cmd-abl"}),
+        "midsurfnet": (recs(4, 0), {"method": "MidSurfNet", "epochs": 12, "command": "cmd-net"}),
+    }
+    suite = SimpleNamespace(cfg=SimpleNamespace(figures=str(tmp_path), data="d"), results=res, skipped={}, command="x")
+    write_tables(suite, 60.0)
+    md = (tmp_path / "tables" / "table4_ablations.md").read_text()
+    assert "trained for 3 epochs each, not the 12 of the MidSurfNet row" in md
+    assert "`cmd-abl`" in md and "`cmd-net`" in md
+    lines = [ln for ln in md.splitlines() if ln.startswith("| W/O Shape") or ln.startswith("| MidSurfNet")]
+    assert lines[0].rstrip(" |").endswith("3") and lines[1].rstrip(" |").endswith("12")
+    # same budget everywhere: no note
+    res["midsurfnet"][1]["epochs"] = 3
+    write_tables(suite, 60.0)
+    assert "epochs each" not in (tmp_path / "tables" / "table4_ablations.md").read_text()
