@@ -56,6 +56,9 @@ class SuiteConfig:
     max_models: int | None = None
     realdata: str | None = str(REPO.parent / "shared" / "realdata")
     stages: tuple = ("midsurfnet", "rules", "learned", "ablations", "realdata", "fea")
+    #: Table 4 rows to train in this call (names or slugs, e.g. ``global_fusion``); None: all.
+    #: Two calls with disjoint rows can share the work on two cores.
+    ablation_rows: tuple | None = None
 
     @property
     def ablation_epochs_(self) -> int:
@@ -183,9 +186,10 @@ class _Suite:
     def run_ablations(self):
         from midsurf_lib.scorer import ABLATIONS
 
+        rows = ablation_rows(self.cfg.ablation_rows)
         n_attr = int(self.items("train")[0].features.node_attr.shape[1])
-        for row, scfg in ABLATIONS.items():
-            scfg = dataclasses.replace(scfg, node_attr_dim=n_attr)
+        for row in rows:
+            scfg = dataclasses.replace(ABLATIONS[row], node_attr_dim=n_attr)
             slug = _slug(row)
             self.stage(f"ablation/{slug}", lambda p, s=scfg, r=row: self._train_scorer(p, s, self.cfg.ablation_epochs_, r))
 
@@ -270,6 +274,24 @@ class _Suite:
         atomic_write_bytes(path, buf.getvalue())
         self._models.pop(it.name, None)  # keep memory bounded
         return grids
+
+
+def ablation_rows(wanted=None) -> list[str]:
+    """Table 4 row names for ``wanted`` (names or slugs, in :data:`ABLATIONS` order); all if None.
+
+    >>> ablation_rows(["global_fusion", "W/O Shape"])
+    ['W/O Shape', 'Global Fusion']
+    """
+    from midsurf_lib.scorer import ABLATIONS
+
+    if wanted is None:
+        return list(ABLATIONS)
+    known = {_slug(r): r for r in ABLATIONS}
+    keys = [_slug(w) for w in wanted]
+    bad = [w for w, k in zip(wanted, keys) if k not in known]
+    if bad:
+        raise MidSurfError(f"unknown ablation row(s) {', '.join(map(repr, bad))}; known: {', '.join(known)}")
+    return [r for r in ABLATIONS if _slug(r) in keys]
 
 
 def _slug(row: str) -> str:
@@ -602,7 +624,8 @@ def cmd_run(args) -> int:
     cfg = SuiteConfig(data=args.data, cache=args.cache, out=args.out, figures=args.figures, epochs=args.epochs,
                       ablation_epochs=args.ablation_epochs, baseline_epochs=args.baseline_epochs,
                       xgb_rounds=args.xgb_rounds, threads=args.threads, max_models=args.max_models,
-                      realdata=args.realdata, stages=stages)  # fmt: skip
+                      realdata=args.realdata, stages=stages,
+                      ablation_rows=tuple(args.ablation_rows.split(",")) if args.ablation_rows else None)  # fmt: skip
     command = "midsurf experiments " + " ".join(shlex.quote(a) for a in sys.argv[2:])
     t0 = time.perf_counter()
     rows = run_suite(cfg, command)
@@ -631,6 +654,8 @@ def register(sub) -> None:
     p.add_argument("--max-models", type=int, default=None, help="use only the first K models of each split (quick runs)")
     p.add_argument("--realdata", default=d.realdata)
     p.add_argument("--stages", default=None, help="comma list of: " + ",".join(d.stages))
+    p.add_argument("--ablation-rows", default=None,
+                   help="comma list of Table 4 rows to train in this call (slugs such as w_o_shape); default: all")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("figures", help="regenerate every table and figure in figures/ from experiment artifacts")

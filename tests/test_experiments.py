@@ -94,3 +94,14 @@ def test_table4_lists_each_rows_epochs_and_says_when_the_budgets_differ(tmp_path
     res["midsurfnet"][1]["epochs"] = 3
     write_tables(suite, 60.0)
     assert "epochs each" not in (tmp_path / "tables" / "table4_ablations.md").read_text()
+
+
+def test_ablation_rows_accept_names_or_slugs_and_reject_unknown_rows():
+    from midsurf_lib.errors import MidSurfError
+    from midsurf_lib.experiments import ablation_rows
+    from midsurf_lib.scorer import ABLATIONS
+
+    assert ablation_rows() == list(ABLATIONS)
+    assert ablation_rows(["full_model", "W/O Criterion"]) == ["W/O Criterion", "Full Model"]
+    with pytest.raises(MidSurfError, match="unknown ablation row.*'w_o_gate'.*known: w_o_criterion"):
+        ablation_rows(["w_o_gate"])
