@@ -363,7 +363,8 @@ def write_tables(suite: _Suite, wall_s: float) -> None:
         _write_table(fig, "table3_learned_baselines", [row(s) for s in learned], PAIR_COLS + COMPLETION_COLS,
                      "Table 3 (measured here): learned baselines replacing only the scorer; same split, pair domain, "
                      f"class weighting and validation threshold rule. {_budget(res, learned)}" + prov(learned))  # fmt: skip
-    abl = [s for s in res if s.startswith("ablation/")]
+    order = {f"ablation/{_slug(r)}": k for k, r in enumerate(ablation_rows())}  # the paper's row order
+    abl = sorted((s for s in res if s.startswith("ablation/")), key=lambda s: (order.get(s, len(order)), s))
     if abl:
         budgets = sorted({res[s][1]["epochs"] for s in abl if "epochs" in res[s][1]})
         ref = res["midsurfnet"][1].get("epochs") if "midsurfnet" in res else None

@@ -78,7 +78,7 @@ def test_table4_lists_each_rows_epochs_and_says_when_the_budgets_differ(tmp_path
     def recs(tp, fp):
         return [ModelRecord("m0", "constant", 10, 4, PRF(tp, fp, 4 - tp), 0.9, tp == 4 and fp == 0, 1, 1, 1)]
 
-    res = {
+    res = {  # in file order (as `midsurf figures` loads them), not the paper's
         "ablation/full_model": (recs(4, 0), {"method": "Full Model", "epochs": 3, "command": "cmd-abl"}),
         "ablation/w_o_shape": (recs(3, 1), {"method": "W/O Shape", "epochs": 3, "command": "cmd-abl"}),
         "midsurfnet": (recs(4, 0), {"method": "MidSurfNet", "epochs": 12, "command": "cmd-net"}),
@@ -90,6 +90,8 @@ def test_table4_lists_each_rows_epochs_and_says_when_the_budgets_differ(tmp_path
     assert "`cmd-abl`" in md and "`cmd-net`" in md
     lines = [ln for ln in md.splitlines() if ln.startswith("| W/O Shape") or ln.startswith("| MidSurfNet")]
     assert lines[0].rstrip(" |").endswith("3") and lines[1].rstrip(" |").endswith("12")
+    methods = [ln.split("|")[1].strip() for ln in md.splitlines() if ln.startswith("| ") and "method" not in ln]
+    assert methods == ["W/O Shape", "Full Model", "MidSurfNet"]  # the paper's order, the shipped model last
     # same budget everywhere: no note
     res["midsurfnet"][1]["epochs"] = 3
     write_tables(suite, 60.0)
