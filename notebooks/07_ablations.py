@@ -99,7 +99,7 @@ Markdown(table)
 
 # %%
 thresholds = {name: round(float(res.theta), 3) for name, res in trained.items()}
-print(thresholds)
+print(thresholds or "stored table: each row's theta is in runs/experiments/ablation/<row>/records.json of the suite run")
 
 # %% [markdown]
 # ## Results
