@@ -80,10 +80,11 @@ reference_viewer
 
 # %% [markdown]
 # ## 3 · Score every pair
-# **Uses `midsurf_lib.pipeline` when the learned scorer is installed** (features, then
-# MidSurfNet, then the decision at its validation-selected threshold). Until a trained
-# checkpoint ships, the cell falls back to one classical criterion used as a score: the
-# smaller of the two directional overlaps `min(o_ij, o_ji)`.
+# **Uses `midsurf_lib.pipeline` with the shipped MidSurfNet checkpoint**
+# (`midsurf_lib/weights/midsurfnet.pt`: features, then MidSurfNet, then the decision at
+# its validation-selected threshold). If that checkpoint cannot be loaded, the cell says
+# why and falls back to one classical criterion used as a score: the smaller of the two
+# directional overlaps `min(o_ij, o_ji)`.
 
 # %%
 import numpy as np
