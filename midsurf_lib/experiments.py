@@ -497,16 +497,16 @@ def estimated_solid_dof(volume_mm3: float, thickness_mm: float, through: int = 2
     return SOLID_DOF_PER_MM3 * volume_mm3 * (through / thickness_mm) ** 3
 
 
-def write_fea_case(suite: _Suite, n_models: int = 4, max_dof: float = 3.0e5) -> None:
-    """Four test parts of different families: MidSurfNet's composition and two distinct
-    rule-based outcomes of each, shell vs solid (``figures/fea_case.png``).
+def select_fea_parts(suite: _Suite, n_models: int = 4, max_dof: float = 3.0e5) -> dict:
+    """The case-study parts: ``name -> (item, meta, {label: Composition})``.
 
-    Parts are taken in order of their estimated solid size (:func:`estimated_solid_dof`,
-    at most ``max_dof``), so the solid references fit this machine."""
+    Test parts in order of their estimated solid size (:func:`estimated_solid_dof`, at
+    most ``max_dof``, so the solid references fit this machine), one per family, each
+    with MidSurfNet's composition and the two most frequent distinct groupings of the
+    rule-based outcome set that differ from it."""
     from midsurf_lib.baselines.rules import MidSurferConfig, WooConfig, grouping_outcomes, threshold_grid
     from midsurf_lib.checkpoint import load_checkpoint
     from midsurf_lib.compose import Composition, compose
-    from midsurf_lib.fea.case_study import CaseRow, run_case, write_case
     from midsurf_lib.scorer import predict
 
     net = load_checkpoint(suite.out / "midsurfnet" / "train" / "best.pt")
@@ -531,19 +531,38 @@ def write_fea_case(suite: _Suite, n_models: int = 4, max_dof: float = 3.0e5) -> 
         families.add(meta.generator)
         if len(chosen) == n_models:
             break
+    return chosen
+
+
+def composition_key(comps: dict) -> dict:
+    """JSON form of ``{label: Composition}`` (the groups), stored beside a solved part."""
+    return {label: [[list(a), list(b)] for a, b in c.groups] for label, c in comps.items()}
+
+
+def write_fea_case(suite: _Suite, n_models: int = 4, max_dof: float = 3.0e5) -> None:
+    """Four test parts of different families (:func:`select_fea_parts`): MidSurfNet's
+    composition and two rule-based ones of each, shell vs solid (``figures/fea_case.png``).
+
+    Each solved part is saved with its compositions; a rerun loads it when they are the
+    same and solves it again otherwise."""
+    from midsurf_lib.fea.case_study import CaseRow, run_case, write_case
+
     rows = {}
     parts = suite.out / "fea_case" / "parts"  # one file per solved part, so a killed run resumes
-    for name, (it, meta, comps) in chosen.items():
+    for name, (it, meta, comps) in select_fea_parts(suite, n_models, max_dof).items():
         done = parts / f"{name}.json"
-        if done.exists():
-            suite.log(f"FEA case: {name} ({meta.generator}): done earlier, loaded")
-            rows[name] = [CaseRow(**{"family": meta.generator, **r}) for r in json.loads(done.read_text())]
+        key = composition_key(comps)
+        saved = json.loads(done.read_text()) if done.exists() else None
+        if isinstance(saved, dict) and saved.get("compositions") == key:
+            suite.log(f"FEA case: {name} ({meta.generator}): done earlier with the same compositions, loaded")
+            rows[name] = [CaseRow(**{"family": meta.generator, **r}) for r in saved["rows"]]
             continue
-        suite.log(f"FEA case: {name} ({meta.generator})")
+        suite.log(f"FEA case: {name} ({meta.generator})" + (" (saved rows are for other compositions)" if saved else ""))
         rows[name] = run_case(suite.ds.sample(name).step_path, suite.model(name), comps, min(meta.thicknesses))
         for r in rows[name]:
             r.family = meta.generator
-        atomic_write_text(done, json.dumps([dataclasses.asdict(r) for r in rows[name]], default=float) + "\n")
+        atomic_write_text(done, json.dumps({"compositions": key, "rows": [dataclasses.asdict(r) for r in rows[name]]},
+                                           default=float) + "\n")  # fmt: skip
     write_case(suite.out / "fea_case", suite.cfg.figures, rows, command=suite.command)
 
 
