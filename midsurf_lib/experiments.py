@@ -12,7 +12,9 @@ training stages also resume mid-run through :func:`midsurf_lib.train.fit`):
    the grouping-stability figure (``figures/grouping_stability.png``) and, when
    ``../shared/realdata`` exists, a qualitative table on real parts.
 
-Every table is written with the command, epochs and wall time that produced it.
+Every table is written with the command, epochs and wall time that produced it, and
+holds every stage recorded under ``--out``, so a call that runs a few stages keeps the
+rows of the others.
 """
 
 from __future__ import annotations
@@ -536,7 +538,7 @@ def select_fea_parts(suite: _Suite, n_models: int = 4, max_dof: float = 3.0e5) -
 
 def composition_key(comps: dict) -> dict:
     """JSON form of ``{label: Composition}`` (the groups), stored beside a solved part."""
-    return {label: [[list(a), list(b)] for a, b in c.groups] for label, c in comps.items()}
+    return {label: c.to_json()["groups"] for label, c in comps.items()}
 
 
 def write_fea_case(suite: _Suite, n_models: int = 4, max_dof: float = 3.0e5) -> None:
@@ -577,14 +579,29 @@ def run_suite(cfg: SuiteConfig, command: str = "") -> dict:
         suite.run_learned()
     if "ablations" in cfg.stages:
         suite.run_ablations()
-    write_tables(suite, _total_wall(suite, time.perf_counter() - t0))
+    ran = {k: summary_row(info["method"], recs) for k, (recs, info) in suite.results.items()}
+    wall = _total_wall(suite, time.perf_counter() - t0)
+    _load_stored(suite)  # the tables show every stage on record, not only this call's
+    write_tables(suite, wall)
     write_panels(suite)
     write_grouping_stability(suite)
     if "realdata" in cfg.stages:
         write_realdata(suite)
     if "fea" in cfg.stages:
         write_fea_case(suite)
-    return {k: summary_row(info["method"], recs) for k, (recs, info) in suite.results.items()}
+    return ran
+
+
+def _load_stored(suite: _Suite) -> list[str]:
+    """Add every stage recorded under the suite's output folder that this call has not
+    loaded yet to ``suite.results``; returns all recorded stages."""
+    found = []
+    for rec in sorted(Path(suite.cfg.out).glob("**/records.json")):
+        stage = str(rec.parent.relative_to(suite.cfg.out))
+        if stage not in suite.results:
+            suite.results[stage] = _load_stage(rec.parent)
+        found.append(stage)
+    return found
 
 
 def _wall_so_far(out: Path, this_call: float) -> float:
@@ -605,12 +622,7 @@ def regenerate_figures(cfg: SuiteConfig, command: str = "midsurf figures") -> li
     Stages without ``records.json`` are left out; returns the stages found.
     """
     suite = _Suite(cfg, command)
-    found = []
-    for rec in sorted(Path(cfg.out).glob("**/records.json")):
-        stage = str(rec.parent.relative_to(cfg.out))
-        got = _load_stage(rec.parent)
-        suite.results[stage] = got
-        found.append(stage)
+    found = _load_stored(suite)
     if not found:
         raise MidSurfError(f"{cfg.out}: no experiment artifacts (run `midsurf experiments run --suite paper` first)")
     # the recorded provenance is that of the run that produced the records

@@ -62,6 +62,15 @@ def test_regenerate_figures_from_records(suite_dirs):
     assert (root / "figures" / "tables" / "table2_rule_based.md").read_text() == before
 
 
+def test_a_call_with_fewer_stages_keeps_the_other_stages_in_the_tables(suite_dirs):
+    root, base, _ = suite_dirs
+    path = root / "figures" / "tables" / "table2_rule_based.md"
+    before = path.read_text()
+    rows = run_suite(SuiteConfig(**base, stages=("midsurfnet",)), command="cmd-C")
+    assert set(rows) == {"midsurfnet"}  # what this call ran (loaded here)
+    assert path.read_text() == before  # the rule rows of cmd-B are still in Table 2
+
+
 def test_estimated_solid_dof_matches_the_box_it_was_measured_on():
     # 80x20x20 open box, t = 2 (tests/test_fea.py): 305,106 DOF for 10,112 mm^3 at 2 elements through
     assert estimated_solid_dof(10112.0, 2.0) == pytest.approx(305_106, rel=0.01)
