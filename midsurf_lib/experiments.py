@@ -61,6 +61,14 @@ class SuiteConfig:
     #: Table 4 rows to train in this call (names or slugs, e.g. ``global_fusion``); None: all.
     #: Two calls with disjoint rows can share the work on two cores.
     ablation_rows: tuple | None = None
+    #: Train at most this many more MidSurfNet epochs in this call (0: only evaluate what
+    #: is trained). The stage is then recorded as partial, and a later call continues its
+    #: training from ``midsurfnet/train/resume.pt``. None: train to ``epochs``.
+    max_epochs: int | None = None
+
+    def __post_init__(self):
+        if self.max_epochs is not None and self.max_epochs < 0:
+            raise MidSurfError(f"SuiteConfig: max_epochs must be >= 0, got {self.max_epochs}")
 
     @property
     def ablation_epochs_(self) -> int:
@@ -149,6 +157,10 @@ class _Suite:
     def stage(self, name: str, fn):
         path = self.out / name
         got = _load_stage(path)
+        if got is not None and got[1].get("partial"):
+            self.log(f"{name}: recorded earlier after {got[1].get('epochs_trained')} of {got[1].get('epochs')} "
+                     "epochs; continuing")  # fmt: skip
+            got = None
         if got is not None:
             self.log(f"{name}: done earlier ({len(got[0])} models), loaded")
         else:
@@ -163,17 +175,21 @@ class _Suite:
         return got
 
     # -- MidSurfNet and its ablations ------------------------------------------------
-    def _train_scorer(self, path: Path, scorer_config, epochs: int, label: str):
+    def _train_scorer(self, path: Path, scorer_config, epochs: int, label: str, max_epochs: int | None = None):
         from midsurf_lib.scorer import predict
         from midsurf_lib.train import TrainConfig, fit
 
         train = [(it.features, it.relations) for it in self.items("train")]
         val = [(it.features, it.relations) for it in self.items("val")]
         cfg = TrainConfig(epochs=epochs, num_threads=self.cfg.threads)
-        res = fit(train, val, scorer_config, cfg, out_dir=path / "train", command=self.command)
+        res = fit(train, val, scorer_config, cfg, out_dir=path / "train", max_epochs=max_epochs, command=self.command)
+        if not res.history:
+            raise MidSurfError(f"{path}: no trained epoch to evaluate (max_epochs={max_epochs} and nothing to resume)")
         records = evaluate_scores(self.items("test"), lambda f: predict(res.model, f, res.theta)[0], res.theta)
         info = {"method": label, "epochs": epochs, "theta": res.theta, "val": res.best,
                 "train_s": round(sum(h["time_s"] for h in res.history), 1)}  # fmt: skip
+        if len(res.history) < epochs:  # stopped by max_epochs: a later call continues it
+            info.update(partial=True, epochs_trained=len(res.history))
         return records, info
 
     def run_midsurfnet(self):
@@ -182,7 +198,9 @@ class _Suite:
         n_attr = self.items("train")[0].features.node_attr.shape[1]
         return self.stage(
             "midsurfnet",
-            lambda p: self._train_scorer(p, ScorerConfig(node_attr_dim=int(n_attr)), self.cfg.epochs, "MidSurfNet"),
+            lambda p: self._train_scorer(
+                p, ScorerConfig(node_attr_dim=int(n_attr)), self.cfg.epochs, "MidSurfNet", self.cfg.max_epochs
+            ),
         )
 
     def run_ablations(self):
@@ -324,7 +342,9 @@ def _budget(res: dict, stages) -> str:
     parts = []
     for s in stages:
         info = res[s][1]
-        if "epochs" in info:
+        if info.get("partial"):
+            parts.append(f"{info['method']}: {info['epochs_trained']} of {info['epochs']} epochs (training not finished)")
+        elif "epochs" in info:
             parts.append(f"{info['method']}: {info['epochs']} epochs")
         elif "rounds" in info:
             parts.append(f"{info['method']}: {info['rounds']} rounds")
@@ -342,7 +362,8 @@ def write_tables(suite: _Suite, wall_s: float) -> None:
     def prov(stages) -> str:
         """The commands that produced these stages' records and their wall time."""
         cmds = list(dict.fromkeys(res[s][1].get("command") or suite.command for s in stages))
-        wall = sum(res[s][1].get("wall_s", 0.0) for s in stages) or wall_s
+        # a stage whose training resumed across calls spent more than its last call's wall time
+        wall = sum(max(res[s][1].get("wall_s", 0.0), res[s][1].get("train_s", 0.0)) for s in stages) or wall_s
         return (f"Command{'s' if len(cmds) > 1 else ''}: " + "; ".join(f"`{c}`" for c in cmds)
                 + f"; {data}; wall time of these stages {wall / 60:.1f} min on 2 CPU cores.")
 
@@ -369,14 +390,16 @@ def write_tables(suite: _Suite, wall_s: float) -> None:
     abl = sorted((s for s in res if s.startswith("ablation/")), key=lambda s: (order.get(s, len(order)), s))
     if abl:
         budgets = sorted({res[s][1]["epochs"] for s in abl if "epochs" in res[s][1]})
-        ref = res["midsurfnet"][1].get("epochs") if "midsurfnet" in res else None
+        net = res["midsurfnet"][1] if "midsurfnet" in res else {}
+        ref = net.get("epochs_trained", net.get("epochs"))
         note = ""
         if budgets and ref is not None and ref not in budgets:
+            paper = "" if ref == 100 else " or the paper's 100"
             note = (f"The ablation rows were trained for {'/'.join(map(str, budgets))} epochs each, not the {ref} of "
-                    "the MidSurfNet row (the shipped model) or the paper's 100, to fit the CPU budget: compare them "
+                    f"the MidSurfNet row (the shipped model){paper}, to fit the CPU budget: compare them "
                     "with the Full Model row, trained at the same budget. ")  # fmt: skip
         abl += ["midsurfnet"] if "midsurfnet" in res else []
-        rows4 = [{**row(s), "epochs": res[s][1].get("epochs", "")} for s in abl]
+        rows4 = [{**row(s), "epochs": res[s][1].get("epochs_trained", res[s][1].get("epochs", ""))} for s in abl]
         _write_table(fig, "table4_ablations", rows4, PAIR_COLS + ["completion_all", "epochs"],
                      "Table 4 (measured here): ablations of the scorer, each with its own validation threshold. "
                      f"{note}" + prov(abl))  # fmt: skip
@@ -657,7 +680,8 @@ def cmd_run(args) -> int:
                       ablation_epochs=args.ablation_epochs, baseline_epochs=args.baseline_epochs,
                       xgb_rounds=args.xgb_rounds, threads=args.threads, max_models=args.max_models,
                       realdata=args.realdata, stages=stages,
-                      ablation_rows=tuple(args.ablation_rows.split(",")) if args.ablation_rows else None)  # fmt: skip
+                      ablation_rows=tuple(args.ablation_rows.split(",")) if args.ablation_rows else None,
+                      max_epochs=args.max_epochs)  # fmt: skip
     command = "midsurf experiments " + " ".join(shlex.quote(a) for a in sys.argv[2:])
     t0 = time.perf_counter()
     rows = run_suite(cfg, command)
@@ -686,6 +710,9 @@ def register(sub) -> None:
     p.add_argument("--max-models", type=int, default=None, help="use only the first K models of each split (quick runs)")
     p.add_argument("--realdata", default=d.realdata)
     p.add_argument("--stages", default=None, help="comma list of: " + ",".join(d.stages))
+    p.add_argument("--max-epochs", type=int, default=None,
+                   help="train at most K more MidSurfNet epochs in this call (0: evaluate what is trained); "
+                        "the stage is recorded as partial and a later call continues it")
     p.add_argument("--ablation-rows", default=None,
                    help="comma list of Table 4 rows to train in this call (slugs such as w_o_shape); default: all")
     p.set_defaults(func=cmd_run)

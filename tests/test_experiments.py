@@ -101,6 +101,11 @@ def test_table4_lists_each_rows_epochs_and_says_when_the_budgets_differ(tmp_path
     assert lines[0].rstrip(" |").endswith("3") and lines[1].rstrip(" |").endswith("12")
     methods = [ln.split("|")[1].strip() for ln in md.splitlines() if ln.startswith("| ") and "method" not in ln]
     assert methods == ["W/O Shape", "Full Model", "MidSurfNet"]  # the paper's order, the shipped model last
+    # a 100-epoch shipped model: the paper's budget is not named twice
+    res["midsurfnet"][1]["epochs"] = 100
+    write_tables(suite, 60.0)
+    md = (tmp_path / "tables" / "table4_ablations.md").read_text()
+    assert "not the 100 of the MidSurfNet row (the shipped model), to fit" in md
     # same budget everywhere: no note
     res["midsurfnet"][1]["epochs"] = 3
     write_tables(suite, 60.0)
@@ -116,3 +121,33 @@ def test_ablation_rows_accept_names_or_slugs_and_reject_unknown_rows():
     assert ablation_rows(["full_model", "W/O Criterion"]) == ["W/O Criterion", "Full Model"]
     with pytest.raises(MidSurfError, match="unknown ablation row.*'w_o_gate'.*known: w_o_criterion"):
         ablation_rows(["w_o_gate"])
+
+
+def test_a_partial_midsurfnet_stage_is_marked_and_a_later_call_finishes_it(tmp_path):
+    """`--max-epochs` records a partial stage; the next call resumes its training."""
+    base = dict(data=str(SAMPLES), cache=str(tmp_path / "cache"), out=str(tmp_path / "runs"),
+                figures=str(tmp_path / "figures"), epochs=2, threads=1, max_models=2, realdata=None)  # fmt: skip
+    stage = tmp_path / "runs" / "midsurfnet"
+    run_suite(SuiteConfig(**base, stages=("midsurfnet",), max_epochs=1), command="cmd-part")
+    info = json.loads((stage / "records.json").read_text())["info"]
+    assert info["partial"] is True and info["epochs_trained"] == 1 and info["epochs"] == 2
+    caption = (tmp_path / "figures" / "tables" / "table3_learned_baselines.md").read_text().split("\n\n")[0]
+    assert "MidSurfNet: 1 of 2 epochs (training not finished)" in caption
+    run_suite(SuiteConfig(**base, stages=("midsurfnet",)), command="cmd-rest")
+    info = json.loads((stage / "records.json").read_text())["info"]
+    assert "partial" not in info and info["command"] == "cmd-rest"
+    assert len((stage / "train" / "log.csv").read_text().strip().splitlines()) == 1 + 2  # header + 2 epochs
+    caption = (tmp_path / "figures" / "tables" / "table3_learned_baselines.md").read_text().split("\n\n")[0]
+    assert "MidSurfNet: 2 epochs." in caption
+
+
+def test_max_epochs_zero_without_a_trained_epoch_is_a_clear_error(tmp_path):
+    from midsurf_lib.errors import MidSurfError
+
+    base = dict(data=str(SAMPLES), cache=str(tmp_path / "cache"), out=str(tmp_path / "runs"),
+                figures=str(tmp_path / "figures"), epochs=2, threads=1, max_models=2, realdata=None)  # fmt: skip
+    with pytest.raises(MidSurfError, match="no trained epoch"):
+        run_suite(SuiteConfig(**base, stages=("midsurfnet",), max_epochs=0), command="cmd-zero")
+    assert not (tmp_path / "runs" / "midsurfnet" / "records.json").exists()
+    with pytest.raises(MidSurfError, match="max_epochs"):
+        SuiteConfig(max_epochs=-1)
