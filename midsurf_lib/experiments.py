@@ -337,6 +337,11 @@ PAIR_COLS = ["method", "precision", "recall", "f1", "macro_ap"]
 COMPLETION_COLS = ["completion_constant", "completion_variable", "completion_multi_wall", "completion_all"]
 
 
+def _epochs_trained(info: dict):
+    """Epochs a stage's model was trained for (fewer than ``epochs`` when partial)."""
+    return info.get("epochs_trained", info.get("epochs"))
+
+
 def _budget(res: dict, stages) -> str:
     """The training budget each stage recorded (epochs or boosting rounds)."""
     parts = []
@@ -390,8 +395,7 @@ def write_tables(suite: _Suite, wall_s: float) -> None:
     abl = sorted((s for s in res if s.startswith("ablation/")), key=lambda s: (order.get(s, len(order)), s))
     if abl:
         budgets = sorted({res[s][1]["epochs"] for s in abl if "epochs" in res[s][1]})
-        net = res["midsurfnet"][1] if "midsurfnet" in res else {}
-        ref = net.get("epochs_trained", net.get("epochs"))
+        ref = _epochs_trained(res["midsurfnet"][1]) if "midsurfnet" in res else None
         note = ""
         if budgets and ref is not None and ref not in budgets:
             paper = "" if ref == 100 else " or the paper's 100"
@@ -399,7 +403,7 @@ def write_tables(suite: _Suite, wall_s: float) -> None:
                     f"the MidSurfNet row (the shipped model){paper}, to fit the CPU budget: compare them "
                     "with the Full Model row, trained at the same budget. ")  # fmt: skip
         abl += ["midsurfnet"] if "midsurfnet" in res else []
-        rows4 = [{**row(s), "epochs": res[s][1].get("epochs_trained", res[s][1].get("epochs", ""))} for s in abl]
+        rows4 = [{**row(s), "epochs": _epochs_trained(res[s][1]) or ""} for s in abl]
         _write_table(fig, "table4_ablations", rows4, PAIR_COLS + ["completion_all", "epochs"],
                      "Table 4 (measured here): ablations of the scorer, each with its own validation threshold. "
                      f"{note}" + prov(abl))  # fmt: skip
@@ -572,7 +576,7 @@ def write_fea_case(suite: _Suite, n_models: int = 4, max_dof: float = 3.0e5) -> 
     same and solves it again otherwise."""
     from midsurf_lib.fea.case_study import CaseRow, run_case, write_case
 
-    rows = {}
+    rows, commands = {}, []
     parts = suite.out / "fea_case" / "parts"  # one file per solved part, so a killed run resumes
     for name, (it, meta, comps) in select_fea_parts(suite, n_models, max_dof).items():
         done = parts / f"{name}.json"
@@ -581,14 +585,16 @@ def write_fea_case(suite: _Suite, n_models: int = 4, max_dof: float = 3.0e5) -> 
         if isinstance(saved, dict) and saved.get("compositions") == key:
             suite.log(f"FEA case: {name} ({meta.generator}): done earlier with the same compositions, loaded")
             rows[name] = [CaseRow(**{"family": meta.generator, **r}) for r in saved["rows"]]
+            commands.append(saved.get("command", suite.command))  # the call that solved it
             continue
         suite.log(f"FEA case: {name} ({meta.generator})" + (" (saved rows are for other compositions)" if saved else ""))
         rows[name] = run_case(suite.ds.sample(name).step_path, suite.model(name), comps, min(meta.thicknesses))
         for r in rows[name]:
             r.family = meta.generator
-        atomic_write_text(done, json.dumps({"compositions": key, "rows": [dataclasses.asdict(r) for r in rows[name]]},
-                                           default=float) + "\n")  # fmt: skip
-    write_case(suite.out / "fea_case", suite.cfg.figures, rows, command=suite.command)
+        commands.append(suite.command)
+        atomic_write_text(done, json.dumps({"compositions": key, "command": suite.command,
+                                            "rows": [dataclasses.asdict(r) for r in rows[name]]}, default=float) + "\n")  # fmt: skip
+    write_case(suite.out / "fea_case", suite.cfg.figures, rows, command=list(dict.fromkeys(commands)) or suite.command)
 
 
 def run_suite(cfg: SuiteConfig, command: str = "") -> dict:

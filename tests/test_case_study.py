@@ -26,6 +26,11 @@ def test_case_rows_figure_and_table(cq, tmp_path):
     assert (tmp_path / "figs" / "fea_case.png").stat().st_size > 10_000
     table = (tmp_path / "figs" / "tables" / "fea_case.md").read_text()
     assert "| plate | - | right | 1 |" in table  # no family known for a hand-made part
+    assert table.split("\n\n")[0].endswith("Command: `test`.")
     regenerate(tmp_path / "out", tmp_path / "figs2")
     assert (tmp_path / "figs2" / "fea_case.png").exists()
+    # parts solved by different (resumed) calls: the caption names each command
+    write_case(tmp_path / "out", tmp_path / "figs3", {"plate": rows}, command=["cmd-a", "cmd-b"])
+    caption = (tmp_path / "figs3" / "tables" / "fea_case.md").read_text().split("\n\n")[0]
+    assert caption.endswith("Commands: `cmd-a`; `cmd-b`.")
     assert case_figure({"plate": rows}) is not None

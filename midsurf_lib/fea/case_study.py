@@ -161,14 +161,22 @@ def _table(rows_by_model: dict) -> str:
     return "\n".join(lines)
 
 
-def write_case(out_dir, figures_dir, rows_by_model: dict, command: str = "") -> None:
-    """Save the raw rows (``out_dir/rows.json``), the figure and the table."""
+def write_case(out_dir, figures_dir, rows_by_model: dict, command: str | list = "") -> None:
+    """Save the raw rows (``out_dir/rows.json``), the figure and the table.
+
+    ``command``: the command that solved the rows, or a list of them when the parts were
+    solved by different calls (a resumed case study)."""
     from midsurf_lib.dataset import atomic_write_text
 
     out = Path(out_dir)
     data = {"command": command, "rows": {m: [asdict(r) for r in rows] for m, rows in rows_by_model.items()}}
     atomic_write_text(out / "rows.json", json.dumps(data, default=float) + "\n")
     regenerate(out, figures_dir)
+
+
+def _commands(command: str | list) -> str:
+    cmds = [command] if isinstance(command, str) else list(command)
+    return f"Command{'s' if len(cmds) > 1 else ''}: " + "; ".join(f"`{c}`" for c in cmds) + "."
 
 
 def regenerate(out_dir, figures_dir) -> None:
@@ -188,6 +196,6 @@ def regenerate(out_dir, figures_dir) -> None:
         "'B' are the two most frequent distinct groupings, other than MidSurfNet's, that the rule-based pipelines "
         "return for the part over processing orders and thresholds. freq-rel: mean relative error of the first "
         "five flexible frequencies; matching 'mac' pairs modes by MAC, 'sorted' by order where the MAC matching is ambiguous. "
-        f"Command: `{data.get('command', '')}`."
+        + _commands(data.get("command", ""))
     )
     atomic_write_text(Path(figures_dir) / "tables" / "fea_case.md", caption + "\n\n" + _table(rows) + "\n")
