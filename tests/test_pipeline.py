@@ -95,3 +95,20 @@ def test_demo_runs_on_samples(capsys):
     assert main(["demo"]) == 0
     out = capsys.readouterr().out
     assert "Total models" in out and "12" in out
+
+
+def test_cli_stops_quietly_when_the_reader_goes_away():
+    """`midsurf ... | head` closes the pipe early: no traceback, the conventional status 141."""
+    import os
+    import subprocess
+    import sys
+
+    r, w = os.pipe()
+    os.close(r)  # the reader is gone before the first byte is written
+    try:
+        proc = subprocess.run([sys.executable, "-m", "midsurf_lib.cli", "data", "stats", str(SAMPLES)],
+                              stdout=w, stderr=subprocess.PIPE, text=True, timeout=300)  # fmt: skip
+    finally:
+        os.close(w)
+    assert proc.returncode == 141, proc.stderr
+    assert "Traceback" not in proc.stderr and "BrokenPipeError" not in proc.stderr
