@@ -364,13 +364,14 @@ def write_tables(suite: _Suite, wall_s: float) -> None:
     data = (f"data `{cfg.data}` (test split, {n_test} models"
             + (f"; left out as unreadable: {', '.join(left_out)}" if left_out else "") + ")")  # fmt: skip
 
+    from midsurf_lib.fea.case_study import commands_phrase
+
     def prov(stages) -> str:
         """The commands that produced these stages' records and their wall time."""
         cmds = list(dict.fromkeys(res[s][1].get("command") or suite.command for s in stages))
         # a stage whose training resumed across calls spent more than its last call's wall time
         wall = sum(max(res[s][1].get("wall_s", 0.0), res[s][1].get("train_s", 0.0)) for s in stages) or wall_s
-        return (f"Command{'s' if len(cmds) > 1 else ''}: " + "; ".join(f"`{c}`" for c in cmds)
-                + f"; {data}; wall time of these stages {wall / 60:.1f} min on 2 CPU cores.")
+        return commands_phrase(cmds) + f"; {data}; wall time of these stages {wall / 60:.1f} min on 2 CPU cores."
 
     def row(stage):
         recs, info = res[stage]

@@ -174,9 +174,11 @@ def write_case(out_dir, figures_dir, rows_by_model: dict, command: str | list = 
     regenerate(out, figures_dir)
 
 
-def _commands(command: str | list) -> str:
+def commands_phrase(command: str | list) -> str:
+    """"Command: `a`" or "Commands: `a`; `b`" for the call(s) that produced a result
+    (captions here and in :mod:`midsurf_lib.experiments`)."""
     cmds = [command] if isinstance(command, str) else list(command)
-    return f"Command{'s' if len(cmds) > 1 else ''}: " + "; ".join(f"`{c}`" for c in cmds) + "."
+    return f"Command{'s' if len(cmds) > 1 else ''}: " + "; ".join(f"`{c}`" for c in cmds)
 
 
 def regenerate(out_dir, figures_dir) -> None:
@@ -196,6 +198,7 @@ def regenerate(out_dir, figures_dir) -> None:
         "'B' are the two most frequent distinct groupings, other than MidSurfNet's, that the rule-based pipelines "
         "return for the part over processing orders and thresholds. freq-rel: mean relative error of the first "
         "five flexible frequencies; matching 'mac' pairs modes by MAC, 'sorted' by order where the MAC matching is ambiguous. "
-        + _commands(data.get("command", ""))
+        + commands_phrase(data.get("command", ""))
+        + "."
     )
     atomic_write_text(Path(figures_dir) / "tables" / "fea_case.md", caption + "\n\n" + _table(rows) + "\n")
