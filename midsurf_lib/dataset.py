@@ -25,7 +25,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Sequence
@@ -60,26 +59,17 @@ _LINE = re.compile(r"^\(?\s*([+-]?\d+)\s*(?:,\s*|\s+)([+-]?\d+)\s*\)?$")
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, default_file_mode())
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    """Write ``data`` to ``path`` safely (:func:`midsurf_lib.io.write_bytes`; kept for old imports)."""
+    from midsurf_lib.io import write_bytes
+
+    return write_bytes(path, data)
 
 
 def default_file_mode() -> int:
-    """``0o666`` less the process umask (what ``open()`` would give; mkstemp gives 0o600)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
+    """``0o666`` less the process umask (:func:`midsurf_lib.io.default_file_mode`)."""
+    from midsurf_lib.io import default_file_mode as mode
+
+    return mode()
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:

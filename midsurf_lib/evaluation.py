@@ -7,7 +7,6 @@ pipelines, which produce edges and their own groups directly, pass ``pred_edges`
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
@@ -109,8 +108,9 @@ def report_markdown(method: str, records: Sequence[ModelRecord]) -> str:
 
 
 def write_report(out_dir, method: str, records: Sequence[ModelRecord], extra: dict | None = None) -> dict:
-    """Write ``metrics.json`` and ``metrics.md`` atomically into ``out_dir``; return the JSON."""
-    from midsurf_lib.dataset import atomic_write_text
+    """Write ``metrics.json`` (strict JSON: undefined values are ``null``) and ``metrics.md``
+    safely into ``out_dir``; return the data."""
+    from midsurf_lib.io import check_output_dir, write_json, write_text
 
     out = Path(out_dir)
     s = summarize(records)
@@ -127,6 +127,7 @@ def write_report(out_dir, method: str, records: Sequence[ModelRecord], extra: di
             for r in records
         ],
     }
-    atomic_write_text(out / "metrics.json", json.dumps(data, indent=1, default=float) + "\n")
-    atomic_write_text(out / "metrics.md", report_markdown(method, records) + "\n")
+    check_output_dir(out)
+    write_json(out / "metrics.json", data)
+    write_text(out / "metrics.md", report_markdown(method, records) + "\n")
     return data

@@ -10,7 +10,6 @@ symmetric probability matrix; :func:`load_scorer` gives the shipped MidSurfNet.
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -158,7 +157,7 @@ def pair_step(
 
 
 def write_json(result: PairingResult, path: str | Path) -> Path:
-    """Write :meth:`PairingResult.to_json` atomically."""
-    from midsurf_lib.dataset import atomic_write_text
+    """Write :meth:`PairingResult.to_json` safely, as strict JSON (:func:`midsurf_lib.io.write_json`)."""
+    from midsurf_lib.io import write_json as put
 
-    return atomic_write_text(path, json.dumps(result.to_json(), indent=1) + "\n")
+    return put(path, result.to_json())

@@ -240,13 +240,24 @@ class PairFeatures:
 
     @classmethod
     def load(cls, path: str | Path) -> "PairFeatures":
-        """Read a bundle written by :meth:`save` (``allow_pickle=False``)."""
+        """Read a bundle written by :meth:`save` (``allow_pickle=False``).
+
+        Raises
+        ------
+        MidSurfError
+            For any file that does not decode to a valid bundle: missing, empty,
+            truncated, bit-flipped (``BadZipFile``, ``EOFError``, zlib and CRC errors),
+            wrong keys or shapes. The cache treats this as a miss and rebuilds the entry.
+        """
         path = Path(path)
         try:
             with np.load(path, allow_pickle=False) as z:
                 meta = json.loads(bytes(z["__meta__"]).decode())
                 arrays = {k: z[k] for k in z.files if k != "__meta__"}
-        except (OSError, ValueError, KeyError, json.JSONDecodeError) as exc:
-            raise MidSurfError(f"{path}: not a readable feature bundle ({exc})") from None
-        meta["node_attr_names"] = tuple(meta["node_attr_names"])
-        return cls(**meta, **arrays)
+            meta["node_attr_names"] = tuple(meta["node_attr_names"])
+            return cls(**meta, **arrays)
+        except MidSurfError as exc:
+            raise MidSurfError(f"{path}: not a valid feature bundle ({exc})") from None
+        except Exception as exc:  # noqa: BLE001 - every decode failure (zipfile, zlib, EOF, ...) is a bad file
+            why = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise MidSurfError(f"{path}: not a readable feature bundle ({type(exc).__name__}: {why})") from None

@@ -7,7 +7,8 @@ the :class:`~midsurf_lib.brep.SampleConfig` the model was sampled with and
 or moving a STEP file keeps its cache entry; editing one byte of it or changing any
 setting makes a new entry. Bundles are written atomically (temporary file + rename,
 :meth:`~midsurf_lib.features.bundle.PairFeatures.save`), so concurrent builders and
-interrupted runs never leave a half-written file; an unreadable entry is recomputed.
+interrupted runs never leave a half-written file; an entry that does not decode (truncated,
+bit-flipped, foreign) is a miss: :func:`read_entry` warns and the entry is recomputed.
 
 :func:`build_cache` runs :func:`load_or_compute` over many files on a local process
 pool or, given a scheduler address or a ``dask.distributed.Client``, on a Dask cluster
@@ -18,13 +19,16 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from midsurf_lib.errors import MidSurfError
 
-__all__ = ["FEATURE_VERSION", "config_key", "cache_path", "load_or_compute", "build_cache", "BuildResult"]
+__all__ = ["FEATURE_VERSION", "config_key", "cache_path", "read_entry", "load_or_compute", "build_cache", "BuildResult"]
+
+log = logging.getLogger(__name__)
 
 #: Version of the feature definitions; part of every cache key.
 FEATURE_VERSION = 1
@@ -64,22 +68,38 @@ def load_or_compute(step_path, cache_dir, config=None):
     """
     from midsurf_lib.brep import file_hash, load_step
     from midsurf_lib.features import FeatureConfig, compute_features
-    from midsurf_lib.features.bundle import PairFeatures
 
     config = config if config is not None else FeatureConfig()
     step_path = Path(step_path)
     if not step_path.exists():
         raise MidSurfError(f"{step_path}: file not found")
     path = cache_path(cache_dir, file_hash(step_path), config_key(config))
-    if path.exists():
-        try:
-            return PairFeatures.load(path)
-        except MidSurfError:
-            pass  # unreadable entry (e.g. truncated by a crash elsewhere): recompute
+    feats = read_entry(path)
+    if feats is not None:
+        return feats
     model = load_step(step_path, config=config.sample)
     feats = compute_features(model, config)
     feats.save(path)
     return feats
+
+
+def read_entry(path):
+    """The bundle at ``path``, or ``None`` when it is missing or does not decode.
+
+    Any decode failure (truncated or bit-flipped file, wrong keys, bad shapes; see
+    :meth:`~midsurf_lib.features.bundle.PairFeatures.load`) is a cache miss: a warning
+    names the entry, and the caller recomputes and overwrites it.
+    """
+    from midsurf_lib.features.bundle import PairFeatures
+
+    path = Path(path)
+    if not path.is_file():
+        return None
+    try:
+        return PairFeatures.load(path)
+    except MidSurfError as exc:
+        log.warning("midsurf: %s; rebuilding the cache entry", exc)
+        return None
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,6 @@ checked by reading them back with meshio in the tests.
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -317,17 +316,9 @@ def _f8(v: float) -> str:
 
 
 def _atomic(path: str | os.PathLike, write) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.stem + ".", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    from midsurf_lib.io import write_with  # refuses special files, keeps the umask
+
+    return write_with(path, lambda tmp: write(str(tmp)), suffix=Path(path).suffix)
 
 
 def _compact(nodes: np.ndarray, tris: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

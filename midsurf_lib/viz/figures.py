@@ -17,7 +17,6 @@ from __future__ import annotations
 import csv
 import io
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -55,18 +54,10 @@ def _fig(w: float = 5.0, h: float = 3.6, **kw) -> Figure:
 
 def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 150) -> Path:
     """Write ``fig`` to ``path`` (format from the suffix: png, svg, pdf) atomically."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fmt = path.suffix.lstrip(".").lower() or "png"
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format=fmt, dpi=dpi)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    from midsurf_lib.io import write_with
+
+    fmt = Path(path).suffix.lstrip(".").lower() or "png"
+    return write_with(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=dpi))
 
 
 def figure_png(fig: Figure, dpi: int = 110) -> bytes:

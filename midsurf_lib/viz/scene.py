@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import colorsys
 import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -352,18 +351,11 @@ def render_png(model, composition: Composition | None, path: str | os.PathLike, 
     """
     from PIL import Image
 
+    from midsurf_lib.io import check_output_file, write_with
+
+    check_output_file(path)  # before the (slow) render
     img = render_image(model, composition, **kw)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        Image.fromarray(img).save(tmp, format="PNG")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    return write_with(path, lambda tmp: Image.fromarray(img).save(tmp, format="PNG"))
 
 
 def export_html(model, composition: Composition | None, path: str | os.PathLike, **kw) -> Path:
@@ -372,23 +364,19 @@ def export_html(model, composition: Composition | None, path: str | os.PathLike,
     Needs ``trame-pyvista`` (``plotter.trame.export_html``; older pyvista: the
     deprecated ``Plotter.export_html``). Keywords as in :func:`render_png`.
     """
+    from midsurf_lib.io import check_output_file, write_with
+
     layers = kw.pop("layers", None) or {}
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    check_output_file(path)
     scene = PairScene(model, composition, off_screen=True, **kw)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".html", dir=path.parent)
-    os.close(fd)
     try:
         for name, on in layers.items():
             scene.set_layer(name, on, render=False)
         trame = getattr(scene.plotter, "trame", None)
-        (trame.export_html if trame is not None else scene.plotter.export_html)(tmp)
-        os.replace(tmp, path)
+        return write_with(path, lambda tmp: (trame.export_html if trame is not None else scene.plotter.export_html)(str(tmp)),
+                          suffix=".html")  # fmt: skip
     finally:
         scene.close()
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
 
 
 def nonblank_fraction(img: np.ndarray) -> float:
