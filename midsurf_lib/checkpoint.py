@@ -21,13 +21,15 @@ import io
 import json
 import math
 import pickle
+import re
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import torch
 
 from midsurf_lib.dataset import atomic_write_bytes, atomic_write_text
-from midsurf_lib.errors import MidSurfError
+from midsurf_lib.errors import MidSurfError, check_probability
 from midsurf_lib.scorer import MidSurfNet, ScorerConfig
 
 __all__ = ["FORMAT", "VERSION", "Checkpoint", "load_checkpoint", "save_checkpoint"]
@@ -89,6 +91,7 @@ def save_checkpoint(
         Further JSON fields (epoch, feature config key, ...).
     """
     path = Path(path)
+    theta = check_probability(theta)
     names = tuple(str(n) for n in node_attr_names)
     if model.config.topology_stream and len(names) != model.config.node_attr_dim:
         raise MidSurfError(f"{path}: {len(names)} node attribute names for node_attr_dim={model.config.node_attr_dim}")
@@ -112,6 +115,18 @@ def save_checkpoint(
     return path
 
 
+def _load_failure(exc: Exception) -> str:
+    """The reason in a ``torch.load`` error, without torch's advice to load unsafely."""
+    text = str(exc).strip()
+    if not text:
+        return type(exc).__name__
+    m = re.search(r"WeightsUnpickler error:\s*(.+?)\s*(?:Check the documentation|$)", text, re.S)
+    if m:
+        return " ".join(m.group(1).split())
+    first = text.splitlines()[0].split(". ")[0].rstrip(".")  # torch appends advice sentences
+    return "the weights-only loader refused it" if "weights_only" in first else first
+
+
 def load_checkpoint(path) -> Checkpoint:
     """Load a checkpoint written by :func:`save_checkpoint`.
 
@@ -126,9 +141,11 @@ def load_checkpoint(path) -> Checkpoint:
     if not path.is_file():
         raise MidSurfError(f"{path}: checkpoint file not found")
     try:
-        obj = torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():  # torch warns about foreign pickle protocols before refusing them
+            warnings.simplefilter("ignore")
+            obj = torch.load(path, map_location="cpu", weights_only=True)
     except (pickle.UnpicklingError, RuntimeError, EOFError, ValueError, OSError, AttributeError, TypeError) as exc:
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        msg = _load_failure(exc)
         raise MidSurfError(f"{path}: not a MidSurfNet checkpoint (cannot be loaded safely: {msg})") from None
     except Exception as exc:  # noqa: BLE001 - any other unpickling failure is still a bad file
         raise MidSurfError(f"{path}: not a MidSurfNet checkpoint ({type(exc).__name__})") from None
@@ -154,7 +171,7 @@ def load_checkpoint(path) -> Checkpoint:
         raise MidSurfError(f"{path}: 'scorer_config' is not an object")
     try:
         config = ScorerConfig.from_dict(meta["scorer_config"])
-        theta = float(meta["theta"])
+        theta = check_probability(meta["theta"], "stored theta")
     except (MidSurfError, TypeError, ValueError) as exc:
         raise MidSurfError(f"{path}: {exc}") from None
     names = meta["node_attr_names"]

@@ -26,7 +26,20 @@ from midsurf_lib.errors import MidSurfError
 #: Modules that add to the ``midsurf data`` group.
 DATA_PLUGINS = ("midsurf_lib.synth.cli",)
 #: Modules that add top-level command groups.
-TOP_PLUGINS = ("midsurf_lib.features.cli", "midsurf_lib.pipeline_cli", "midsurf_lib.experiments")
+TOP_PLUGINS = ("midsurf_lib.features.cli", "midsurf_lib.pipeline_cli", "midsurf_lib.experiments", "midsurf_lib.shell_cli")
+
+#: Top-level commands of the plugins that are slow to import (the features package loads
+#: OpenCASCADE), with their one-line help: `midsurf --help` lists them without importing
+#: the plugin, and a command imports only its own plugin. A plugin missing here is
+#: always imported. tests/test_shell_cli.py checks this table against the plugins.
+LAZY_COMMANDS = {
+    "features": ("midsurf_lib.features.cli", "pair-feature cache"),
+    "pair": ("midsurf_lib.pipeline_cli", "pair the faces of a STEP solid with a trained scorer"),
+    "train": ("midsurf_lib.pipeline_cli", "train MidSurfNet on a MidSurf-format dataset (resumable)"),
+    "evaluate": ("midsurf_lib.pipeline_cli", "evaluate a checkpoint on a dataset split"),
+    "experiments": ("midsurf_lib.experiments", "run the paper's comparison suite (resumable)"),
+    "figures": ("midsurf_lib.experiments", "regenerate every table and figure in figures/ from experiment artifacts"),
+}
 
 SAMPLES_DIR = Path(__file__).resolve().parent.parent / "data" / "samples"
 
@@ -43,6 +56,8 @@ def cmd_info(args) -> int:
 
     model = load_step(args.step, solid_index=args.solid)
     print(model.describe())
+    if importlib.util.find_spec("midsurf_lib.shellcheck") is not None:
+        importlib.import_module("midsurf_lib.shellcheck").print_thickness(model)
     return 0
 
 
@@ -78,8 +93,16 @@ def cmd_demo(args) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="midsurf", description="MidSurf Kit: learned face pairing and mid-surfaces")
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line (``midsurf pair: error: ...``), exit 2."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
+
+
+def build_parser(argv=None) -> argparse.ArgumentParser:
+    """The full parser; with ``argv`` the ``data`` plugins load only when ``data`` is in it."""
+    parser = _Parser(prog="midsurf", description="MidSurf Kit: learned face pairing and mid-surfaces")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("info", help="describe one STEP solid")
@@ -97,15 +120,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("dir")
     p.add_argument("--from-step", action="store_true", help="count faces from the STEP files, not the metadata")
     p.set_defaults(func=cmd_data_stats)
-    for mod in _plugins(DATA_PLUGINS):
-        mod.register(data_sub)
-    for mod in _plugins(TOP_PLUGINS):
-        mod.register(sub)
+    if argv is None or "data" in argv:  # the data plugins import cadquery (about 2 s of start-up)
+        for mod in _plugins(DATA_PLUGINS):
+            mod.register(data_sub)
+    command = next((a for a in argv if not a.startswith("-")), None) if argv is not None else None
+    for name in TOP_PLUGINS:
+        lazy = [c for c, (m, _) in LAZY_COMMANDS.items() if m == name]
+        if argv is None or not lazy or command in lazy:
+            for mod in _plugins((name,)):
+                mod.register(sub)
+        else:  # listed in --help only; this call does not run them
+            for c in lazy:
+                sub.add_parser(c, help=LAZY_COMMANDS[c][1])
     return parser
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     try:
         rc = int(args.func(args) or 0)
@@ -123,6 +155,14 @@ def main(argv=None) -> int:
         except (OSError, ValueError):
             pass
         return 141
+    except KeyboardInterrupt:
+        print("midsurf: interrupted", file=sys.stderr)
+        return 130
+    except OSError as exc:
+        # A file-system problem no check foresaw (disk full, a folder removed mid-run): one line.
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"midsurf: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

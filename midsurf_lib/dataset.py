@@ -263,6 +263,16 @@ class Dataset:
                 out.append(p.stem)
         return out
 
+    def incomplete(self) -> list[Path]:
+        """Files missing from models that have a ``NAME.json`` (a model is complete only with
+        all three; the writers put the JSON last, so these are damaged, not half-written)."""
+        missing = []
+        for p in sorted(self.root.glob("*.json")):
+            if p.name == "split.json":
+                continue
+            missing += [q for q in (p.with_suffix(".step"), p.with_suffix(".txt")) if not q.exists()]
+        return missing
+
     def __len__(self) -> int:
         return len(self.names())
 
@@ -356,6 +366,11 @@ def dataset_stats(root: str | os.PathLike, n_faces_from_step: bool = False) -> d
     ``n_faces_from_step``) from loading the STEP file's canonical face map.
     """
     ds = Dataset(root)
+    missing = ds.incomplete()
+    if missing:
+        more = f" (and {len(missing) - 1} more missing file(s))" if len(missing) > 1 else ""
+        what = "relation file" if missing[0].suffix == ".txt" else "STEP file"
+        raise MidSurfError(f"{missing[0]}: {what} not found, but {missing[0].with_suffix('.json').name} exists{more}")
     names = ds.names()
     if not names:
         raise MidSurfError(f"{ds.root}: no complete models (NAME.step + NAME.txt + NAME.json)")
@@ -386,10 +401,9 @@ def dataset_stats(root: str | os.PathLike, n_faces_from_step: bool = False) -> d
         "variable": cats.count("variable"),
         "multi_wall": int(sum(multi)),
     }
-    try:
-        sp = ds.split()
-        out["split"] = {k: len(v) for k, v in sp.items()}
-    except MidSurfError:
+    if (ds.root / "split.json").exists():
+        out["split"] = {k: len(v) for k, v in ds.split().items()}  # a broken split is an error
+    else:
         out["split"] = None
     return out
 

@@ -11,3 +11,35 @@ from __future__ import annotations
 
 class MidSurfError(Exception):
     """An input the kit cannot process, with a message naming what and why."""
+
+
+def check_probability(value, what: str = "theta") -> float:
+    """``value`` as a float in ``[0, 1]``; anything else (NaN, inf, -1, 2, text) is an error.
+
+    The one validator of thresholds and probabilities, used by the ``--theta`` options,
+    the decision rule and the checkpoint loader.
+
+    >>> check_probability("0.25")
+    0.25
+    >>> check_probability(float("nan"))
+    Traceback (most recent call last):
+    ...
+    midsurf_lib.errors.MidSurfError: theta must be a probability in [0, 1], got nan
+    """
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise MidSurfError(f"{what} must be a probability in [0, 1], got {value!r}") from None
+    if not (0.0 <= x <= 1.0):  # False for NaN too
+        raise MidSurfError(f"{what} must be a probability in [0, 1], got {value}")
+    return x
+
+
+def probability(text: str) -> float:
+    """``argparse`` type for probability options (``--theta 0.4``); see :func:`check_probability`."""
+    import argparse
+
+    try:
+        return check_probability(text, "value")
+    except MidSurfError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None

@@ -67,6 +67,9 @@ def load_items(dataset_root, split: str, cache_dir, feature_config=None, skip_er
 
 def evaluate_scores(items: Sequence[SplitItem], score: Callable, theta: float) -> list[ModelRecord]:
     """Per-model records of a scorer (``score(features) -> P [N, N]``) at ``theta``."""
+    from midsurf_lib.errors import check_probability
+
+    theta = check_probability(theta)
     records = []
     for it in items:
         n = it.features.n_faces

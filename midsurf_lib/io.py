@@ -29,6 +29,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import stat
 import tempfile
 from pathlib import Path
@@ -46,6 +47,7 @@ __all__ = [
     "dumps_json",
     "jsonable",
     "default_file_mode",
+    "remove_stale_temporaries",
 ]
 
 _KINDS = (
@@ -183,6 +185,42 @@ def write_with(path: str | os.PathLike, writer: Callable[[Path], Any], suffix: s
         if os.path.lexists(tmp):
             os.unlink(tmp)
     return target
+
+
+_TMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)\.[A-Za-z0-9_]{8}(?P<suffix>.*)$")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # someone else's live process
+    return True
+
+
+def remove_stale_temporaries(folder: str | os.PathLike) -> list[Path]:
+    """Delete temporary files of :func:`write_with` in ``folder`` whose writer is dead.
+
+    A process killed between creating its temporary file and the rename leaves
+    ``.NAME.PID.XXXXXXXX.tmp`` behind; files of live processes are kept. Returns the
+    files removed.
+    """
+    removed = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for e in entries:
+        m = _TMP.match(e.name)
+        if m and e.is_file(follow_symlinks=False) and not _alive(int(m.group("pid"))):
+            try:
+                os.unlink(e.path)
+                removed.append(Path(e.path))
+            except OSError:
+                pass
+    return removed
 
 
 def write_bytes(path: str | os.PathLike, data: bytes) -> Path:

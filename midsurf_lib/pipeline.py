@@ -19,7 +19,7 @@ import numpy as np
 
 from midsurf_lib.brep import Model, SampleConfig, load_step
 from midsurf_lib.compose import Composition, compose
-from midsurf_lib.errors import MidSurfError
+from midsurf_lib.errors import MidSurfError, check_probability
 
 __all__ = [
     "PairingResult",
@@ -42,6 +42,7 @@ def decide(scores: np.ndarray, theta: float) -> np.ndarray:
         raise MidSurfError(f"score matrix must be square, got shape {scores.shape}")
     if not np.all(np.isfinite(scores)):
         raise MidSurfError("score matrix contains NaN/inf")
+    theta = check_probability(theta)
     i, j = np.triu_indices(scores.shape[0], 1)
     keep = scores[i, j] >= theta
     return np.stack([i[keep], j[keep]], axis=1).astype(np.int64)

@@ -9,13 +9,17 @@ import sys
 import time
 from pathlib import Path
 
-from midsurf_lib.errors import MidSurfError
+from midsurf_lib.errors import MidSurfError, probability
 from midsurf_lib.features.cli import DEFAULT_CACHE
 
 
 def cmd_pair(args) -> int:
+    from midsurf_lib.io import check_output_file, dumps_json
     from midsurf_lib.pipeline import load_scorer, pair_step, write_json
 
+    for out in (args.json, args.png, args.html):
+        if out:
+            check_output_file(out)  # every output path before any work, so none fails after another was written
     scorer = load_scorer(args.checkpoint)
     res = pair_step(args.step, scorer, solid_index=args.solid, theta=args.theta)
     data = res.to_json()
@@ -23,7 +27,7 @@ def cmd_pair(args) -> int:
         write_json(res, args.json)
         print(res.summary())
     else:
-        print(json.dumps(data, indent=1))
+        print(dumps_json(data, indent=1))
     if args.png or args.html:
         from midsurf_lib.viz import scene
 
@@ -49,9 +53,13 @@ def _ship(result, dest: Path, command: str) -> None:
 
 def cmd_train(args) -> int:
     from midsurf_lib.evaluation import load_items
+    from midsurf_lib.io import check_output_dir, check_output_file
     from midsurf_lib.scorer import ABLATIONS, ScorerConfig
     from midsurf_lib.train import TrainConfig, fit
 
+    check_output_dir(args.out)
+    if args.ship:
+        check_output_file(args.ship)
     t0 = time.perf_counter()
     splits = {}
     for split in ("train", "val"):
@@ -86,6 +94,10 @@ def cmd_evaluate(args) -> int:
     from midsurf_lib.evaluation import evaluate_scores, load_items, report_markdown, write_report
     from midsurf_lib.pipeline import load_scorer
 
+    if args.out:
+        from midsurf_lib.io import check_output_dir
+
+        check_output_dir(args.out)  # before the evaluation, not after the metrics were printed
     scorer = load_scorer(args.checkpoint)
     items, skipped = load_items(args.data, args.split, args.cache, skip_errors=True)
     for name, why in skipped:
@@ -134,7 +146,7 @@ def register(sub) -> None:
     p = sub.add_parser("pair", help="pair the faces of a STEP solid with a trained scorer")
     p.add_argument("step")
     p.add_argument("--checkpoint", default=None, help="default: the shipped model")
-    p.add_argument("--theta", type=float, default=None, help="override the checkpoint's threshold")
+    p.add_argument("--theta", type=probability, default=None, help="override the checkpoint's threshold (0..1)")
     p.add_argument("--solid", type=int, default=None, help="solid index for multi-body files")
     p.add_argument("--json", default=None, help="write the result here instead of printing it")
     p.add_argument("--png", default=None, help="render the composed groups to this PNG")
@@ -158,7 +170,7 @@ def register(sub) -> None:
     p.add_argument("--data", required=True)
     p.add_argument("--split", default="test", choices=("train", "val", "test"))
     p.add_argument("--cache", default=DEFAULT_CACHE)
-    p.add_argument("--theta", type=float, default=None)
+    p.add_argument("--theta", type=probability, default=None, help="override the checkpoint's threshold (0..1)")
     p.add_argument("--out", default=None, help="folder for metrics.json and metrics.md")
     p.add_argument("--skip-broken", action="store_true", help="leave out (and list) models that fail to load")
     p.set_defaults(func=cmd_evaluate)

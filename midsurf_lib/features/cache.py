@@ -20,6 +20,8 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import os
+import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -152,9 +154,13 @@ def build_cache(paths, cache_dir, config=None, jobs: int = 2, scheduler=None, pr
     from midsurf_lib.features import FeatureConfig
 
     config = config if config is not None else FeatureConfig()
+    from midsurf_lib.io import check_output_dir, remove_stale_temporaries
+
     paths = [str(Path(p)) for p in paths]
     cache_dir = str(Path(cache_dir))
+    check_output_dir(cache_dir)
     Path(cache_dir).mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(cache_dir)  # left by builders that were killed mid-write
     bar = tqdm(total=len(paths), desc="features", unit="model", disable=not progress)
     results: dict[int, BuildResult] = {}
     try:
@@ -165,18 +171,63 @@ def build_cache(paths, cache_dir, config=None, jobs: int = 2, scheduler=None, pr
                 results[k] = _build_one(p, cache_dir, config)
                 bar.update(1)
         else:
-            import multiprocessing as mp
-            from concurrent.futures import ProcessPoolExecutor, as_completed
-
-            ctx = mp.get_context("spawn")  # OCP and Embree are not fork-safe
-            with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-                futs = {pool.submit(_build_one, p, cache_dir, config): k for k, p in enumerate(paths)}
-                for fut in as_completed(futs):
-                    results[futs[fut]] = fut.result()
-                    bar.update(1)
+            _run_pool(paths, cache_dir, config, jobs, results, bar)
     finally:
         bar.close()
     return [results[k] for k in range(len(paths))]
+
+
+def _run_pool(paths, cache_dir, config, jobs, results, bar) -> None:
+    """Local worker processes that never outlive this one.
+
+    Each worker (:func:`_worker_init`) asks the kernel for SIGKILL when its parent dies
+    (Linux ``PR_SET_PDEATHSIG``; elsewhere a watchdog thread polls the parent id), so a
+    SIGKILL or SIGTERM of ``midsurf features build`` stops them too instead of leaving
+    them writing the cache. Any exception here (Ctrl-C included) terminates the workers
+    at once rather than waiting for their queued files. Workers ignore SIGINT: Ctrl-C
+    reaches the whole foreground process group, and the parent does the cleanup.
+    """
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    ctx = mp.get_context("spawn")  # OCP and Embree are not fork-safe
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),))
+    try:
+        futs = {pool.submit(_build_one, p, cache_dir, config): k for k, p in enumerate(paths)}
+        for fut in as_completed(futs):
+            results[futs[fut]] = fut.result()
+            bar.update(1)
+    except BaseException:
+        for proc in list((getattr(pool, "_processes", None) or {}).values()):
+            proc.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Tie a feature-build worker's life to its parent's (see :func:`_run_pool`)."""
+    import signal
+    import threading
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            PR_SET_PDEATHSIG = 1
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent_pid:  # the parent died before the request above took effect
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
 def _run_dask(paths, cache_dir, config, scheduler, results, bar) -> None:

@@ -40,6 +40,7 @@ def cmd_build(args) -> int:
     cache = Path(args.cache)
     where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.jobs} local job(s)"
     print(f"building features of {len(files)} model(s) into {cache} (key {config_key(config)}) on {where}")
+    _exit_on_sigterm()  # a SIGTERM unwinds build_cache, which stops its workers; entries written so far stay
     results = build_cache(files, cache, config, jobs=args.jobs, scheduler=args.scheduler, progress=not args.quiet)
     failed = [r for r in results if r.error]
     done = [r for r in results if not r.error]
@@ -48,6 +49,17 @@ def cmd_build(args) -> int:
     for r in failed:
         print(f"  FAILED {r.step}: {r.error}")
     return 1 if failed else 0
+
+
+def _exit_on_sigterm() -> None:
+    import signal
+    import threading
+
+    def stop(signum, frame):
+        raise SystemExit(128 + signum)
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, stop)
 
 
 def register(subparsers) -> None:

@@ -417,7 +417,12 @@ def generate(out: str | os.PathLike, cfg: GenerateConfig = GenerateConfig(), job
         ``seconds``, ``built`` (models built in this run) and ``regenerated``
         (duplicates replaced).
     """
+    from midsurf_lib.io import check_output_dir
+
     root = Path(out)
+    if cfg.n < 1:  # checked before the folder is created, so nothing is left behind
+        raise MidSurfError(f"{root}: the number of models must be at least 1, got {cfg.n} (nothing generated)")
+    check_output_dir(root)
     root.mkdir(parents=True, exist_ok=True)
     _clean_partial(root, cfg.n)
     t0 = time.perf_counter()
