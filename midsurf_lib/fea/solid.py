@@ -42,6 +42,12 @@ _GMSH_TET4 = 4
 MASS_RTOL = 0.01
 #: Allowed mismatch between mesh and STEP bounding boxes, relative to the box diagonal.
 BBOX_RTOL = 1e-3
+#: The mesh box may lie inside the STEP box by up to this many mesh sizes more: OpenCASCADE
+#: boxes of B-spline and curved faces are conservative (control points, tolerances) and a
+#: linear tetrahedral mesh cuts the corners of curved faces (chord error), so on real parts
+#: the mesh box is slightly smaller (0.21 mm on a 1 mm-meshed expansion-card shell). A
+#: mesh that reaches *outside* the STEP box is still held to ``BBOX_RTOL``.
+BBOX_SHRINK_H = 1.0
 
 
 @dataclass(frozen=True)
@@ -335,7 +341,10 @@ def solid_modes(
         )
     mesh_bbox = np.stack([mesh.points.min(axis=0), mesh.points.max(axis=0)])
     diag = float(np.linalg.norm(mesh.step_bbox_mm[1] - mesh.step_bbox_mm[0]))
-    if np.max(np.abs(mesh_bbox - mesh.step_bbox_mm)) > BBOX_RTOL * diag + 1e-6:
+    tol_out = BBOX_RTOL * diag + 1e-6
+    tol_in = tol_out + BBOX_SHRINK_H * h
+    inside = np.concatenate([mesh_bbox[0] - mesh.step_bbox_mm[0], mesh.step_bbox_mm[1] - mesh_bbox[1]])  # > 0: inside
+    if np.any(inside < -tol_out) or np.any(inside > tol_in):
         raise MidSurfError(
             f"{os.fspath(step_path)}: mesh bounding box {mesh_bbox.tolist()} differs from the STEP's "
             f"{mesh.step_bbox_mm.tolist()}"

@@ -1,0 +1,171 @@
+"""Pictures of a part's face groups and its mid-surface shell, readable without the code.
+
+:func:`render_shell_png` draws a 2 x 3 grid off-screen: the solid coloured by group
+(top row) and the shell coloured by wall thickness with a colour bar (bottom row), each
+seen from three angles (isometric, top, front). The groups panel has a legend (group
+colours, side A light and side B dark, lateral faces grey, non-bipartite red); open
+junctions of the shell are marked with red dots and named in the legend. Face ids can
+be drawn at the face centroids.
+
+:func:`export_shell_html` writes one interactive page (vtk.js, self-contained: no
+script, style or font is fetched from the network) with the translucent solid and the
+shell coloured by thickness. Both write through :mod:`midsurf_lib.io` (file mode from
+the umask).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from midsurf_lib.viz.scene import LATERAL_RGB, NON_BIPARTITE_RGB, face_colors, group_hue, _shade
+
+__all__ = ["VIEWS", "render_shell_png", "export_shell_html", "legend_entries"]
+
+#: Camera views of the PNG grid (name, pyvista view call).
+VIEWS = (("isometric", "view_isometric"), ("top (+z)", "view_xy"), ("front (-y)", "view_xz"))
+#: At most this many groups are named in the legend (the rest: "... more groups").
+MAX_LEGEND_GROUPS = 8
+
+
+def legend_entries(comp, n_faces: int) -> list:
+    """``[(label, rgb), ...]`` for the groups panel's legend."""
+    out = []
+    for k, (a, b) in enumerate(comp.groups[:MAX_LEGEND_GROUPS]):
+        h = group_hue(a[0])
+        out.append((f"group {k} side A ({len(a)} faces)", _shade(h, 0)))
+        out.append((f"group {k} side B ({len(b)} faces)", _shade(h, 1)))
+    if len(comp.groups) > MAX_LEGEND_GROUPS:
+        out.append((f"... {len(comp.groups) - MAX_LEGEND_GROUPS} more groups", (1.0, 1.0, 1.0)))
+    if comp.lateral_faces(n_faces):
+        out.append((f"lateral faces ({len(comp.lateral_faces(n_faces))})", LATERAL_RGB))
+    if comp.non_bipartite:
+        out.append((f"non-bipartite ({len(comp.non_bipartite)} components)", NON_BIPARTITE_RGB))
+    return out
+
+
+def _open_points(shell, report) -> np.ndarray:
+    if report is None:
+        return np.zeros((0, 3))
+    return np.array([j["location_mm"] for j in report.get("open_junctions", [])], dtype=float).reshape(-1, 3)
+
+
+def _add_groups(p, model, comp, face_ids: bool, legend: bool) -> None:
+    from midsurf_lib.viz.scene import model_mesh
+
+    mesh = model_mesh(model)
+    rgb = face_colors(comp, model.n_faces)[mesh.cell_data["face_id"]]
+    mesh.cell_data["rgb"] = np.round(rgb * 255).astype(np.uint8)
+    p.add_mesh(mesh, scalars="rgb", rgb=True, preference="cell", show_scalar_bar=False, ambient=0.35, diffuse=0.7)
+    if face_ids:
+        pts = np.asarray(model.centroid, dtype=float)
+        p.add_point_labels(pts, [str(i) for i in range(len(pts))], font_size=9, point_size=1, shape_opacity=0.4,
+                           always_visible=True)  # fmt: skip
+    if legend:
+        p.add_legend([[lab, rgb] for lab, rgb in legend_entries(comp, model.n_faces)], bcolor="white",
+                     face="rectangle", size=(0.42, 0.5), loc="upper left")  # fmt: skip
+
+
+def _add_shell(p, model, shell, report, bar: bool) -> None:
+    import pyvista as pv
+
+    from midsurf_lib.viz.scene import model_mesh
+
+    p.add_mesh(model_mesh(model), color="#d9d9d9", opacity=0.12, show_scalar_bar=False)
+    mesh = shell.to_pyvista()
+    t = mesh.cell_data["thickness"]
+    lo, hi = float(t.min()), float(t.max())
+    if hi - lo < 1e-6 * max(hi, 1.0):
+        lo, hi = lo * 0.95, hi * 1.05 + 1e-9
+    args = {"title": "wall thickness [mm]", "vertical": False, "position_x": 0.2, "position_y": 0.04,
+            "width": 0.6, "height": 0.08, "fmt": "%.3g", "color": "black"}  # fmt: skip
+    p.add_mesh(mesh, scalars="thickness", cmap="plasma", clim=[lo, hi], show_edges=mesh.n_cells < 4000,
+               edge_color="#4d4d4d", line_width=0.3, show_scalar_bar=bar, scalar_bar_args=args)  # fmt: skip
+    pts = _open_points(shell, report)
+    if len(pts):
+        p.add_mesh(pv.PolyData(pts), color="red", point_size=14, render_points_as_spheres=True)
+        if bar:
+            p.add_legend([[f"open junction ({len(pts)})", "red"]], bcolor="white", size=(0.3, 0.08), loc="upper left")
+
+
+def render_shell_png(model, comp, shell, path: str | os.PathLike, *, report=None, face_ids: bool = False,
+                     views=VIEWS, panel_size=(520, 420)) -> Path:
+    """Groups (top row) and shell thickness (bottom row) from several angles, as one PNG."""
+    import pyvista as pv
+    from PIL import Image
+
+    from midsurf_lib import io
+    from midsurf_lib.viz.backend import headless_vtk
+
+    headless_vtk()
+    if report is None:
+        from midsurf_lib.shellcheck import shell_report
+
+        report = shell_report(model, shell, comp)
+    n = len(views)
+    p = pv.Plotter(shape=(2, n), off_screen=True, window_size=[panel_size[0] * n, panel_size[1] * 2], border=False)
+    p.set_background("white")
+    for c, (name, view) in enumerate(views):
+        p.subplot(0, c)
+        _add_groups(p, model, comp, face_ids and c == 0, legend=c == 0)
+        p.add_text(f"{model.name}: {len(comp.groups)} groups - {name}" if c == 0 else name, font_size=9, color="black",
+                   position="upper_right" if c == 0 else "upper_left")  # fmt: skip
+        getattr(p, view)()
+        p.reset_camera()
+        p.subplot(1, c)
+        _add_shell(p, model, shell, report, bar=c == 0)
+        p.add_text(f"mid-surface: {shell.n_triangles} triangles, {report['n_components']} component(s) - {name}"
+                   if c == 0 else name, font_size=9, color="black", position="upper_right" if c == 0 else "upper_left")  # fmt: skip
+        getattr(p, view)()
+        p.reset_camera()
+    try:
+        img = np.asarray(p.screenshot(None, return_img=True))[..., :3]
+    finally:
+        p.close()
+    return io.write_with(path, lambda tmp: Image.fromarray(img).save(tmp, format="PNG"), suffix=".png")
+
+
+def export_shell_html(model, comp, shell, path: str | os.PathLike, *, report=None) -> Path:
+    """One self-contained interactive HTML page: translucent groups + shell by thickness."""
+    import pyvista as pv
+
+    from midsurf_lib import io
+    from midsurf_lib.viz.backend import headless_vtk
+
+    headless_vtk()
+    if report is None:
+        from midsurf_lib.shellcheck import shell_report
+
+        report = shell_report(model, shell, comp)
+    p = pv.Plotter(off_screen=True, window_size=[900, 700])
+    p.set_background("white")
+    from midsurf_lib.viz.scene import model_mesh
+
+    mesh = model_mesh(model)
+    rgb = face_colors(comp, model.n_faces)[mesh.cell_data["face_id"]]
+    mesh.cell_data["rgb"] = np.round(rgb * 255).astype(np.uint8)
+    p.add_mesh(mesh, scalars="rgb", rgb=True, preference="cell", opacity=0.25, show_scalar_bar=False)
+    _add_shell_only(p, shell, report)
+    p.view_isometric()
+
+    def put(tmp):
+        trame = getattr(p, "trame", None)
+        (trame.export_html if trame is not None else p.export_html)(str(tmp))
+
+    try:
+        return io.write_with(path, put, suffix=".html")
+    finally:
+        p.close()
+
+
+def _add_shell_only(p, shell, report) -> None:
+    import pyvista as pv
+
+    mesh = shell.to_pyvista()
+    p.add_mesh(mesh, scalars="thickness", cmap="plasma", show_scalar_bar=True,
+               scalar_bar_args={"title": "wall thickness [mm]"})  # fmt: skip
+    pts = _open_points(shell, report)
+    if len(pts):
+        p.add_mesh(pv.PolyData(pts), color="red", point_size=14, render_points_as_spheres=True)

@@ -1,0 +1,263 @@
+"""`midsurf midsurface`, `midsurf modal`, `midsurf info` thickness, lazy start-up (midsurf_lib.shell_cli)."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tests.conftest import REPO, SAMPLES, real_step_files
+
+T = 2.0
+
+
+def _opposing_relations(model, t: float, min_area: float = 50.0):
+    """Planar face pairs with antiparallel normals exactly ``t`` apart (a test-side labeller)."""
+    n = model.sample_normals.mean(axis=1)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    out = []
+    for i in range(model.n_faces):
+        for j in range(i + 1, model.n_faces):
+            if model.area[i] < min_area or model.area[j] < min_area or n[i] @ n[j] > -0.999:
+                continue
+            if abs(abs((model.centroid[j] - model.centroid[i]) @ n[i]) - t) < 1e-6:
+                out.append((i, j))
+    return out
+
+
+@pytest.fixture(scope="module")
+def l_bracket(cq, tmp_path_factory):
+    """An L-bracket STEP file (flanges 50 x 30 and 40 x 30, t = 2) and its label file."""
+    from midsurf_lib.brep import load_step, save_step
+
+    d = tmp_path_factory.mktemp("lb")
+    prof = [(0, 0), (50, 0), (50, T), (T, T), (T, 40), (0, 40)]
+    step = save_step(cq.Workplane("XZ").polyline(prof).close().extrude(30).solids().val(), d / "l_bracket.step")
+    model = load_step(step)
+    rel = _opposing_relations(model, T)
+    assert len(rel) == 2
+    labels = d / "l_bracket.txt"
+    labels.write_text("".join(f"{i} {j}\n" for i, j in rel))
+    return step, labels, model
+
+
+def _run(capsys, *argv):
+    from midsurf_lib.cli import main
+
+    rc = main([str(a) for a in argv])
+    out = capsys.readouterr()
+    return rc, out.out, out.err
+
+
+# ------------------------------------------------------------------- library pieces
+
+
+def test_doctests():
+    import doctest
+
+    import midsurf_lib.shellcheck as sc
+
+    assert doctest.testmod(sc).failed == 0
+
+
+def test_read_groups_file_txt_and_json_agree(l_bracket, tmp_path):
+    from midsurf_lib.shellcheck import read_groups_file
+
+    _, labels, model = l_bracket
+    comp = read_groups_file(labels, model.n_faces)
+    assert len(comp.groups) == 2 and not comp.non_bipartite
+    js = tmp_path / "pair.json"
+    js.write_text(json.dumps(comp.to_json()))
+    assert read_groups_file(js, model.n_faces).groups == comp.groups
+    js.write_text(json.dumps({"support_relations": [[a, b, 0.9] for a, b in _opposing_relations(model, T)]}))
+    assert read_groups_file(js, model.n_faces).groups == comp.groups
+    bad = tmp_path / "bad.txt"
+    bad.write_text(f"0 {model.n_faces + 3}\n")
+    from midsurf_lib.errors import MidSurfError
+
+    with pytest.raises(MidSurfError, match="out of range"):
+        read_groups_file(bad, model.n_faces)
+
+
+def test_report_of_an_open_l_bracket_names_the_junction(l_bracket):
+    from midsurf_lib.midsurface import build_midsurface
+    from midsurf_lib.shellcheck import format_report, read_groups_file, shell_report
+
+    _, labels, model = l_bracket
+    comp = read_groups_file(labels, model.n_faces)
+    joined = shell_report(model, build_midsurface(model, comp), comp)
+    assert joined["n_components"] == 1 and joined["n_wall_sets"] == 1 and joined["connected_as_walls"]
+    assert joined["open_junctions"] == []
+    assert joined["volume_ratio"] == pytest.approx(1.0, abs=0.03)
+    assert joined["thickness_classes"][0][0] == pytest.approx(T)
+    rep = shell_report(model, build_midsurface(model, comp, join=False), comp)
+    assert rep["n_components"] == 2 and rep["n_wall_sets"] == 1 and not rep["connected_as_walls"]
+    (j,) = rep["open_junctions"]
+    assert sorted(j["groups"]) == [0, 1]
+    # each flange ends t/2 short of the other mid-plane: the boundaries are t/sqrt(2) apart, at the corner
+    assert j["size_mm"] == pytest.approx(T / math.sqrt(2), rel=1e-3)
+    x, _, z = j["location_mm"]
+    assert x == pytest.approx(T, abs=0.6) and z == pytest.approx(T, abs=0.6)
+    assert "OPEN JUNCTIONS: 1" in format_report(rep)
+
+
+def test_default_element_size_is_bounded_by_the_thickness():
+    from midsurf_lib.shellcheck import default_element_size
+
+    assert default_element_size(2.0, 50.0) == 2.0  # small part: one thickness
+    assert default_element_size(0.8, 800.0) == pytest.approx(3.2)  # large thin panel: 4 t
+    assert default_element_size(2.0, 400.0) == pytest.approx(5.0)  # diagonal / 80 in between
+
+
+def test_thickness_histogram_finds_the_wall(l_bracket):
+    from midsurf_lib.shellcheck import wall_thickness
+
+    ts = wall_thickness(l_bracket[2])
+    assert ts.dominant == pytest.approx(T, rel=0.02)
+    text = ts.text_histogram()
+    assert "#" in text and "mm |" in text
+
+
+# ---------------------------------------------------------------------------- CLI
+
+
+def test_midsurface_command_writes_mesh_and_report(l_bracket, tmp_path, capsys):
+    import meshio
+
+    step, labels, _ = l_bracket
+    out = tmp_path / "lb.inp"
+    rc, text, _ = _run(capsys, "midsurface", step, "--groups", labels, "--out", out)
+    assert rc == 0
+    assert "components: 1 (wall sets: 1) -> connected" in text and "open junctions: none" in text
+    rep = json.loads(out.with_suffix(".json").read_text())
+    assert rep["n_components"] == 1 and rep["pairing"]["source"].startswith("file")
+    assert rep["element_size_mm"] == pytest.approx(T, rel=0.05)
+    deck = out.read_text()
+    assert "*SHELL SECTION" in deck and deck.count("*ELEMENT, TYPE=S3") == 1
+    rc, _, _ = _run(capsys, "midsurface", step, "--groups", labels, "--out", tmp_path / "lb.vtu", "--mesh-size", "4")
+    mesh = meshio.read(tmp_path / "lb.vtu")
+    assert rc == 0 and np.allclose(mesh.cell_data["thickness"][0], T, rtol=1e-3)
+    assert len(mesh.cells[0].data) < rep["n_triangles"]  # a coarser size gives fewer triangles
+
+
+def test_midsurface_batch_over_a_folder(tmp_path, capsys):
+    parts = tmp_path / "parts"
+    labels = tmp_path / "labels"
+    parts.mkdir()
+    labels.mkdir()
+    for name in ("synth_00009", "synth_00000"):
+        (parts / f"{name}.step").write_bytes((SAMPLES / f"{name}.step").read_bytes())
+        (labels / f"{name}.txt").write_bytes((SAMPLES / f"{name}.txt").read_bytes())
+    out = tmp_path / "shells"
+    rc, text, _ = _run(capsys, "midsurface", parts, "--groups", labels, "--out", out, "--format", "bdf", "--quiet")
+    assert rc == 0
+    for name in ("synth_00009", "synth_00000"):
+        assert (out / f"{name}.bdf").read_text().startswith("$ MidSurf Kit")
+        assert json.loads((out / f"{name}.json").read_text())["model"] == name
+    assert "| part | faces | groups |" in text and "2 part(s)" in text
+
+
+def test_modal_refuses_a_loose_shell_and_names_the_junction(l_bracket, tmp_path, capsys, monkeypatch):
+    import midsurf_lib.shellcheck as sc
+    from midsurf_lib.shell_cli import EXIT_NOT_CONNECTED
+
+    real = sc.build_shell
+
+    def unjoined(model, comp, **kw):
+        from midsurf_lib.midsurface import build_midsurface
+
+        return build_midsurface(model, comp, join=False, config=kw.get("config"))
+
+    monkeypatch.setattr(sc, "build_shell", unjoined)
+    step, labels, _ = l_bracket
+    rc, _, err = _run(capsys, "modal", step, "--groups", labels, "--out", tmp_path / "m", "--shell-only")
+    assert rc == EXIT_NOT_CONNECTED
+    assert "open junction(s): groups 0-1 (1.41 mm" in err and "--allow-open" in err
+    assert "error" in json.loads((tmp_path / "m" / "modal.json").read_text())
+    monkeypatch.setattr(sc, "build_shell", real)
+
+
+def test_modal_shell_and_solid_of_an_l_bracket(l_bracket, tmp_path, capsys):
+    step, labels, _ = l_bracket
+    rc, text, _ = _run(capsys, "modal", step, "--groups", labels, "--out", tmp_path / "m", "--modes", "4",
+                       "--mesh-size", "3")  # fmt: skip
+    assert rc == 0
+    res = json.loads((tmp_path / "m" / "modal.json").read_text())
+    assert res["shell"]["n_rigid"] == 6 and res["solid"]["n_rigid"] == 6
+    cmp = res["comparison"]
+    assert len(cmp["modes"]) == 4 and cmp["matching"] == "mac"
+    assert cmp["freq_rel"] < 0.03, cmp  # the shell of an L-bracket is within a few % of the solid
+    assert "| mode | shell [Hz] | solid [Hz]" in (tmp_path / "m" / "modal.md").read_text()
+    assert (tmp_path / "m" / "modal.png").stat().st_size > 5000
+    assert "rigid-body modes: shell 6, solid 6" in text
+
+
+def test_modal_skips_a_solid_over_the_budget(l_bracket, tmp_path, capsys):
+    step, labels, _ = l_bracket
+    rc, text, _ = _run(capsys, "modal", step, "--groups", labels, "--out", tmp_path / "m", "--max-solid-dof", "100")
+    assert rc == 0 and "solid: skipped (estimated" in text
+    res = json.loads((tmp_path / "m" / "modal.json").read_text())
+    assert "comparison" not in res and len(res["shell"]["frequencies_hz"]) >= 6
+
+
+def test_info_prints_the_wall_thickness(capsys):
+    rc, text, _ = _run(capsys, "info", SAMPLES / "synth_00009.step")
+    assert rc == 0
+    assert "wall thickness: dominant" in text and "thickness histogram" in text
+
+
+def test_help_imports_no_heavy_library():
+    code = ("import sys; from midsurf_lib.cli import build_parser; build_parser(['--help']); "
+            "print(sorted(m for m in ('OCP', 'torch', 'cadquery', 'pyvista', 'gmsh') if m in sys.modules))")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_lazy_command_table_matches_the_plugins():
+    import argparse
+    import importlib
+
+    from midsurf_lib.cli import LAZY_COMMANDS
+
+    for command, (module, help_text) in LAZY_COMMANDS.items():
+        sub = argparse.ArgumentParser().add_subparsers()
+        importlib.import_module(module).register(sub)
+        helps = {a.dest: a.help for a in sub._choices_actions}
+        assert helps.get(command) == help_text, command
+
+
+def test_pictures_have_legend_views_and_work_offline(l_bracket, tmp_path):
+    import re
+
+    from PIL import Image
+
+    from midsurf_lib.midsurface import build_midsurface
+    from midsurf_lib.shellcheck import read_groups_file
+    from midsurf_lib.viz.scene import nonblank_fraction
+    from midsurf_lib.viz.shell_views import VIEWS, export_shell_html, legend_entries, render_shell_png
+
+    _, labels, model = l_bracket
+    comp = read_groups_file(labels, model.n_faces)
+    shell = build_midsurface(model, comp)
+    png = render_shell_png(model, comp, shell, tmp_path / "v.png", face_ids=True, panel_size=(200, 160))
+    img = np.asarray(Image.open(png))
+    assert img.shape[:2] == (2 * 160, len(VIEWS) * 200) and nonblank_fraction(img) > 0.05
+    labels_ = [lab for lab, _ in legend_entries(comp, model.n_faces)]
+    assert "group 0 side A (1 faces)" in labels_ and any(lab.startswith("lateral faces") for lab in labels_)
+    html = export_shell_html(model, comp, shell, tmp_path / "v.html").read_text(errors="replace")
+    assert not re.search(r"<(script|link|img)[^>]+(src|href)=[\"']https?://", html)
+
+
+@pytest.mark.skipif(not real_step_files(), reason="../shared/realdata not present")
+def test_real_part_chain_with_rule_groups(tmp_path, capsys):
+    step = next((p for p in real_step_files() if p.stem == "openamr_motor_bracket"), None)
+    if step is None:
+        pytest.skip("openamr_motor_bracket.step not in ../shared/realdata")
+    rc, text, _ = _run(capsys, "midsurface", step, "--pairing", "midsurfer", "--out", tmp_path / "mb.bdf")
+    rep = json.loads((tmp_path / "mb.json").read_text())
+    assert rc == 0 and rep["n_components"] == 1 and rep["n_triangles"] < 30_000
+    assert rep["volume_ratio"] == pytest.approx(1.0, abs=0.02)
