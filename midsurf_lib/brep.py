@@ -33,13 +33,14 @@ import math
 import os
 import re
 import tempfile
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
 
 import numpy as np
 
-from midsurf_lib.errors import MidSurfError
+from midsurf_lib.errors import MidSurfError, MidSurfWarning
 
 # OCP imports are grouped here so the rest of the module reads as plain Python.
 from OCP.Bnd import Bnd_Box
@@ -217,6 +218,10 @@ class Model:
     bounds : float array [2, 3]
     config : SampleConfig
     shape : TopoDS_Shape
+    unmeshed_faces : tuple of int
+        Faces that no deflection could tessellate (see :func:`_remesh_face`): their
+        triangles are a placeholder grid over the face's UV samples, and the pairing
+        pipeline keeps them lateral (never paired).
         The solid itself, for B-Rep-level code only (builders, splitters). Everything
         past the B-Rep layer uses the arrays.
     """
@@ -255,6 +260,7 @@ class Model:
     bounds: np.ndarray
     config: SampleConfig
     shape: Any = field(repr=False, compare=False)
+    unmeshed_faces: tuple = field(default=(), compare=False)
 
     @property
     def n_faces(self) -> int:
@@ -296,7 +302,8 @@ class Model:
                 f"  volume {self.volume:.2f}, area {self.total_area:.2f}",
                 f"  surfaces: {type_txt}",
                 f"  adjacency: {len(self.adj_edges)} face pairs ({conv_txt})",
-                f"  tessellation: {len(self.tri_vertices)} vertices, {len(self.tri_faces)} triangles",
+                f"  tessellation: {len(self.tri_vertices)} vertices, {len(self.tri_faces)} triangles"
+                + (f" (faces {list(self.unmeshed_faces)} not tessellated: kept lateral)" if self.unmeshed_faces else ""),
             ]
         )
 
@@ -338,11 +345,13 @@ def read_step_shape(path: str | os.PathLike) -> TopoDS_Shape:
     _check_step_file(path)
     reader = STEPControl_Reader()
     try:
-        status = reader.ReadFile(str(path))
+        with _occt_stdout() as said:  # OCCT prints parse errors (ANSI-coloured) to stdout
+            status = reader.ReadFile(str(path))
     except Exception as exc:  # OCP raises Standard_Failure subclasses on broken files
         raise MidSurfError(f"{path}: corrupt STEP file ({exc})") from None
     if status != IFSelect_RetDone:
-        raise MidSurfError(f"{path}: corrupt STEP file (reader status {int(status)})")
+        why = said.first_error() or f"reader status {int(status)}"
+        raise MidSurfError(f"{path}: corrupt STEP file ({why})")
     try:
         n_roots = reader.TransferRoots()
         shape = reader.OneShape()
@@ -380,11 +389,11 @@ def _select_solid(shape: TopoDS_Shape, where: str, solid_index: int | None) -> T
         if len(solids) > 1:
             raise MidSurfError(
                 f"{where}: {len(solids)} solids found (an assembly or multi-body part); "
-                "pass solid_index=K to pick one or use iter_step_solids()"
+                f"pick one with --solid K, K in 0..{len(solids) - 1} (solid_index=K in Python)"
             )
         return solids[0]
     if not (0 <= solid_index < len(solids)):
-        raise MidSurfError(f"{where}: solid_index {solid_index} out of range ({len(solids)} solids)")
+        raise MidSurfError(f"{where}: solid {solid_index} out of range ({len(solids)} solids: 0..{len(solids) - 1})")
     return solids[solid_index]
 
 
@@ -407,6 +416,45 @@ def save_step(shape: Any, path: str | os.PathLike, deterministic: bool = True) -
     path.parent.mkdir(parents=True, exist_ok=True)
     with _quiet_occt():
         return _save_step(shape, path, deterministic)
+
+
+class _occt_stdout:
+    """Capture what OCCT writes to file descriptor 1 inside a block (C++ ``std::cout``).
+
+    The STEP parser reports syntax errors there, ANSI-coloured, which would mix with the
+    command's own output; the text is kept so the error message can quote it
+    (:meth:`first_error`).
+    """
+
+    def __enter__(self):
+        import sys
+
+        self.text = ""
+        self._saved = None
+        try:
+            sys.stdout.flush()
+            self._tmp = tempfile.TemporaryFile()
+            self._saved = os.dup(1)
+            os.dup2(self._tmp.fileno(), 1)
+        except (OSError, ValueError, AttributeError):  # no real fd 1 (some notebook front ends)
+            self._saved = None
+        return self
+
+    def __exit__(self, *exc):
+        if self._saved is not None:
+            os.dup2(self._saved, 1)
+            os.close(self._saved)
+            self._tmp.seek(0)
+            self.text = self._tmp.read().decode("utf-8", "replace")
+            self._tmp.close()
+        return False
+
+    def first_error(self) -> str:
+        """The first ``ERR`` line OCCT printed, without colour codes and asterisks."""
+        for line in re.sub(r"\x1b\[[0-9;]*m", "", self.text).splitlines():
+            if "ERR" in line or "Fail" in line:
+                return " ".join(line.replace("*", " ").split())
+        return ""
 
 
 class _quiet_occt:
@@ -993,6 +1041,57 @@ def _tessellate(shape, diag: float, config: SampleConfig) -> None:
     BRepMesh_IncrementalMesh(shape, defl, False, config.angular_deflection, True).Perform()
 
 
+#: Settings tried, in order, on a face the first tessellation left without triangles:
+#: ``(linear deflection as a multiple of the model's, or relative when the flag is set,
+#: relative?, angular deflection)``. Narrow cones of printed parts fail at the default
+#: angular deflection and mesh at 0.5 rad.
+REMESH_SCHEDULE = ((1.0, False, 0.5), (4.0, False, 0.5), (10.0, False, 1.0), (0.05, True, 0.8), (0.2, True, 1.0))
+
+
+def _remesh_face(face, diag: float, config: SampleConfig) -> _FaceMesh | None:
+    """Tessellate one face again with coarser and then relative deflections.
+
+    Returns the first triangulation that has triangles, or ``None`` when every setting of
+    :data:`REMESH_SCHEDULE` fails (the caller then keeps the face as a lateral face).
+    """
+    base = min(config.linear_deflection * diag, config.max_linear_deflection)
+    for lin, relative, ang in REMESH_SCHEDULE:
+        BRepMesh_IncrementalMesh(face, lin if relative else lin * base, relative, max(ang, config.angular_deflection), False).Perform()
+        mesh = _read_triangulation(face)
+        if mesh is not None and len(mesh.triangles):
+            return mesh
+    return None
+
+
+def _uv_grid_mesh(points: np.ndarray, normals: np.ndarray, mask: np.ndarray):
+    """Placeholder triangles of a face from its UV grid ``[G, G, 3]``.
+
+    The cells whose four corners lie inside the trimmed face (``mask``), or every cell
+    when none does; each triangle wound to agree with the sampled normals. ``(None,
+    None)`` when the grid holds no triangle of positive area.
+    """
+    g = points.shape[0]
+    idx = np.arange(g * g).reshape(g, g)
+    inside = mask[:-1, :-1] & mask[1:, :-1] & mask[:-1, 1:] & mask[1:, 1:]
+    if not inside.any():
+        inside = np.ones_like(inside)
+    a, b = np.nonzero(inside)
+    v00, v10, v01, v11 = idx[a, b], idx[a + 1, b], idx[a, b + 1], idx[a + 1, b + 1]
+    tris = np.concatenate([np.stack([v00, v10, v11], 1), np.stack([v00, v11, v01], 1)])
+    verts, nrm = points.reshape(-1, 3), normals.reshape(-1, 3)
+    if not np.all(np.isfinite(verts)):
+        return None, None
+    cross = np.cross(verts[tris[:, 1]] - verts[tris[:, 0]], verts[tris[:, 2]] - verts[tris[:, 0]])
+    keep = np.linalg.norm(cross, axis=1) > 0
+    tris, cross = tris[keep], cross[keep]
+    if len(tris) == 0:
+        return None, None
+    flip = np.einsum("ij,ij->i", cross, nrm[tris].sum(axis=1)) < 0
+    tris[flip] = tris[flip][:, [0, 2, 1]]
+    used, inverse = np.unique(tris, return_inverse=True)
+    return verts[used], inverse.reshape(-1, 3).astype(np.int64)
+
+
 def occt_baseline_seconds(path: str | os.PathLike, config: SampleConfig = SampleConfig()) -> float:
     """Seconds OCCT alone needs to read a STEP solid and tessellate it as :func:`load_step` does.
 
@@ -1068,6 +1167,7 @@ def model_from_shape(
     emap = _edge_map(shape)
     lengths: dict[int, float] = {}  # edge index in emap -> length, shared with _adjacency
     mask_items: list = []
+    unmeshed: list[int] = []
     for i in range(n):
         face = TopoDS.Face_s(fmap.FindKey(i + 1))
         reversed_ = face.Orientation() == TopAbs_REVERSED
@@ -1085,6 +1185,8 @@ def model_from_shape(
         x0, y0, z0, x1, y1, z1 = fb.Get()
         fbox[i] = [[x0, y0, z0], [x1, y1, z1]]
         mesh = _read_triangulation(face)
+        if mesh is None or len(mesh.triangles) == 0:
+            mesh = _remesh_face(face, diag, config)  # None when no setting meshes it
         us, vs = _uv_params(face, g)
         if mesh is None or mesh.uv is None:
             uv_m[i] = _uv_mask_classified(face, us, vs)
@@ -1093,7 +1195,16 @@ def model_from_shape(
         uv_p[i], uv_n[i], uv_k[i], uv_h[i] = _uv_samples(surf, us, vs, reversed_)
         verts, tris = _triangulate_face(mesh, reversed_)
         if verts is None or len(tris) == 0:
-            raise MidSurfError(f"{where}: degenerate face {i}: it could not be tessellated")
+            verts, tris = _uv_grid_mesh(uv_p[i], uv_n[i], uv_m[i])
+            if verts is None:
+                raise MidSurfError(f"{where}: degenerate face {i}: it could not be tessellated")
+            unmeshed.append(i)
+            warnings.warn(
+                f"{where}: face {i} could not be tessellated at any deflection; it is kept as a lateral face "
+                "(never paired; a placeholder mesh from its UV grid stands in for its triangles)",
+                MidSurfWarning,
+                stacklevel=2,
+            )
         all_v.append(verts)
         all_t.append(tris + offset)
         all_id.append(np.full(len(tris), i, dtype=np.int64))
@@ -1142,4 +1253,5 @@ def model_from_shape(
         bounds=_ro(bounds),
         config=config,
         shape=shape,
+        unmeshed_faces=tuple(unmeshed),
     )

@@ -21,7 +21,7 @@ import os
 import sys
 from pathlib import Path
 
-from midsurf_lib.errors import MidSurfError
+from midsurf_lib.errors import MidSurfError, one_line_warnings
 
 #: Modules that add to the ``midsurf data`` group.
 DATA_PLUGINS = ("midsurf_lib.synth.cli",)
@@ -139,6 +139,7 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(argv)
     args = parser.parse_args(argv)
+    one_line_warnings()
     try:
         rc = int(args.func(args) or 0)
         sys.stdout.flush()

@@ -13,6 +13,32 @@ class MidSurfError(Exception):
     """An input the kit cannot process, with a message naming what and why."""
 
 
+class MidSurfWarning(UserWarning):
+    """A problem the kit recovered from (a rebuilt cache entry, a face kept as lateral
+    because it could not be tessellated), with a message naming what and why. The
+    ``midsurf`` command prints each as one line, ``midsurf: warning: ...``."""
+
+
+def one_line_warnings() -> None:
+    """Show :class:`MidSurfWarning` as ``midsurf: warning: MESSAGE`` on stderr (one line,
+    no source line); other warnings keep Python's format. The CLI and its workers call it."""
+    import sys
+    import warnings
+
+    if getattr(warnings.showwarning, "_midsurf", False):
+        return
+    previous = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, MidSurfWarning):
+            print(f"midsurf: warning: {message}", file=file or sys.stderr)
+        else:
+            previous(message, category, filename, lineno, file, line)
+
+    show._midsurf = True
+    warnings.showwarning = show
+
+
 def check_probability(value, what: str = "theta") -> float:
     """``value`` as a float in ``[0, 1]``; anything else (NaN, inf, -1, 2, text) is an error.
 

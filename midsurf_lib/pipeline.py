@@ -133,6 +133,11 @@ def pair_model(model: Model, scorer: Scorer, feature_config=None, theta: float |
     timings["score"] = time.perf_counter() - t0
     if scores.shape != (model.n_faces, model.n_faces):
         raise MidSurfError(f"{model.name}: scorer returned shape {scores.shape} for {model.n_faces} faces")
+    unmeshed = list(getattr(model, "unmeshed_faces", ()))
+    if unmeshed:  # faces no deflection could tessellate stay lateral (brep warned about each)
+        scores = scores.copy()
+        scores[unmeshed, :] = 0.0
+        scores[:, unmeshed] = 0.0
     t0 = time.perf_counter()
     th = scorer.theta if theta is None else float(theta)
     edges = decide(scores, th)

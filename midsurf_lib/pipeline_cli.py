@@ -81,7 +81,10 @@ def cmd_train(args) -> int:
         scfg = ScorerConfig(node_attr_dim=n_attr)
     cfg = TrainConfig(epochs=args.epochs, num_threads=args.threads)
     command = "midsurf train " + " ".join(shlex.quote(a) for a in sys.argv[2:])
-    res = fit(train, val, scfg, cfg, out_dir=args.out, max_epochs=args.max_epochs, command=command)
+    try:
+        res = fit(train, val, scfg, cfg, out_dir=args.out, resume=not args.restart, max_epochs=args.max_epochs, command=command)
+    except MidSurfError as exc:  # name the command-line way out, not the Python keyword
+        raise MidSurfError(str(exc).replace("use another out_dir or resume=False", "use another --out or pass --restart")) from None
     print(f"trained {res.epochs_run} epoch(s) in this call; best epoch {res.best.get('epoch')}: "
           f"val AP {res.best.get('ap', float('nan')):.4f}, F1 {res.best.get('f1', float('nan')):.4f}, theta {res.theta:.4f}")  # fmt: skip
     if args.ship:
@@ -163,6 +166,7 @@ def register(sub) -> None:
     p.add_argument("--threads", type=int, default=None)
     p.add_argument("--ship", default=None, help="also write the selected checkpoint here")
     p.add_argument("--skip-broken", action="store_true", help="leave out (and list) models that fail to load")
+    p.add_argument("--restart", action="store_true", help="ignore the resume state in --out and train from epoch 0")
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("evaluate", help="evaluate a checkpoint on a dataset split")

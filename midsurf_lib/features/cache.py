@@ -19,18 +19,16 @@ from __future__ import annotations
 
 import hashlib
 import json
-import logging
 import os
 import sys
 import time
+import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from midsurf_lib.errors import MidSurfError
+from midsurf_lib.errors import MidSurfError, MidSurfWarning, one_line_warnings
 
 __all__ = ["FEATURE_VERSION", "config_key", "cache_path", "read_entry", "load_or_compute", "build_cache", "BuildResult"]
-
-log = logging.getLogger(__name__)
 
 #: Version of the feature definitions; part of every cache key.
 FEATURE_VERSION = 1
@@ -100,7 +98,7 @@ def read_entry(path):
     try:
         return PairFeatures.load(path)
     except MidSurfError as exc:
-        log.warning("midsurf: %s; rebuilding the cache entry", exc)
+        warnings.warn(f"{exc}; rebuilding the cache entry", MidSurfWarning, stacklevel=2)
         return None
 
 
@@ -211,6 +209,7 @@ def _worker_init(parent_pid: int) -> None:
     import threading
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    one_line_warnings()
     if sys.platform.startswith("linux"):
         try:
             import ctypes
