@@ -17,6 +17,12 @@ def cmd_pair(args) -> int:
     from midsurf_lib.io import check_output_file, dumps_json
     from midsurf_lib.pipeline import load_scorer, pair_step, write_json
 
+    steps = args.step if isinstance(args.step, list) else [args.step]
+    if len(steps) > 1 or Path(steps[0]).is_dir():  # several parts: one JSON each, a summary table
+        from midsurf_lib.shell_cli import pair_many
+
+        return pair_many(args, steps)
+    args.step = steps[0]
     for out in (args.json, args.png, args.html):
         if out:
             check_output_file(out)  # every output path before any work, so none fails after another was written
@@ -147,7 +153,8 @@ def run_demo(ds, args) -> int:
 
 def register(sub) -> None:
     p = sub.add_parser("pair", help="pair the faces of a STEP solid with a trained scorer")
-    p.add_argument("step")
+    p.add_argument("step", nargs="+", help="STEP file, or several / a folder: then --json, --png and --html name folders "
+                   "(one NAME.json/.png/.html per part) and a summary table is printed")
     p.add_argument("--checkpoint", default=None, help="default: the shipped model")
     p.add_argument("--theta", type=probability, default=None, help="override the checkpoint's threshold (0..1)")
     p.add_argument("--solid", type=int, default=None, help="solid index for multi-body files")

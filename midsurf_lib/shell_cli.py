@@ -20,7 +20,7 @@ from pathlib import Path
 
 from midsurf_lib.errors import MidSurfError
 
-__all__ = ["register", "expand_steps", "cmd_midsurface", "cmd_modal", "EXIT_NOT_CONNECTED"]
+__all__ = ["register", "expand_steps", "cmd_midsurface", "cmd_modal", "pair_many", "EXIT_NOT_CONNECTED"]
 
 #: Exit status of ``midsurf modal`` when the shell is not connected (no solve done).
 EXIT_NOT_CONNECTED = 3
@@ -246,6 +246,46 @@ def cmd_modal(args) -> int:
           + (f", solid {res['solid']['n_rigid']}" if "n_rigid" in res.get("solid", {}) else ""))
     print(f"wrote {out / 'modal.json'}, {out / 'modal.md'}, {out / 'modal.png'}")
     return 0
+
+
+def pair_many(args, items) -> int:
+    """``midsurf pair`` on several parts: the scorer loads once, one JSON per part, a table.
+
+    ``--json``, ``--png`` and ``--html`` name folders here (``NAME.json`` ...); without
+    ``--json`` only the table is printed.
+    """
+    from midsurf_lib import io
+    from midsurf_lib.pipeline import load_scorer, pair_step, write_json
+
+    steps = expand_steps(items)
+    for d in (args.json, args.png, args.html):
+        if d:
+            io.check_output_dir(d)
+    scorer = load_scorer(args.checkpoint)
+    lines = ["| part | faces | relations | groups | lateral | non-bipartite | s |", "|---|---:|---:|---:|---:|---:|---:|"]
+    n_bad = 0
+    for step in _progress(steps, len(steps), True):
+        try:
+            res = pair_step(step, scorer, solid_index=args.solid, theta=args.theta)
+            if args.json:
+                write_json(res, Path(args.json) / f"{step.stem}.json")
+            if args.png or args.html:
+                from midsurf_lib.viz import scene
+
+                if args.png:
+                    scene.render_png(res.model, res.composition, Path(args.png) / f"{step.stem}.png")
+                if args.html:
+                    scene.export_html(res.model, res.composition, Path(args.html) / f"{step.stem}.html")
+        except MidSurfError as exc:
+            n_bad += 1
+            lines.append(f"| {step.stem} | error: {str(exc)[:100]} | | | | | |")
+            continue
+        c = res.composition
+        lines.append(f"| {step.stem} | {res.model.n_faces} | {len(res.edges)} | {len(c.groups)} | {len(res.lateral_faces)} | "
+                     f"{len(c.non_bipartite)} | {sum(res.timings.values()):.2f} |")  # fmt: skip
+    print("\n".join(lines))
+    print(f"\n{len(steps)} part(s), {n_bad} failed" + (f"; JSON in {args.json}" if args.json else ""))
+    return 1 if n_bad else 0
 
 
 def _common(p) -> None:

@@ -561,24 +561,31 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
         out["solid"] = {"skipped": "--shell-only"}
     else:
         vol = float(model.volume)
-        h = None
-        for f in solid_h_factors:
-            if estimate_solid_dof(vol, f * thickness_mm) <= max_solid_dof:
-                h = f * thickness_mm
-                break
-        if h is None:
+        fits = [f * thickness_mm for f in solid_h_factors if estimate_solid_dof(vol, f * thickness_mm) <= max_solid_dof]
+        if not fits:
             est = estimate_solid_dof(vol, solid_h_factors[-1] * thickness_mm)
             out["solid"] = {"skipped": f"estimated {est} DOF at h = {solid_h_factors[-1] * thickness_mm:.3g} mm "
                                        f"exceeds the budget of {max_solid_dof} DOF"}  # fmt: skip
         else:
             t0 = time.perf_counter()
-            try:
-                # solid_modes meshes at thickness_mm / 2: pass 2 h to get elements of size h
-                vres = solid_modes(step_path, thickness_mm=2.0 * h, config=cfg)
-            except MidSurfError as exc:
-                out["solid"] = {"skipped": f"solid reference failed: {exc}"}
-                vres = None
-            if vres is not None:
+            vres, errors = None, []
+            # gmsh sometimes fails on a real part's surface mesh at one size (overlapping
+            # facets) and not at a slightly smaller one: try 0.85 h, then the next size
+            tries = [x for h0 in fits[:2] for x in (h0, 0.85 * h0)]
+            for h in tries:
+                try:
+                    # solid_modes meshes at thickness_mm / 2: pass 2 h to get elements of size h
+                    vres = solid_modes(step_path, thickness_mm=2.0 * h, config=cfg)
+                    break
+                except MidSurfError as exc:
+                    errors.append(f"h {h:.3g} mm: {exc}")
+                    if "gmsh failed" not in str(exc):
+                        break
+            if vres is None:
+                out["solid"] = {"skipped": "solid reference failed: " + "; ".join(errors)}
+            else:
+                if errors:
+                    out["solid_retries"] = errors
                 out["solid"] = {"frequencies_hz": vres.frequencies.tolist(), "n_dof": int(vres.n_dof),
                                 "seconds": time.perf_counter() - t0, "mesh_size_mm": h,
                                 "n_tets": int(vres.mesh_info["n_elements"]), "mass_kg": float(vres.mesh_info["mass_kg"]),

@@ -171,6 +171,50 @@ Markdown(case_table) if case_table else None
 Image(filename=str(case_png)) if case_png.exists() else None
 
 # %% [markdown]
+# ## 8 · Your own part
+# The whole chain on a part nobody here modelled: a real bent-sheet motor bracket from
+# `../shared/realdata` (the section says so and moves on when that folder is absent).
+# Point `MY_PART` at your own STEP file to do the same. From a shell it is two commands:
+#
+# ```bash
+# midsurf midsurface PART.step --out PART.inp --png PART.png   # shell mesh + quality report
+# midsurf modal PART.step                                       # shell vs solid, MAC-matched
+# ```
+#
+# The report answers what an engineer checks first: is the shell one connected piece per
+# set of touching walls (`wall sets`), where are the junctions left open (size and
+# location), does `t * A` of the shell account for the solid's volume, and which
+# thickness classes the deck will carry. The groups come from `PAIRING`: the rule-based
+# MidSurfer-style pipeline here, or `"model"` for the shipped MidSurfNet. The element
+# size follows the dominant wall thickness `t` and the part's diagonal `L`:
+# `clip(L / 80, t, 4 t)`. Fast mode solves the shell only; the full setting adds the
+# P2 solid reference (about half a minute for this bracket).
+
+# %%
+from IPython.display import display
+
+from midsurf_lib.brep import load_step
+from midsurf_lib.features import FeatureConfig, compute_features
+from midsurf_lib.shellcheck import build_shell, format_report, groups_for, modal_check, modal_markdown, shell_report, wall_thickness
+from midsurf_lib.viz.examples import real_parts
+
+MY_PART = next((p for p in real_parts() if p.stem == "openamr_motor_bracket"), None)
+PAIRING = "midsurfer"
+own_report = own_modal = None
+if MY_PART is None:
+    print("no real part here (../shared/realdata is absent): set MY_PART to a STEP file of your own")
+else:
+    own_model = load_step(MY_PART)
+    own_features = compute_features(own_model, FeatureConfig())
+    own_thickness = wall_thickness(own_model, own_features)
+    own_groups, own_pairing = groups_for(own_model, PAIRING, features=own_features)
+    own_shell = build_shell(own_model, own_groups, thickness_mm=own_thickness.dominant, mesh_size=4.0 if FAST else None)
+    own_report = shell_report(own_model, own_shell, own_groups, own_pairing)
+    print(format_report(own_report))
+    own_modal = modal_check(MY_PART, own_model, own_shell, thickness_mm=own_thickness.dominant, n_modes=6, shell_only=FAST)
+    display(Markdown(modal_markdown(own_modal)))
+
+# %% [markdown]
 # ## Results
 
 # %%
@@ -179,6 +223,8 @@ assert np.all(np.asarray(shell.thickness) > 0) and shell.n_components == 1 and o
 assert len(shell_result.frequencies) >= N_COMPARE and len(solid_result.frequencies) >= N_COMPARE
 assert abs(info["mass_kg"] - info["step_mass_kg"]) < 0.05 * info["step_mass_kg"]
 assert len(comparison.rel_errors) == N_COMPARE and 0.0 <= freq_rel < 0.2
+if own_report is not None:
+    assert own_report["n_components"] == own_report["n_wall_sets"] and own_modal["shell"]["n_rigid"] == 6 * own_report["n_components"]
 print("all results present")
 
 # %% [markdown]

@@ -245,7 +245,7 @@ def test_pictures_have_legend_views_and_work_offline(l_bracket, tmp_path):
     shell = build_midsurface(model, comp)
     png = render_shell_png(model, comp, shell, tmp_path / "v.png", face_ids=True, panel_size=(200, 160))
     img = np.asarray(Image.open(png))
-    assert img.shape[:2] == (2 * 160, len(VIEWS) * 200) and nonblank_fraction(img) > 0.05
+    assert img.shape[:2] == (2 * 160, len(VIEWS) * 200 + 300) and nonblank_fraction(img) > 0.05
     labels_ = [lab for lab, _ in legend_entries(comp, model.n_faces)]
     assert "group 0 side A (1 faces)" in labels_ and any(lab.startswith("lateral faces") for lab in labels_)
     html = export_shell_html(model, comp, shell, tmp_path / "v.html").read_text(errors="replace")
@@ -261,3 +261,18 @@ def test_real_part_chain_with_rule_groups(tmp_path, capsys):
     rep = json.loads((tmp_path / "mb.json").read_text())
     assert rc == 0 and rep["n_components"] == 1 and rep["n_triangles"] < 30_000
     assert rep["volume_ratio"] == pytest.approx(1.0, abs=0.02)
+
+
+def test_pair_accepts_a_folder_and_writes_one_json_per_part(tmp_path, capsys):
+    from midsurf_lib.pipeline import DEFAULT_CHECKPOINT
+
+    if not DEFAULT_CHECKPOINT.exists():
+        pytest.skip("no shipped checkpoint")
+    parts = tmp_path / "parts"
+    parts.mkdir()
+    for name in ("synth_00000", "synth_00001"):
+        (parts / f"{name}.step").write_bytes((SAMPLES / f"{name}.step").read_bytes())
+    rc, text, _ = _run(capsys, "pair", parts, "--json", tmp_path / "js")
+    assert rc == 0 and "| synth_00001 | 40 |" in text and "2 part(s), 0 failed" in text
+    for name in ("synth_00000", "synth_00001"):
+        assert json.loads((tmp_path / "js" / f"{name}.json").read_text())["model"] == name

@@ -52,7 +52,7 @@ def _open_points(shell, report) -> np.ndarray:
     return np.array([j["location_mm"] for j in report.get("open_junctions", [])], dtype=float).reshape(-1, 3)
 
 
-def _add_groups(p, model, comp, face_ids: bool, legend: bool) -> None:
+def _add_groups(p, model, comp, face_ids: bool) -> None:
     from midsurf_lib.viz.scene import model_mesh
 
     mesh = model_mesh(model)
@@ -63,9 +63,6 @@ def _add_groups(p, model, comp, face_ids: bool, legend: bool) -> None:
         pts = np.asarray(model.centroid, dtype=float)
         p.add_point_labels(pts, [str(i) for i in range(len(pts))], font_size=9, point_size=1, shape_opacity=0.4,
                            always_visible=True)  # fmt: skip
-    if legend:
-        p.add_legend([[lab, rgb] for lab, rgb in legend_entries(comp, model.n_faces)], bcolor="white",
-                     face="rectangle", size=(0.42, 0.5), loc="upper left")  # fmt: skip
 
 
 def _add_shell(p, model, shell, report, bar: bool) -> None:
@@ -86,8 +83,6 @@ def _add_shell(p, model, shell, report, bar: bool) -> None:
     pts = _open_points(shell, report)
     if len(pts):
         p.add_mesh(pv.PolyData(pts), color="red", point_size=14, render_points_as_spheres=True)
-        if bar:
-            p.add_legend([[f"open junction ({len(pts)})", "red"]], bcolor="white", size=(0.3, 0.08), loc="upper left")
 
 
 def render_shell_png(model, comp, shell, path: str | os.PathLike, *, report=None, face_ids: bool = False,
@@ -109,22 +104,43 @@ def render_shell_png(model, comp, shell, path: str | os.PathLike, *, report=None
     p.set_background("white")
     for c, (name, view) in enumerate(views):
         p.subplot(0, c)
-        _add_groups(p, model, comp, face_ids and c == 0, legend=c == 0)
+        _add_groups(p, model, comp, face_ids and c == 0)
         p.add_text(f"{model.name}: {len(comp.groups)} groups - {name}" if c == 0 else name, font_size=9, color="black",
-                   position="upper_right" if c == 0 else "upper_left")  # fmt: skip
+                   position="upper_left")  # fmt: skip
         getattr(p, view)()
         p.reset_camera()
         p.subplot(1, c)
         _add_shell(p, model, shell, report, bar=c == 0)
         p.add_text(f"mid-surface: {shell.n_triangles} triangles, {report['n_components']} component(s) - {name}"
-                   if c == 0 else name, font_size=9, color="black", position="upper_right" if c == 0 else "upper_left")  # fmt: skip
+                   if c == 0 else name, font_size=9, color="black", position="upper_left")  # fmt: skip
         getattr(p, view)()
         p.reset_camera()
     try:
         img = np.asarray(p.screenshot(None, return_img=True))[..., :3]
     finally:
         p.close()
+    entries = legend_entries(comp, model.n_faces)
+    n_open = len(_open_points(shell, report))
+    if n_open:
+        entries.append((f"open junction ({n_open}), red dot", (1.0, 0.0, 0.0)))
+    img = np.concatenate([img, _legend_image(entries, img.shape[0])], axis=1)
     return io.write_with(path, lambda tmp: Image.fromarray(img).save(tmp, format="PNG"), suffix=".png")
+
+
+def _legend_image(entries, height: int, width: int = 300) -> np.ndarray:
+    """The legend as an RGB image ``[height, width, 3]`` (matplotlib, black text on white)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
+
+    dpi = 100
+    fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
+    FigureCanvasAgg(fig)
+    handles = [Patch(facecolor=rgb, edgecolor="0.3", label=lab) for lab, rgb in entries]
+    fig.legend(handles=handles, loc="upper left", fontsize=8, frameon=False, title="face groups", title_fontsize=9)
+    fig.canvas.draw()
+    buf = np.asarray(fig.canvas.buffer_rgba())[..., :3]
+    return np.ascontiguousarray(buf[:height, :width])
 
 
 def export_shell_html(model, comp, shell, path: str | os.PathLike, *, report=None) -> Path:
