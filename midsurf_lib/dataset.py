@@ -141,7 +141,11 @@ def read_relations(path: str | os.PathLike, n_faces: int | None = None, one_base
     path = Path(path)
     if not path.exists():
         raise MidSurfError(f"{path}: relation file not found")
-    return parse_relations(path.read_text(encoding="utf-8"), str(path), n_faces, one_based)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MidSurfError(f"{path}: unreadable relation file ({exc.strerror if isinstance(exc, OSError) else 'not UTF-8 text'})") from None
+    return parse_relations(text, str(path), n_faces, one_based)
 
 
 def write_relations(path: str | os.PathLike, relations: Iterable, one_based: bool = False) -> Path:
@@ -281,14 +285,13 @@ class Dataset:
         path = self.root / "split.json"
         if not path.exists():
             raise MidSurfError(f"{path}: split file not found")
-        try:
-            data = json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
-            raise MidSurfError(f"{path}: invalid JSON ({exc})") from None
+        data = _read_json_object(path)
         names = set(self.names())
         out = {}
         for key in SPLITS:
-            lst = list(data.get(key, []))
+            lst = data.get(key, [])
+            if not isinstance(lst, list) or not all(isinstance(n, str) for n in lst):
+                raise MidSurfError(f"{path}: split '{key}' is not a list of model names")
             missing = [n for n in lst if n not in names]
             if missing:
                 raise MidSurfError(f"{path}: split '{key}' names missing models: {missing[:5]}")
@@ -305,11 +308,7 @@ class Dataset:
         path = self.root / f"{name}.json"
         if not path.exists():
             raise MidSurfError(f"{path}: metadata file not found")
-        try:
-            d = json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
-            raise MidSurfError(f"{path}: invalid JSON ({exc})") from None
-        return ModelMeta.from_json(d, str(path))
+        return ModelMeta.from_json(_read_json_object(path), str(path))
 
     def sample(self, name: str) -> Sample:
         """Relations and metadata of one model (validated; ids checked against ``n_faces``)."""
@@ -323,6 +322,18 @@ class Dataset:
     def samples(self, split: str | None = None) -> list[Sample]:
         names = self.split()[split] if split else self.names()
         return [self.sample(n) for n in names]
+
+
+def _read_json_object(path: Path) -> dict:
+    """A JSON object from ``path``; any unreadable, non-UTF-8, invalid or non-object file is an error."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        why = exc.strerror if isinstance(exc, OSError) else f"invalid JSON ({exc})"
+        raise MidSurfError(f"{path}: {why}") from None
+    if not isinstance(data, dict):
+        raise MidSurfError(f"{path}: expected a JSON object, got {type(data).__name__}")
+    return data
 
 
 def write_sample(
