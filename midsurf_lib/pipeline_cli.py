@@ -37,12 +37,17 @@ def cmd_pair(args) -> int:
     if args.png or args.html:
         from midsurf_lib.viz import scene
 
-        if args.png:
-            scene.render_png(res.model, res.composition, args.png)
-            print(f"wrote {args.png}", file=sys.stderr)
-        if args.html:
-            scene.export_html(res.model, res.composition, args.html)
-            print(f"wrote {args.html}", file=sys.stderr)
+        for path, write in ((args.png, scene.render_png), (args.html, scene.export_html)):
+            if not path:
+                continue
+            try:
+                write(res.model, res.composition, path)
+            except MidSurfError:
+                raise
+            except Exception as exc:  # noqa: BLE001 - a render failure (no OpenGL, no trame) is one line too
+                why = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+                raise MidSurfError(f"{path}: could not be rendered ({type(exc).__name__}{': ' + why if why else ''})") from None
+            print(f"wrote {path}", file=sys.stderr)
     return 0
 
 

@@ -482,6 +482,18 @@ def test_pair_output_paths_are_checked_before_any_output(option, bad, tmp_path, 
     assert not (tmp_path / "g.png").exists()
 
 
+def test_render_failure_is_one_line_error(tmp_path, monkeypatch, capfd):
+    from midsurf_lib.viz import scene
+
+    def no_gl(*a, **kw):
+        raise RuntimeError("could not open an OpenGL context\nmore details")
+
+    monkeypatch.setattr(scene, "render_png", no_gl)
+    rc, out, err = run_cli(["pair", SAMPLE, "--json", tmp_path / "r.json", "--png", tmp_path / "r.png"], capfd)
+    assert_one_line_error(rc, err, tmp_path / "r.png", "could not be rendered", "OpenGL context")
+    assert not (tmp_path / "r.png").exists()
+
+
 def test_evaluate_out_naming_a_file_fails_before_evaluating(tmp_path, capfd):
     f = tmp_path / "file"
     f.write_text("keep")
