@@ -69,3 +69,16 @@ def probability(text: str) -> float:
         return check_probability(text, "value")
     except MidSurfError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def positive_int(text: str) -> int:
+    """``argparse`` type for counts that must be at least 1 (``--jobs``, ``--epochs``, ...)."""
+    import argparse
+
+    try:
+        value = int(text)
+    except (TypeError, ValueError):
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {value}")
+    return value

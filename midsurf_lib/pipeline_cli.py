@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from midsurf_lib.errors import MidSurfError, probability
+from midsurf_lib.errors import MidSurfError, positive_int, probability
 from midsurf_lib.features.cli import DEFAULT_CACHE
 
 
@@ -172,10 +172,10 @@ def register(sub) -> None:
     p.add_argument("--data", required=True)
     p.add_argument("--out", required=True, help="run folder (resume.pt, log.csv, best.pt)")
     p.add_argument("--cache", default=DEFAULT_CACHE)
-    p.add_argument("--epochs", type=int, default=100)
-    p.add_argument("--max-epochs", type=int, default=None, help="stop after this many epochs in this call")
+    p.add_argument("--epochs", type=positive_int, default=100)
+    p.add_argument("--max-epochs", type=positive_int, default=None, help="stop after this many epochs in this call")
     p.add_argument("--ablation", default=None, help="train an ablation variant (see scorer.ABLATIONS)")
-    p.add_argument("--threads", type=int, default=None)
+    p.add_argument("--threads", type=positive_int, default=None)
     p.add_argument("--ship", default=None, help="also write the selected checkpoint here")
     p.add_argument("--skip-broken", action="store_true", help="leave out (and list) models that fail to load")
     p.add_argument("--restart", action="store_true", help="ignore the resume state in --out and train from epoch 0")

@@ -544,6 +544,19 @@ def test_decide_and_evaluate_refuse_bad_theta():
             evaluate_scores([], lambda f: P, bad)
 
 
+@pytest.mark.parametrize(
+    "argv, option",
+    [(["features", "build", SAMPLES, "--jobs=0"], "--jobs"), (["features", "build", SAMPLES, "--rays-per-face=-5"], "--rays-per-face"),
+     (["train", "--data", SAMPLES, "--out", "x", "--epochs=0"], "--epochs"),
+     (["train", "--data", SAMPLES, "--out", "x", "--max-epochs=0"], "--max-epochs"),
+     (["train", "--data", SAMPLES, "--out", "x", "--threads=two"], "--threads")],
+)  # fmt: skip
+def test_counts_must_be_positive(argv, option, capfd):
+    rc, out, err = run_cli(argv, capfd)
+    assert rc == 2
+    assert_one_line_error(rc, err, option, "whole number >= 1")
+
+
 def test_generate_zero_models_leaves_nothing(tmp_path, capfd):
     out = tmp_path / "gen"
     rc, _, err = run_cli(["data", "generate", "--out", out, "--n", "0", "--quiet"], capfd)

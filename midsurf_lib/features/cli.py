@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from midsurf_lib.errors import MidSurfError
+from midsurf_lib.errors import MidSurfError, positive_int
 
 DEFAULT_CACHE = "data/cache/features"
 
@@ -68,9 +68,9 @@ def register(subparsers) -> None:
     sub = p.add_subparsers(dest="features_cmd", required=True)
     b = sub.add_parser("build", help="compute and cache the features of every STEP file in DIR")
     b.add_argument("dir", help="dataset folder with STEP files")
-    b.add_argument("--jobs", type=int, default=2, help="local worker processes (default 2)")
+    b.add_argument("--jobs", type=positive_int, default=2, help="local worker processes (default 2)")
     b.add_argument("--cache", default=DEFAULT_CACHE, help=f"cache folder (default {DEFAULT_CACHE})")
     b.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
-    b.add_argument("--rays-per-face", type=int, default=512, help="inward rays per face (default 512)")
+    b.add_argument("--rays-per-face", type=positive_int, default=512, help="inward rays per face (default 512)")
     b.add_argument("--quiet", action="store_true", help="no progress bar")
     b.set_defaults(func=cmd_build)
