@@ -23,9 +23,14 @@ def cmd_pair(args) -> int:
 
         return pair_many(args, steps)
     args.step = steps[0]
-    for out in (args.json, args.png, args.html):
+    seen = {Path(args.step).resolve(): "the input STEP file"}
+    for option, out in (("--json", args.json), ("--png", args.png), ("--html", args.html)):
         if out:
             check_output_file(out)  # every output path before any work, so none fails after another was written
+            key = Path(out).resolve()
+            if key in seen:
+                raise MidSurfError(f"{out}: {option} would overwrite {seen[key]}")
+            seen[key] = option
     scorer = load_scorer(args.checkpoint)
     res = pair_step(args.step, scorer, solid_index=args.solid, theta=args.theta)
     data = res.to_json()

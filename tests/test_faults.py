@@ -482,6 +482,16 @@ def test_pair_output_paths_are_checked_before_any_output(option, bad, tmp_path, 
     assert not (tmp_path / "g.png").exists()
 
 
+def test_pair_outputs_never_overwrite_the_input_or_each_other(tmp_path, capfd):
+    step = tmp_path / "part.step"
+    shutil.copy(SAMPLE, step)
+    rc, out, err = run_cli(["pair", step, "--json", step], capfd)
+    assert_one_line_error(rc, err, step, "--json would overwrite the input STEP file")
+    assert step.read_bytes() == SAMPLE.read_bytes()
+    rc, out, err = run_cli(["pair", step, "--json", tmp_path / "a", "--png", tmp_path / "a"], capfd)
+    assert_one_line_error(rc, err, "--png would overwrite --json")
+
+
 def test_render_failure_is_one_line_error(tmp_path, monkeypatch, capfd):
     from midsurf_lib.viz import scene
 
