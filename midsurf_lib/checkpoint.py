@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import io
 import json
-import math
 import pickle
 import re
 import warnings
@@ -30,6 +29,7 @@ import torch
 
 from midsurf_lib.dataset import atomic_write_bytes, atomic_write_text
 from midsurf_lib.errors import MidSurfError, check_probability
+from midsurf_lib.io import dumps_json, jsonable
 from midsurf_lib.scorer import MidSurfNet, ScorerConfig
 
 __all__ = ["FORMAT", "VERSION", "Checkpoint", "load_checkpoint", "save_checkpoint"]
@@ -49,18 +49,6 @@ class Checkpoint:
     metrics: dict = field(default_factory=dict)
     command: str = ""
     meta: dict = field(default_factory=dict)
-
-
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if hasattr(x, "item") and callable(x.item):  # numpy / torch scalars
-        return _jsonable(x.item())
-    return x
 
 
 def save_checkpoint(
@@ -102,11 +90,11 @@ def save_checkpoint(
         "theta": float(theta),
         "node_attr_names": list(names),
         "node_attr_dim": int(model.config.node_attr_dim),
-        "metrics": _jsonable(metrics or {}),
+        "metrics": jsonable(metrics or {}),
         "command": str(command),
-        **_jsonable(extra or {}),
+        **jsonable(extra or {}),
     }
-    text = json.dumps(meta, indent=1, sort_keys=True)
+    text = dumps_json(meta, indent=1, sort_keys=True)
     state = {k: v.detach().cpu().clone() for k, v in model.state_dict().items()}
     buf = io.BytesIO()
     torch.save({"format": FORMAT, "version": VERSION, "state_dict": state, "meta": text}, buf)
