@@ -276,3 +276,16 @@ def test_pair_accepts_a_folder_and_writes_one_json_per_part(tmp_path, capsys):
     assert rc == 0 and "| synth_00001 | 40 |" in text and "2 part(s), 0 failed" in text
     for name in ("synth_00000", "synth_00001"):
         assert json.loads((tmp_path / "js" / f"{name}.json").read_text())["model"] == name
+
+
+def test_solid_bbox_check_tolerates_a_mesh_slightly_inside_the_step_box():
+    from midsurf_lib.errors import MidSurfError
+    from midsurf_lib.fea.solid import check_bbox
+
+    step = np.array([[0.0, 0.0, 0.0], [100.0, 60.0, 20.0]])
+    inner = step + np.array([[0.0, 0.21, 0.0], [0.0, 0.0, -0.21]])  # the expansion card's 0.21 mm
+    check_bbox(inner, step, h=0.75)  # within one element inside: accepted
+    with pytest.raises(MidSurfError, match="inside"):
+        check_bbox(step + np.array([[0.0, 2.0, 0.0], [0.0, 0.0, 0.0]]), step, h=0.75)  # a lost wall
+    with pytest.raises(MidSurfError, match="outside"):
+        check_bbox(step + np.array([[0.0, -0.21, 0.0], [0.0, 0.0, 0.0]]), step, h=0.75)  # mesh beyond the part

@@ -300,6 +300,31 @@ def _assemble_by_components(skmesh, scalar, basis_k, material: Material) -> tupl
     return K, M
 
 
+def check_bbox(mesh_bbox: np.ndarray, step_bbox: np.ndarray, h: float, where: str = "solid") -> None:
+    """Check a tetrahedral mesh's bounding box against the STEP's.
+
+    The mesh box may reach outside the STEP box by ``BBOX_RTOL`` of the diagonal, and
+    lie inside it by that plus ``BBOX_SHRINK_H * h`` (conservative OpenCASCADE boxes,
+    chord error of the linear mesh on curved faces).
+
+    Raises:
+        MidSurfError: naming both boxes and the tolerances.
+
+    Shapes:
+        mesh_bbox, step_bbox: [2, 3] (min row, max row) in mm.
+    """
+    mesh_bbox, step_bbox = np.asarray(mesh_bbox, float), np.asarray(step_bbox, float)
+    diag = float(np.linalg.norm(step_bbox[1] - step_bbox[0]))
+    tol_out = BBOX_RTOL * diag + 1e-6
+    tol_in = tol_out + BBOX_SHRINK_H * float(h)
+    inside = np.concatenate([mesh_bbox[0] - step_bbox[0], step_bbox[1] - mesh_bbox[1]])  # > 0: mesh inside
+    if np.any(inside < -tol_out) or np.any(inside > tol_in):
+        raise MidSurfError(
+            f"{where}: mesh bounding box {np.round(mesh_bbox, 4).tolist()} differs from the STEP's "
+            f"{np.round(step_bbox, 4).tolist()} (allowed: {tol_out:.3g} mm outside, {tol_in:.3g} mm inside)"
+        )
+
+
 def solid_modes(
     step_path: str | os.PathLike,
     thickness_mm: float,
@@ -341,14 +366,7 @@ def solid_modes(
         )
     mesh_bbox = np.stack([mesh.points.min(axis=0), mesh.points.max(axis=0)])
     diag = float(np.linalg.norm(mesh.step_bbox_mm[1] - mesh.step_bbox_mm[0]))
-    tol_out = BBOX_RTOL * diag + 1e-6
-    tol_in = tol_out + BBOX_SHRINK_H * h
-    inside = np.concatenate([mesh_bbox[0] - mesh.step_bbox_mm[0], mesh.step_bbox_mm[1] - mesh_bbox[1]])  # > 0: inside
-    if np.any(inside < -tol_out) or np.any(inside > tol_in):
-        raise MidSurfError(
-            f"{os.fspath(step_path)}: mesh bounding box {mesh_bbox.tolist()} differs from the STEP's "
-            f"{mesh.step_bbox_mm.tolist()}"
-        )
+    check_bbox(mesh_bbox, mesh.step_bbox_mm, h, os.fspath(step_path))
     info = {
         "kind": "solid",
         "element": f"scikit-fem ElementVector(ElementTetP{config.element_order})",
