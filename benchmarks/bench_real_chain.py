@@ -103,7 +103,8 @@ def table(rows) -> str:
         if "error" in r:
             out.append(f"| {r['part']} | error: {r['error'].splitlines()[-1] if r['error'] else ''} |" + " |" * (len(head) - 2))
             continue
-        solid = f"{r['solid_dof']} / {r['solid_s']:.0f}" if r["solid_dof"] else f"skipped ({r['solid_note']})"
+        note = r["solid_note"].split("; ")[0].replace(str(REPO.parent) + "/shared/realdata/", "")
+        solid = f"{r['solid_dof']} / {r['solid_s']:.0f}" if r["solid_dof"] else f"skipped ({note[:110]})"
         fr = f"{100 * r['freq_rel']:.2f} % ({r['n_cmp']})" if r["freq_rel"] is not None else "-"
         me = f"{100 * r['max_err']:.2f} %" if r["max_err"] is not None else "-"
         out.append(

@@ -24,6 +24,10 @@ CASES = {
     "midsurf --help (lazy plugins)": "from midsurf_lib.cli import build_parser; build_parser(['--help'])",
     "midsurf pair --help": "from midsurf_lib.cli import build_parser; build_parser(['pair', '--help'])",
     "midsurf midsurface --help": "from midsurf_lib.cli import build_parser; build_parser(['midsurface', '--help'])",
+    "midsurf pair imports (parser, pipeline, scorer)": "from midsurf_lib.cli import build_parser; build_parser(['pair']); "
+    "import midsurf_lib.pipeline, midsurf_lib.features, midsurf_lib.scorer, midsurf_lib.checkpoint",
+    "midsurf midsurface imports (rules, builder, io)": "from midsurf_lib.cli import build_parser; build_parser(['midsurface']); "
+    "import midsurf_lib.shellcheck, midsurf_lib.features, midsurf_lib.baselines.rules, midsurf_lib.midsurface, midsurf_lib.io",
     "eager parser (every plugin imported)": "from midsurf_lib.cli import build_parser; build_parser()",
 }
 
@@ -43,11 +47,11 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args(argv)
     res = {}
-    print(f"{'command':40s} {'median s':>9s}  heavy imports")
+    print(f"{'command':48s} {'median s':>9s}  heavy imports")
     for name, body in CASES.items():
         t, mods = timed(PROBE.format(body=body, heavy=HEAVY), args.repeat)
         res[name] = t
-        print(f"{name:40s} {t:9.2f}  {mods or '-'}")
+        print(f"{name:48s} {t:9.2f}  {mods or '-'}")
     # the real entry point, --help included (argparse exits after printing)
     t0s = []
     for _ in range(args.repeat):
@@ -55,7 +59,7 @@ def main(argv=None) -> int:
         subprocess.run([sys.executable, "-m", "midsurf_lib.cli", "--help"], cwd=REPO, capture_output=True, check=True)
         t0s.append(time.perf_counter() - t0)
     t_help = statistics.median(t0s)
-    print(f"{'python -m midsurf_lib.cli --help':40s} {t_help:9.2f}")
+    print(f"{'python -m midsurf_lib.cli --help':48s} {t_help:9.2f}")
     eager = res["eager parser (every plugin imported)"]
     lazy = res["midsurf --help (lazy plugins)"]
     print(f"\neager / lazy parser: {eager / lazy:.1f}x; --help {t_help:.2f} s "

@@ -85,12 +85,19 @@ def _prepare(step: Path, args, groups_file):
     features = compute_features(model, FeatureConfig())
     t_load = time.perf_counter() - t0
     thick = wall_thickness(model, features)
-    comp, pinfo = groups_for(model, args.pairing, groups_file, args.checkpoint, args.theta, features=features)
-    t_dom = pinfo.get("rule_thickness_mm") or thick.dominant
     t0 = time.perf_counter()
-    shell = build_shell(model, comp, mesh_size=args.mesh_size, thickness_mm=t_dom, max_elements=args.max_elements)
+    if args.pairing == "best-rule" and groups_file is None:
+        from midsurf_lib.shellcheck import best_rule_shell
+
+        comp, shell, rep = best_rule_shell(model, features, mesh_size=args.mesh_size, thickness_mm=thick.dominant,
+                                           max_elements=args.max_elements)  # fmt: skip
+        pinfo = rep["pairing"]
+    else:
+        comp, pinfo = groups_for(model, args.pairing, groups_file, args.checkpoint, args.theta, features=features)
+        t0 = time.perf_counter()
+        shell = build_shell(model, comp, mesh_size=args.mesh_size, thickness_mm=thick.dominant, max_elements=args.max_elements)
+        rep = shell_report(model, shell, comp, pinfo)
     t_shell = time.perf_counter() - t0
-    rep = shell_report(model, shell, comp, pinfo)
     rep["wall_thickness_modes"] = [[round(t, 4), round(w, 4)] for t, w in thick.modes]
     rep["timings_s"].update(load_and_features=round(t_load, 3), pairing=round(pinfo["seconds"], 3), shell=round(t_shell, 3))
     return model, comp, shell, rep, thick
@@ -291,9 +298,10 @@ def pair_many(args, items) -> int:
 def _common(p) -> None:
     from midsurf_lib.shellcheck import DEFAULT_MAX_ELEMENTS, PAIRING_SOURCES
 
-    p.add_argument("--pairing", default="model", choices=PAIRING_SOURCES,
+    p.add_argument("--pairing", default="model", choices=PAIRING_SOURCES + ("best-rule",),
                    help="where the face groups come from when --groups is not given: the shipped "
-                        "MidSurfNet model (default) or a rule-based pipeline")  # fmt: skip
+                        "MidSurfNet model (default), a rule-based pipeline, or best-rule (every rule "
+                        "pipeline, keeping the shell that is connected and accounts best for the solid volume)")  # fmt: skip
     p.add_argument("--groups", default=None, help="face groups from a file: a MidSurf label file NAME.txt "
                    "(support relations, one 'i j' per line) or the JSON of `midsurf pair --json`; "
                    "with several parts, a folder holding one such file per part")  # fmt: skip

@@ -47,6 +47,8 @@ __all__ = [
     "ThicknessSummary",
     "read_groups_file",
     "groups_for",
+    "shell_quality_key",
+    "best_rule_shell",
     "wall_thickness",
     "print_thickness",
     "default_element_size",
@@ -62,6 +64,8 @@ __all__ = [
 
 #: Where groups can come from: the shipped scorer or a rule-based pipeline.
 PAIRING_SOURCES = ("model", "midsurfer", "classical", "woo")
+#: Rule pipelines ``--pairing best-rule`` tries; the shell that checks out best is kept.
+BEST_RULE_CANDIDATES = ("midsurfer", "classical", "woo")
 #: Default triangle budget of ``midsurf midsurface`` (the builder coarsens h to meet it).
 DEFAULT_MAX_ELEMENTS = 15_000
 #: P2 solid degrees of freedom per ``V / h^3`` (measured on gmsh meshes of real parts:
@@ -176,6 +180,50 @@ def groups_for(model, source: str = "model", groups_file=None, checkpoint=None, 
             info["rule_thickness_mm"] = float(res.info["thickness"])
     info["seconds"] = time.perf_counter() - t0
     return comp, info
+
+
+def shell_quality_key(rep: dict) -> tuple:
+    """Sort key of a :func:`shell_report`, best first (uses no labels, only the solid).
+
+    In order: one connected component per wall set; ``t * A`` of the shell close to the
+    solid volume (``|1 - ratio|`` in steps of 0.05, so walls left out weigh more than a
+    small difference); fewer open junctions; then the exact volume deviation.
+    """
+    vr = rep.get("volume_ratio")
+    dev = abs(1.0 - vr) if vr is not None else math.inf
+    return (not rep["connected_as_walls"], round(dev / 0.05) if math.isfinite(dev) else math.inf,
+            len(rep["open_junctions"]), dev)  # fmt: skip
+
+
+def best_rule_shell(model, features, candidates=BEST_RULE_CANDIDATES, **build_kw):
+    """Groups from every rule pipeline, a shell for each, the best by :func:`shell_quality_key`.
+
+    Returns
+    -------
+    (Composition, ShellModel, dict report)
+        The report's ``pairing`` names the winner and lists every candidate
+        (connected, open junctions, volume ratio, or the error).
+    """
+    tried, best = [], None
+    t0 = time.perf_counter()
+    for name in candidates:
+        try:
+            comp, info = groups_for(model, name, features=features)
+            shell = build_shell(model, comp, **build_kw)
+        except MidSurfError as exc:
+            tried.append({"source": f"rules:{name}", "error": str(exc)[:200]})
+            continue
+        rep = shell_report(model, shell, comp, info)
+        tried.append({"source": f"rules:{name}", "n_groups": rep["n_groups"], "connected_as_walls": rep["connected_as_walls"],
+                      "open_junctions": len(rep["open_junctions"]), "volume_ratio": rep["volume_ratio"]})  # fmt: skip
+        if best is None or shell_quality_key(rep) < shell_quality_key(best[2]):
+            best = (comp, shell, rep)
+    if best is None:
+        raise MidSurfError(f"{model.name}: no rule pipeline gave a shell (" + "; ".join(t["error"] for t in tried) + ")")
+    comp, shell, rep = best
+    rep["pairing"] = {**rep["pairing"], "source": rep["pairing"]["source"] + " (best of " + ", ".join(candidates) + ")",
+                      "candidates": tried, "seconds": time.perf_counter() - t0}  # fmt: skip
+    return comp, shell, rep
 
 
 # -------------------------------------------------------------------------- thickness

@@ -289,3 +289,23 @@ def test_solid_bbox_check_tolerates_a_mesh_slightly_inside_the_step_box():
         check_bbox(step + np.array([[0.0, 2.0, 0.0], [0.0, 0.0, 0.0]]), step, h=0.75)  # a lost wall
     with pytest.raises(MidSurfError, match="outside"):
         check_bbox(step + np.array([[0.0, -0.21, 0.0], [0.0, 0.0, 0.0]]), step, h=0.75)  # mesh beyond the part
+
+
+def test_shell_quality_key_prefers_connected_then_volume_then_fewer_gaps():
+    from midsurf_lib.shellcheck import shell_quality_key
+
+    def rep(connected, ratio, n_open):
+        return {"connected_as_walls": connected, "volume_ratio": ratio, "open_junctions": [{}] * n_open}
+
+    ranked = sorted([rep(False, 1.0, 0), rep(True, 0.47, 0), rep(True, 0.83, 0), rep(True, 1.002, 1), rep(True, 1.001, 0)],
+                    key=shell_quality_key)  # fmt: skip
+    assert [(r["volume_ratio"], len(r["open_junctions"])) for r in ranked] == [(1.001, 0), (1.002, 1), (0.83, 0), (0.47, 0), (1.0, 0)]
+
+
+def test_best_rule_pairing_tries_every_rule_pipeline(l_bracket, tmp_path, capsys):
+    step, _, _ = l_bracket
+    rc, text, _ = _run(capsys, "midsurface", step, "--pairing", "best-rule", "--out", tmp_path / "b.vtu")
+    rep = json.loads((tmp_path / "b.json").read_text())
+    assert rc == 0 and "(best of midsurfer, classical, woo)" in text
+    assert [c["source"] for c in rep["pairing"]["candidates"]] == ["rules:midsurfer", "rules:classical", "rules:woo"]
+    assert rep["connected_as_walls"] and rep["volume_ratio"] == pytest.approx(1.0, abs=0.03)
