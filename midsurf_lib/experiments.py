@@ -225,29 +225,7 @@ class _Suite:
             self.stage(f"rules/{name}", lambda p, c=cfg, lab=label: self._rules(c, lab))
 
     def _rules(self, cfg, label: str):
-        from midsurf_lib.baselines.rules import run
-        from midsurf_lib.compose import compose
-
-        records, failed, seconds = [], 0, 0.0
-        for it in self.items("test"):
-            res = run(self.model(it.name), it.features, cfg)
-            failed += bool(res.failed)
-            seconds += res.seconds
-            n = it.features.n_faces
-            labels = pair_labels(it.relations, n)
-            pred = np.zeros_like(labels)
-            if len(res.edges):
-                from midsurf_lib.features.bundle import pair_position
-
-                pred[pair_position(res.edges[:, 0], res.edges[:, 1], n)] = True
-            prf = PRF(int((pred & labels).sum()), int((pred & ~labels).sum()), int((~pred & labels).sum()))
-            ap = float("nan")
-            if res.scores is not None:
-                ap = average_precision(res.scores[np.triu_indices(n, 1)], labels)
-            g = group_metrics(res.composition(), compose(it.relations))
-            records.append(ModelRecord(it.name, it.kind, n, int(labels.sum()), prf, ap, g["completed"], g["matched"],
-                                       g["n_pred"], g["n_ref"]))  # fmt: skip
-        return records, {"method": label, "failed_models": failed, "pipeline_s": round(seconds, 1)}
+        return rule_records(self.items("test"), self.model, cfg, label)
 
     # -- learned baselines ------------------------------------------------------------------
     def run_learned(self):
@@ -294,6 +272,35 @@ class _Suite:
         atomic_write_bytes(path, buf.getvalue())
         self._models.pop(it.name, None)  # keep memory bounded
         return grids
+
+
+def rule_records(items, load_model, cfg, label: str) -> tuple[list, dict]:
+    """Records of one rule-based pipeline on evaluation items (edges and groups its own).
+
+    ``load_model(name)`` returns the :class:`~midsurf_lib.brep.Model` of an item.
+    """
+    from midsurf_lib.baselines.rules import run
+    from midsurf_lib.compose import compose
+    from midsurf_lib.features.bundle import pair_position
+
+    records, failed, seconds = [], 0, 0.0
+    for it in items:
+        res = run(load_model(it.name), it.features, cfg)
+        failed += bool(res.failed)
+        seconds += res.seconds
+        n = it.features.n_faces
+        labels = pair_labels(it.relations, n)
+        pred = np.zeros_like(labels)
+        if len(res.edges):
+            pred[pair_position(res.edges[:, 0], res.edges[:, 1], n)] = True
+        prf = PRF(int((pred & labels).sum()), int((pred & ~labels).sum()), int((~pred & labels).sum()))
+        ap = float("nan")
+        if res.scores is not None:
+            ap = average_precision(res.scores[np.triu_indices(n, 1)], labels)
+        g = group_metrics(res.composition(), compose(it.relations))
+        records.append(ModelRecord(it.name, it.kind, n, int(labels.sum()), prf, ap, g["completed"], g["matched"],
+                                   g["n_pred"], g["n_ref"]))  # fmt: skip
+    return records, {"method": label, "failed_models": failed, "pipeline_s": round(seconds, 1)}
 
 
 def ablation_rows(wanted=None) -> list[str]:

@@ -67,11 +67,23 @@ def _ship(result, dest: Path, command: str) -> None:
                     extra={"epochs_completed": len(result.history)})  # fmt: skip
 
 
+def _init_state(path, scfg):
+    """Weights of a checkpoint to fine-tune from (``--init``), checked against the config."""
+    if not path:
+        return None
+    from midsurf_lib.checkpoint import load_checkpoint
+
+    ck = load_checkpoint(path)
+    if ck.config.to_dict() != scfg.to_dict():
+        raise MidSurfError(f"{path}: --init checkpoint has another scorer config than this run")
+    return ck.model.state_dict()
+
+
 def cmd_train(args) -> int:
     from midsurf_lib.evaluation import load_items
     from midsurf_lib.io import check_output_dir, check_output_file
     from midsurf_lib.scorer import ABLATIONS, ScorerConfig
-    from midsurf_lib.train import TrainConfig, fit
+    from midsurf_lib.train import TrainConfig, fit, load_mixture
 
     check_output_dir(args.out)
     if args.ship:
@@ -79,13 +91,10 @@ def cmd_train(args) -> int:
     t0 = time.perf_counter()
     splits = {}
     for split in ("train", "val"):
-        if args.skip_broken:
-            items, skipped = load_items(args.data, split, args.cache, skip_errors=True)
-        else:
-            items, skipped = load_items(args.data, split, args.cache), []
+        items, skipped = load_mixture(args.data, split, args.cache, skip_errors=args.skip_broken)
         for name, why in skipped:
             print(f"skipped {split} model {name}: {why}", file=sys.stderr)
-        splits[split] = [(it.features, it.relations) for it in items]
+        splits[split] = items
     train, val = splits["train"], splits["val"]
     print(f"features ready: {len(train)} train / {len(val)} val models ({time.perf_counter() - t0:.1f} s)")
     n_attr = int(train[0][0].node_attr.shape[1])
@@ -97,10 +106,8 @@ def cmd_train(args) -> int:
         scfg = ScorerConfig(node_attr_dim=n_attr)
     cfg = TrainConfig(epochs=args.epochs, num_threads=args.threads)
     command = "midsurf train " + " ".join(shlex.quote(a) for a in sys.argv[2:])
-    try:
-        res = fit(train, val, scfg, cfg, out_dir=args.out, resume=not args.restart, max_epochs=args.max_epochs, command=command)
-    except MidSurfError as exc:  # name the command-line way out, not the Python keyword
-        raise MidSurfError(str(exc).replace("use another out_dir or resume=False", "use another --out or pass --restart")) from None
+    res = fit(train, val, scfg, cfg, out_dir=args.out, resume=not args.restart, max_epochs=args.max_epochs,
+              command=command, init_state=_init_state(args.init, scfg))  # fmt: skip
     print(f"trained {res.epochs_run} epoch(s) in this call; best epoch {res.best.get('epoch')}: "
           f"val AP {res.best.get('ap', float('nan')):.4f}, F1 {res.best.get('f1', float('nan')):.4f}, theta {res.theta:.4f}")  # fmt: skip
     if args.ship:
@@ -174,7 +181,10 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_pair)
 
     p = sub.add_parser("train", help="train MidSurfNet on a MidSurf-format dataset (resumable)")
-    p.add_argument("--data", required=True)
+    p.add_argument("--data", required=True, nargs="+", metavar="DIR[:limit=N][:repeat=K]",
+                   help="one or more MidSurf folders; ':limit=N' keeps the first N models of each split, "
+                   "':repeat=K' lists each training model K times per epoch")  # fmt: skip
+    p.add_argument("--init", default=None, help="start from this checkpoint's weights (fine-tuning)")
     p.add_argument("--out", required=True, help="run folder (resume.pt, log.csv, best.pt)")
     p.add_argument("--cache", default=DEFAULT_CACHE)
     p.add_argument("--epochs", type=positive_int, default=100)

@@ -44,6 +44,7 @@ Files in ``out_dir``
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import time
@@ -342,6 +343,7 @@ def fit(
     resume: bool = True,
     max_epochs: int | None = None,
     command: str = "",
+    init_state: dict | None = None,
 ) -> TrainResult:
     """Train MidSurfNet on in-memory models and select the best checkpoint.
 
@@ -363,6 +365,9 @@ def fit(
         split a run into sessions; the schedule still spans ``config.epochs``.
     command : str
         Training command line, stored in the shipped checkpoint.
+    init_state : dict, optional
+        A ``state_dict`` to start from (fine-tuning) instead of the seeded
+        initialisation; part of the run's identity (a resume must use the same one).
 
     Returns
     -------
@@ -396,7 +401,13 @@ def fit(
         torch.set_num_threads(config.num_threads)
     try:
         torch.manual_seed(config.seed)
-        model = MidSurfNet(scorer_config).to(config.device)
+        model = MidSurfNet(scorer_config)
+        if init_state is not None:
+            try:
+                model.load_state_dict(init_state)
+            except RuntimeError as exc:
+                raise MidSurfError(f"fit: init_state does not match the scorer config ({exc})".splitlines()[0]) from None
+        model = model.to(config.device)
         for it in tr + va:
             it.inp, it.labels = it.inp.to(config.device), it.labels.to(config.device)
         opt = torch.optim.AdamW(
@@ -405,6 +416,12 @@ def fit(
         total_steps = config.epochs * len(tr)
         sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=total_steps, eta_min=config.lr_min)
         fingerprint = _fingerprint(config, scorer_config, tr, va)
+        if init_state is not None:
+            digest = hashlib.sha256()
+            for k in sorted(init_state):
+                digest.update(k.encode())
+                digest.update(init_state[k].detach().cpu().contiguous().numpy().tobytes())
+            fingerprint += "|init:" + digest.hexdigest()
         start_epoch, history, best, best_state = 0, [], None, None
         out = Path(out_dir) if out_dir is not None else None
         resume_path = out / "resume.pt" if out else None
@@ -414,11 +431,15 @@ def fit(
             try:
                 st = torch.load(resume_path, map_location="cpu", weights_only=True)
             except Exception as exc:  # noqa: BLE001 - any failure means an unusable state
-                raise MidSurfError(f"{resume_path}: unreadable resume state ({type(exc).__name__}: {exc})") from None
+                first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+                raise MidSurfError(
+                    f"{resume_path}: unreadable resume state ({type(exc).__name__}: {first}); "
+                    "delete it or start over (midsurf train --restart, or resume=False in Python)"
+                ) from None
             if st.get("fingerprint") != fingerprint:
                 raise MidSurfError(
                     f"{resume_path}: resume state belongs to a different run (configs or models differ); "
-                    "use another out_dir or resume=False"
+                    "use another --out or pass --restart (out_dir / resume=False in Python)"
                 )
             model.load_state_dict(st["model"])
             opt.load_state_dict(st["optimizer"])
@@ -581,6 +602,47 @@ def load_split(dataset_root, split: str, cache_dir, feature_config=None, one_bas
 
     items = load_items(dataset_root, split, cache_dir, feature_config, one_based=one_based)
     return [(it.features, it.relations) for it in items]
+
+
+def parse_data_spec(spec: str) -> tuple[str, int | None, int]:
+    """``DIR[:limit=N][:repeat=K]`` -> ``(DIR, N or None, K)`` (see :func:`load_mixture`)."""
+    parts = str(spec).split(":")
+    root, limit, repeat = parts[0], None, 1
+    for opt in parts[1:]:
+        key, _, val = opt.partition("=")
+        try:
+            num = int(val)
+        except ValueError:
+            num = -1
+        if key not in ("limit", "repeat") or num < 1:
+            raise MidSurfError(f"--data {spec}: options are ':limit=N' and ':repeat=K' with N, K >= 1, got {opt!r}")
+        if key == "limit":
+            limit = num
+        else:
+            repeat = num
+    return root, limit, repeat
+
+
+def load_mixture(specs: Sequence[str], split: str, cache_dir, skip_errors: bool = False) -> tuple[list, list]:
+    """``(items, skipped)`` of one split over several MidSurf folders.
+
+    Each spec is ``DIR``, optionally with ``:limit=N`` (the first ``N`` models of the
+    split, in ``split.json`` order) and ``:repeat=K`` (each training model listed ``K``
+    times per epoch, to weight a small set; validation ignores it). Items are
+    ``(PairFeatures, relations)`` as :func:`fit` takes them.
+    """
+    from midsurf_lib.evaluation import load_items  # lazy: heavy geometry imports
+
+    items, skipped = [], []
+    for spec in specs:
+        root, limit, repeat = parse_data_spec(spec)
+        got = load_items(root, split, cache_dir, skip_errors=skip_errors)
+        got, why = got if skip_errors else (got, [])
+        skipped += [(f"{root}/{n}", w) for n, w in why]
+        got = got[:limit] if limit else got
+        pairs = [(it.features, it.relations) for it in got]
+        items += pairs * (repeat if split == "train" else 1)
+    return items, skipped
 
 
 # ------------------------------------------------------------------- synthetic models

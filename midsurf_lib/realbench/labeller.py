@@ -1,0 +1,224 @@
+"""A gauge-aware geometric labeller that proposes support relations on real parts.
+
+Real parts come without construction history, so their labels cannot be read off a
+generator (``midsurf_lib.synth.labels`` does that for synthetic parts). This module
+proposes them from the geometry alone; a per-model audit (render + corrections, see
+``docs/real_benchmark.md``) then accepts or fixes the proposal.
+
+Procedure (``propose_relations``)
+    1. *Through-rays.* Every face gets about ``rays_per_face`` area-stratified points on
+       its triangles (:func:`~midsurf_lib.features.raycast.stratified_ray_origins`).
+       From each point a ray goes *into* the material (against the outward normal). Its
+       first hit is the face the material exits through, at distance ``d`` (the local
+       wall thickness along the normal).
+    2. *Opposition.* A hit counts for the ordered pair ``(i, j)`` when the exit
+       triangle's outward normal is within ``max_angle_deg`` of the ray direction (the two
+       faces look away from each other across the material) and ``j != i``.
+    3. *Coverage.* ``f_ij`` = area fraction of face ``i`` whose rays exit through ``j``
+       by an opposing hit. A candidate needs ``max(f_ij, f_ji) >= min_coverage`` (the
+       max, not the min: a small face against a big one covers itself fully, the big one
+       hardly at all).
+    4. *Thinness.* The pair's thickness ``d_ij`` is the area-weighted median of its
+       opposing-hit distances (both directions). The wall must be thin compared with the
+       extent of the faces that bound it: ``d_ij <= max_aspect * w_ij``, where the width
+       of a face is ``w = 2 A / P`` (area over half the boundary length; a strip's width,
+       half a square's side) and ``w_ij`` is the width of the face that covers itself by
+       at least ``min_coverage`` (the smaller one when both do), or the wider of the two
+       when each covers at least ``mutual_coverage`` of the other (two faces that face
+       each other all over, like the inner and outer cylinder of a tight bend, whose
+       inner face is narrow). This rejects the long axis of a rib (rib top against the
+       plate below) and the web between two holes.
+    5. *Gauges.* The area-weighted histogram of the accepted distances gives the part's
+       thickness classes (``gauges``, the modes within ``gauge_tol``). Pairs whose
+       thickness is far from every class are flagged for the audit, not removed.
+    6. *Composition.* The accepted relations are composed (Algorithm 1). Edges that close
+       an odd cycle cannot be real support relations of one wall: the weakest edge of a
+       non-bipartite component (lowest coverage) is dropped until the component is
+       bipartite; every drop is recorded for the audit.
+
+Limits (also in the docs): thick regions that are about as thick as they are wide
+(bosses, pads, blocks) fall on either side of the thinness test; walls whose two sides
+are split into many small faces pair only where the rays land; tangent-continuous fillets
+and bends pair when their curvature centres coincide within the ray tolerance, else
+they stay lateral.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from midsurf_lib.compose import compose
+from midsurf_lib.features.raycast import first_hits, stratified_ray_origins, triangle_normals
+
+__all__ = ["LabellerConfig", "Proposal", "propose_relations", "LABELLER_VERSION"]
+
+#: Bump when the procedure changes; label files record it.
+LABELLER_VERSION = "ray-gauge-1"
+
+
+@dataclass(frozen=True)
+class LabellerConfig:
+    """Settings of :func:`propose_relations` (module docstring, steps 1-6)."""
+
+    rays_per_face: int = 64
+    max_angle_deg: float = 30.0
+    min_coverage: float = 0.2
+    max_aspect: float = 1.0
+    mutual_coverage: float = 0.5
+    gauge_tol: float = 0.1
+    offset: float = 1e-6
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Proposal:
+    """What the labeller proposes for one model.
+
+    Attributes
+    ----------
+    relations : int array [R, 2]
+        Proposed support relations, ``i < j``, sorted.
+    thickness : float array [R]
+        Median opposing-ray distance of each relation.
+    coverage : float array [R, 2]
+        ``(f_ij, f_ji)`` of each relation.
+    gauges : tuple of float
+        Thickness classes of the part (area-weighted modes of the relation distances).
+    off_gauge : tuple of (int, int)
+        Relations whose thickness is outside every class (audit hints).
+    dropped : tuple of (int, int)
+        Edges removed to make the composition bipartite (audit hints).
+    rejected_thick : int
+        Candidate pairs rejected by the thinness test.
+    """
+
+    relations: np.ndarray
+    thickness: np.ndarray
+    coverage: np.ndarray
+    gauges: tuple
+    off_gauge: tuple
+    dropped: tuple
+    rejected_thick: int
+    config: LabellerConfig = field(default_factory=LabellerConfig)
+
+    def category(self, rel_tol: float = 0.05) -> tuple[str, bool]:
+        """``(category, multi_wall)`` in the MidSurf-format sense.
+
+        Constant when every relation's thickness is within ``rel_tol`` of the median;
+        multi-wall when the part has more than one thickness class.
+        """
+        if len(self.thickness) == 0:
+            return "constant", False
+        med = float(np.median(self.thickness))
+        if np.all(np.abs(self.thickness - med) <= rel_tol * med):
+            return "constant", False
+        return "variable", len(self.gauges) > 1
+
+
+def _widths(model) -> np.ndarray:
+    perim = np.asarray(model.outer_length, float) + np.asarray(model.inner_length, float)
+    return 2.0 * np.asarray(model.area, float) / np.maximum(perim, 1e-12)
+
+
+def _weighted_median(values: np.ndarray, weights: np.ndarray) -> float:
+    order = np.argsort(values)
+    cw = np.cumsum(weights[order])
+    return float(values[order][np.searchsorted(cw, 0.5 * cw[-1])])
+
+
+def _gauges(thickness: np.ndarray, weight: np.ndarray, tol: float) -> tuple:
+    """Greedy area-weighted modes: heaviest thickness first, absorb within ``tol``."""
+    left = np.ones(len(thickness), bool)
+    out = []
+    while left.any():
+        idx = np.flatnonzero(left)
+        k = idx[np.argmax(weight[idx])]
+        near = left & (np.abs(thickness - thickness[k]) <= tol * thickness[k])
+        out.append(float(np.average(thickness[near], weights=weight[near])))
+        left &= ~near
+    return tuple(sorted(out))
+
+
+def _make_bipartite(rel: list, cov: dict) -> tuple[list, list]:
+    """Drop the lowest-coverage edge of each non-bipartite component until none is left."""
+    dropped = []
+    rel = list(rel)
+    while True:
+        comp = compose(rel)
+        if comp.is_valid:
+            return rel, dropped
+        bad = set(comp.non_bipartite[0])
+        inside = [e for e in rel if e[0] in bad and e[1] in bad]
+        worst = min(inside, key=lambda e: (max(cov[e]), e))
+        rel.remove(worst)
+        dropped.append(worst)
+
+
+def propose_relations(model, config: LabellerConfig = LabellerConfig()) -> Proposal:
+    """Propose support relations for a loaded :class:`~midsurf_lib.brep.Model`."""
+    n = model.n_faces
+    verts, tris, owner_t = model.tri_vertices, model.tri_faces, model.tri_face_id
+    pts, nrm, w, owner = stratified_ray_origins(verts, tris, owner_t, n, config.rays_per_face)
+    eps = config.offset * float(model.diag)
+    prim, dist = first_hits(verts, tris, pts - eps * nrm, -nrm)
+    hit = prim >= 0
+    tri_n, _ = triangle_normals(verts, tris)
+    face_area = np.bincount(owner, weights=w, minlength=n)
+    cos_min = np.cos(np.radians(config.max_angle_deg))
+    j = np.where(hit, owner_t[np.where(hit, prim, 0)], -1)
+    opposing = hit & (j != owner) & (np.einsum("ij,ij->i", tri_n[np.where(hit, prim, 0)], -nrm) >= cos_min)
+    i_o, j_o, w_o, d_o = owner[opposing], j[opposing], w[opposing], dist[opposing] + eps
+
+    key = i_o.astype(np.int64) * n + j_o
+    uniq, inv = np.unique(key, return_inverse=True)
+    wsum = np.bincount(inv, weights=w_o)
+    frac = {}
+    for k, s in zip(uniq, wsum):
+        frac[(int(k // n), int(k % n))] = s / max(face_area[int(k // n)], 1e-300)
+    widths = _widths(model)
+    cand = sorted({(min(a, b), max(a, b)) for a, b in frac})
+    rel, thick, cov, rejected = [], [], {}, 0
+    for a, b in cand:
+        fab, fba = frac.get((a, b), 0.0), frac.get((b, a), 0.0)
+        if max(fab, fba) < config.min_coverage:
+            continue
+        sel = ((i_o == a) & (j_o == b)) | ((i_o == b) & (j_o == a))
+        d = _weighted_median(d_o[sel], w_o[sel])
+        covering = [f for f, c in ((a, fab), (b, fba)) if c >= config.min_coverage]
+        mutual = min(fab, fba) >= config.mutual_coverage
+        width = max(widths[a], widths[b]) if mutual else min(widths[f] for f in covering)
+        if d > config.max_aspect * width:
+            rejected += 1
+            continue
+        rel.append((a, b))
+        thick.append(d)
+        cov[(a, b)] = (fab, fba)
+    tmap = dict(zip(rel, thick))
+    rel, dropped = _make_bipartite(rel, cov)
+    thickness = np.array([tmap[e] for e in rel], float)
+    weight = np.array([max(cov[e][0] * model.area[e[0]], cov[e][1] * model.area[e[1]]) for e in rel], float)
+    gauges = _gauges(thickness, weight, config.gauge_tol) if len(rel) else ()
+    # A class that holds under 2 % of the paired area is not a gauge of the part.
+    if gauges:
+        share = []
+        for g in gauges:
+            near = np.abs(thickness - g) <= config.gauge_tol * g
+            share.append(weight[near].sum() / weight.sum())
+        gauges = tuple(g for g, s in zip(gauges, share) if s >= 0.02)
+    off = tuple(
+        e for e, t in zip(rel, thickness) if not any(abs(t - g) <= 2 * config.gauge_tol * g for g in gauges)
+    )
+    return Proposal(
+        relations=np.array(rel, dtype=np.int64).reshape(-1, 2),
+        thickness=thickness,
+        coverage=np.array([cov[e] for e in rel], float).reshape(-1, 2),
+        gauges=gauges,
+        off_gauge=off,
+        dropped=tuple(dropped),
+        rejected_thick=rejected,
+        config=config,
+    )

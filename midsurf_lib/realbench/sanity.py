@@ -1,0 +1,279 @@
+"""Canonical sanity parts: small thin-walled solids whose correct groups are obvious.
+
+Each :class:`SanityPart` is built with cadquery in a couple of lines and states its
+reference groups by *probe points*: a point in the interior of every face of every group
+side (``(side_a_points, side_b_points)`` per group). :func:`reference_groups` maps the
+probes to canonical face ids of the loaded model, so the expectation does not depend on
+OCCT's face order. A scorer passes a part when its composed groups equal these exactly
+(group-exact, no non-bipartite component).
+
+The set covers what real parts have and the synthetic generator ``synth-2`` lacked or had
+rarely: a plain plate with no feature at all (whose topology cannot tell its thin axis
+from its long ones), drilled, countersunk and counterbored holes and slots, sharp and
+radiused L / U / Z / hat profiles, a shelled open box, a tube, a ribbed panel and a
+chamfered edge.
+
+>>> [p.name for p in sanity_parts()][:3]
+['plain_plate', 'plain_plate_t1', 'plain_plate_t3']
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+__all__ = ["SanityPart", "sanity_parts", "reference_groups", "probe_faces", "write_sanity_step"]
+
+
+@dataclass(frozen=True)
+class SanityPart:
+    """A canonical part: a builder (returns a cadquery Workplane) and its probe groups."""
+
+    name: str
+    build: Callable
+    groups: tuple  # ((points_a, points_b), ...) with points as (x, y, z) tuples
+    note: str = ""
+
+
+def _plate(a=100.0, b=80.0, t=2.0):
+    import cadquery as cq
+
+    return cq.Workplane("XY").box(a, b, t)
+
+
+def _skins(t, xy=(30.0, 25.0)):
+    x, y = xy
+    return (((x, y, t / 2),), ((x, y, -t / 2),))
+
+
+def _open_profile(points, radius=0.0, t=2.0, depth=60.0):
+    """A sheet of thickness ``t`` along an open centre line in the XZ plane, extruded in -Y.
+
+    Built as a closed outline (the centre line offset by +-t/2 on both sides) so sharp
+    profiles have sharp inner and outer corners; ``radius`` > 0 bends each corner with an
+    inner radius ``radius`` (outer ``radius + t``).
+    """
+    import cadquery as cq
+
+    pts = [cq.Vector(x, 0, z) for x, z in points]
+    wire = cq.Wire.makePolygon(pts)
+    if radius > 0:
+        wire = wire.fillet2D(radius + t / 2, wire.Vertices()[1:-1])
+    outline = wire.offset2D(t / 2, "intersection" if radius == 0 else "arc")
+    face = cq.Face.makeFromWires(outline[0])
+    solid = cq.Solid.extrudeLinear(face, cq.Vector(0, -depth, 0))
+    return cq.Workplane("XY").add(solid)
+
+
+def _leg_probes(points, t=2.0, y=-30.0, margin=8.0):
+    """Probe groups of each straight leg of an open profile (midpoint, both sides)."""
+    out = []
+    for (x0, z0), (x1, z1) in zip(points[:-1], points[1:]):
+        d = np.array([x1 - x0, z1 - z0], float)
+        length = np.linalg.norm(d)
+        d /= length
+        nrm = np.array([-d[1], d[0]])
+        mx, mz = (x0 + x1) / 2, (z0 + z1) / 2
+        a = (mx + nrm[0] * t / 2, y, mz + nrm[1] * t / 2)
+        b = (mx - nrm[0] * t / 2, y, mz - nrm[1] * t / 2)
+        out.append(((a,), (b,)))
+    return tuple(out)
+
+
+def _bend_probes(points, radius, t=2.0, y=-30.0):
+    """Probe groups of each bend (inner and outer cylinder, at the arc's middle)."""
+    out = []
+    for p0, p1, p2 in zip(points[:-2], points[1:-1], points[2:]):
+        p0, p1, p2 = (np.array(p, float) for p in (p0, p1, p2))
+        u = (p0 - p1) / np.linalg.norm(p0 - p1)
+        v = (p2 - p1) / np.linalg.norm(p2 - p1)
+        half = np.arccos(np.clip(u @ v, -1, 1)) / 2
+        bis = (u + v) / np.linalg.norm(u + v)
+        rc = radius + t / 2  # centre-line radius
+        centre = p1 + bis * rc / np.sin(half)
+        mid = centre - bis * rc
+        outward = -bis
+        a = mid + outward * t / 2
+        b = mid - outward * t / 2
+        out.append((((a[0], y, a[1]),), ((b[0], y, b[1]),)))
+    return tuple(out)
+
+
+_L = [(0.0, 40.0), (0.0, 0.0), (50.0, 0.0)]
+_U = [(0.0, 30.0), (0.0, 0.0), (50.0, 0.0), (50.0, 30.0)]
+_Z = [(0.0, 30.0), (0.0, 0.0), (40.0, 0.0), (40.0, -30.0)]
+_HAT = [(-20.0, 0.0), (0.0, 0.0), (0.0, 25.0), (40.0, 25.0), (40.0, 0.0), (60.0, 0.0)]
+
+
+def _profile_parts():
+    parts = []
+    for pname, pts in (("L", _L), ("U", _U), ("Z", _Z), ("hat", _HAT)):
+        parts.append(
+            SanityPart(
+                f"{pname}_sharp",
+                lambda pts=pts: _open_profile(pts, 0.0),
+                _leg_probes(pts),
+                "sharp fold, no bend radius",
+            )
+        )
+        parts.append(
+            SanityPart(
+                f"{pname}_radiused",
+                lambda pts=pts: _open_profile(pts, 3.0),
+                _leg_probes(pts) + _bend_probes(pts, 3.0),
+                "bends of inner radius 3: each bend is a wall of its own",
+            )
+        )
+    return parts
+
+
+def _holes_plate(kind):
+    def build():
+        wp = _plate(100, 80, 3).faces(">Z").workplane()
+        pts = [(-30, -20), (30, -20), (-30, 20)]
+        if kind == "drilled":
+            return wp.pushPoints(pts).hole(6)
+        if kind == "countersunk":
+            return wp.pushPoints(pts).cskHole(6, 11, 90)
+        if kind == "counterbored":
+            return wp.pushPoints(pts).cboreHole(6, 12, 1.5)
+        if kind == "slot":
+            return wp.pushPoints(pts).slot2D(20, 6).cutThruAll()
+        raise ValueError(kind)
+
+    return build
+
+
+def _ribbed():
+    import cadquery as cq
+
+    base = _plate(100, 80, 2)
+    rib = cq.Workplane("XY").box(80, 2, 12).translate((0, 0, 1 + 6 - 0.0))
+    return base.union(rib.translate((0, -20, 0))).union(rib.translate((0, 20, 0)))
+
+
+def _shell_box():
+    import cadquery as cq
+
+    outer = cq.Workplane("XY").box(80, 60, 40)
+    inner = cq.Workplane("XY").box(76, 56, 40).translate((0, 0, 2))
+    return outer.cut(inner)
+
+
+def _tube():
+    import cadquery as cq
+
+    return cq.Workplane("XY").circle(20).circle(18).extrude(100)
+
+
+def _chamfered():
+    return _plate(100, 80, 3).edges(">Z and >X").chamfer(1.0)
+
+
+def sanity_parts() -> list[SanityPart]:
+    """The canonical parts, in a fixed order."""
+    parts = [
+        SanityPart("plain_plate", lambda: _plate(100, 80, 2), (_skins(2),), "box(100, 80, 2), six faces"),
+        SanityPart("plain_plate_t1", lambda: _plate(100, 80, 1), (_skins(1),)),
+        SanityPart("plain_plate_t3", lambda: _plate(100, 80, 3), (_skins(3),)),
+        SanityPart("plain_plate_small", lambda: _plate(10, 8, 0.2), (_skins(0.2, (3.0, 2.5)),), "0.1x scale"),
+        SanityPart("plain_plate_large", lambda: _plate(1000, 800, 20), (_skins(20, (300.0, 250.0)),), "10x scale"),
+        SanityPart("plate_drilled", _holes_plate("drilled"), (_skins(3, (0.0, 0.0)),)),
+        SanityPart("plate_countersunk", _holes_plate("countersunk"), (_skins(3, (0.0, 0.0)),), "cones are lateral"),
+        SanityPart(
+            "plate_counterbored",
+            _holes_plate("counterbored"),
+            ((((0.0, 0.0, 1.5), (-25.5, -20.0, 0.0), (34.5, -20.0, 0.0), (-25.5, 20.0, 0.0)), ((0.0, 0.0, -1.5),)),),
+            "each counterbore floor (1.5 of 3 left) opposes the bottom, beside the top",
+        ),
+        SanityPart("plate_slots", _holes_plate("slot"), (_skins(3, (0.0, 0.0)),)),
+        SanityPart("plate_chamfered", _chamfered, (_skins(3, (0.0, 0.0)),), "the chamfer face is lateral"),
+        SanityPart(
+            "tube",
+            _tube,
+            ((((20.0, 0.0, 50.0),), ((18.0, 0.0, 50.0),)),),
+            "outer and inner cylinder",
+        ),
+        SanityPart(
+            "shelled_box",
+            _shell_box,
+            (
+                (((0.0, 0.0, -20.0),), ((0.0, 0.0, -18.0),)),
+                (((40.0, 0.0, 0.0),), ((38.0, 0.0, 0.0),)),
+                (((-40.0, 0.0, 0.0),), ((-38.0, 0.0, 0.0),)),
+                (((0.0, 30.0, 0.0),), ((0.0, 28.0, 0.0),)),
+                (((0.0, -30.0, 0.0),), ((0.0, -28.0, 0.0),)),
+            ),
+            "open box 80 x 60 x 40, wall 2, sharp corners",
+        ),
+        SanityPart(
+            "ribbed_panel",
+            _ribbed,
+            (
+                (((0.0, 0.0, -1.0),), ((0.0, 0.0, 1.0), (0.0, -35.0, 1.0), (0.0, 35.0, 1.0))),
+                (((0.0, -21.0, 7.0),), ((0.0, -19.0, 7.0),)),
+                (((0.0, 19.0, 7.0),), ((0.0, 21.0, 7.0),)),
+            ),
+            "two ribs 2 x 12 that stop short of the plate's ends",
+        ),
+    ]
+    return parts + _profile_parts()
+
+
+def _point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Distance from one point to each triangle ``(a, b, c)`` [T, 3] (exact)."""
+    ab, ac, ap = b - a, c - a, p - a
+    nrm = np.cross(ab, ac)
+    nn = np.einsum("ij,ij->i", nrm, nrm)
+    # barycentric projection
+    d00, d01, d11 = np.einsum("ij,ij->i", ab, ab), np.einsum("ij,ij->i", ab, ac), np.einsum("ij,ij->i", ac, ac)
+    d20, d21 = np.einsum("ij,ij->i", ap, ab), np.einsum("ij,ij->i", ap, ac)
+    den = np.where(np.abs(d00 * d11 - d01 * d01) > 0, d00 * d11 - d01 * d01, 1.0)
+    v = (d11 * d20 - d01 * d21) / den
+    w = (d00 * d21 - d01 * d20) / den
+    inside = (v >= 0) & (w >= 0) & (v + w <= 1) & (nn > 0)
+    plane = np.abs(np.einsum("ij,ij->i", ap, nrm)) / np.sqrt(np.where(nn > 0, nn, 1.0))
+
+    def seg(p0, p1):
+        d = p1 - p0
+        tt = np.clip(np.einsum("ij,ij->i", p - p0, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300), 0, 1)
+        return np.linalg.norm(p - (p0 + tt[:, None] * d), axis=1)
+
+    edge = np.minimum(np.minimum(seg(a, b), seg(b, c)), seg(c, a))
+    return np.where(inside, plane, edge)
+
+
+def probe_faces(model, points) -> list[int]:
+    """Canonical id of the face nearest to each probe point (on the tessellation)."""
+    v, t = model.tri_vertices, model.tri_faces
+    a, b, c = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
+    out = []
+    for p in points:
+        d = _point_triangle_distance(np.asarray(p, float), a, b, c)
+        out.append(int(model.tri_face_id[int(np.argmin(d))]))
+    return out
+
+
+def reference_groups(part: SanityPart, model) -> tuple:
+    """The part's reference groups as canonical ``(A, B)`` face-id tuples (sorted)."""
+    groups = []
+    for pa, pb in part.groups:
+        a, b = tuple(sorted(set(probe_faces(model, pa)))), tuple(sorted(set(probe_faces(model, pb))))
+        groups.append((a, b) if min(a) < min(b) else (b, a))
+    return tuple(sorted(groups, key=lambda g: min(g[0] + g[1])))
+
+
+def write_sanity_step(part: SanityPart, path) -> None:
+    """Build the part and write it as a STEP file (one solid)."""
+    import cadquery as cq
+
+    wp = part.build()
+    solid = wp.val() if not isinstance(wp, cq.Shape) else wp
+    solids = wp.solids().vals() if hasattr(wp, "solids") else [solid]
+    if len(solids) != 1:
+        raise RuntimeError(f"sanity part {part.name}: {len(solids)} solids, expected 1")
+    from midsurf_lib.brep import save_step
+
+    save_step(solids[0].wrapped, path)

@@ -1,0 +1,149 @@
+"""The real-part results table: every method of Tables 2 and 3 on one real split.
+
+Methods
+    * the three rule-based pipelines (default configs, no training);
+    * MidSurfNet checkpoints given with ``--scorer LABEL=PATH`` (each at its own theta);
+    * with ``--learned SPEC ...``: the XGBoost and MLP baselines trained on that
+      training mixture (``DIR[:limit=N][:repeat=K]``, as ``midsurf train --data``), each
+      with its validation threshold.
+
+Each method's per-model records are saved under ``--records`` (``METHOD.json``), and a
+later call with ``--reuse`` loads them instead of recomputing (so the table of several
+calls can be assembled). Output: a Markdown table with P / R / F1 / macro AP and
+completion per kind, plus a CSV beside it.
+
+Usage::
+
+    python -m midsurf_lib.realbench.table --split test \
+        --scorer "MidSurfNet (shipped)=midsurf_lib/weights/midsurfnet.pt" \
+        --out figures/tables/real_test
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import re
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from midsurf_lib.dataset import Dataset, atomic_write_text
+
+__all__ = ["main", "method_records"]
+
+COLS = ["method", "precision", "recall", "f1", "macro_ap", "completion_constant", "completion_variable",
+        "completion_multi_wall", "completion_all"]  # fmt: skip
+
+
+def _slug(label: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "_", label.lower()).strip("_")
+
+
+def method_records(args, items, ds):
+    """Yield ``(label, records, info)`` of every method asked for."""
+    from midsurf_lib.baselines.rules import ClassicalConfig, MidSurferConfig, WooConfig
+    from midsurf_lib.evaluation import evaluate_scores
+    from midsurf_lib.experiments import rule_records
+
+    models = {}
+
+    def load_model(name):
+        if name not in models:
+            models[name] = ds.sample(name).load_model()
+        return models[name]
+
+    if not args.no_rules:
+        for cfg, label in ((WooConfig(), "Woo-style divide and conquer"), (MidSurferConfig(), "MidSurfer-style"),
+                           (ClassicalConfig(), "Classical criteria + greedy merge")):  # fmt: skip
+            t0 = time.perf_counter()
+            recs, info = rule_records(items, load_model, cfg, label)
+            yield label, recs, {**info, "wall_s": round(time.perf_counter() - t0, 1)}
+    for spec in args.scorer:
+        label, _, path = spec.partition("=")
+        from midsurf_lib.pipeline import load_scorer
+
+        sc = load_scorer(path or None)
+        t0 = time.perf_counter()
+        recs = evaluate_scores(items, sc.score, sc.theta)
+        yield label, recs, {"method": label, "checkpoint": path, "theta": sc.theta,
+                            "wall_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
+    if args.learned:
+        from midsurf_lib.baselines.learned import LearnedConfig, MLPBaseline, XGBoostBaseline, XGBoostConfig
+        from midsurf_lib.train import load_mixture
+
+        train, _ = load_mixture(args.learned, "train", args.cache)
+        val, _ = load_mixture(args.learned, "val", args.cache)
+        for label, make in (
+            ("XGBoost on [c, x, eta]", lambda: XGBoostBaseline(XGBoostConfig())),
+            ("MLP on [c, x, eta]", lambda: MLPBaseline(LearnedConfig(epochs=args.baseline_epochs))),
+        ):
+            t0 = time.perf_counter()
+            b = make().fit(train, val)
+            recs = evaluate_scores(items, b.score, b.theta)
+            yield label, recs, {"method": label, "theta": b.theta, "trained_on": list(args.learned),
+                                "wall_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
+
+
+def main(argv=None) -> int:
+    from midsurf_lib.evaluation import load_items, summary_row
+    from midsurf_lib.experiments import _load_stage, _save_stage
+    from midsurf_lib.features.cli import DEFAULT_CACHE
+    from midsurf_lib.metrics import markdown_table
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", default="data/realbench")
+    ap.add_argument("--split", default="test", choices=("train", "val", "test"))
+    ap.add_argument("--cache", default=DEFAULT_CACHE)
+    ap.add_argument("--scorer", action="append", default=[], metavar="LABEL=PATH")
+    ap.add_argument("--learned", nargs="+", default=None, metavar="SPEC")
+    ap.add_argument("--baseline-epochs", type=int, default=12)
+    ap.add_argument("--no-rules", action="store_true")
+    ap.add_argument("--records", default="runs/realbench")
+    ap.add_argument("--reuse", action="store_true", help="load saved records of methods not recomputed in this call")
+    ap.add_argument("--out", required=True, help="output stem (writes STEM.md and STEM.csv)")
+    a = ap.parse_args(argv)
+
+    ds = Dataset(a.data)
+    items, skipped = load_items(a.data, a.split, a.cache, skip_errors=True)
+    for name, why in skipped:
+        print(f"left out {name}: {why}", file=sys.stderr)
+    rec_dir = Path(a.records) / a.split
+    rows, done = [], set()
+    for label, recs, info in method_records(a, items, ds):
+        _save_stage(rec_dir / _slug(label), recs, info)
+        rows.append(summary_row(label, recs))
+        done.add(_slug(label))
+        print(f"{label}: F1 {rows[-1]['f1']:.4f}, completion {rows[-1]['completion_all']:.3f}", flush=True)
+    if a.reuse and rec_dir.is_dir():
+        for path in sorted(p for p in rec_dir.iterdir() if p.is_dir() and p.name not in done):
+            got = _load_stage(path)
+            if got is not None:
+                rows.append(summary_row(got[1].get("method", path.name), got[0]))
+    n = len(items)
+    kinds = {k: sum(it.kind == k for it in items) for k in ("constant", "variable", "multi-wall")}
+    caption = (
+        f"Real-part benchmark `{a.data}`, split `{a.split}`: {n} models "
+        f"({kinds['constant']} constant, {kinds['variable']} variable, {kinds['multi-wall']} multi-wall) from source "
+        f"repositories not used for training or threshold selection. Labels: gauge-aware ray labeller + audit "
+        f"(docs/real_benchmark.md). Command: `python -m midsurf_lib.realbench.table "
+        + " ".join(shlex.quote(x) for x in (argv if argv is not None else sys.argv[1:]))
+        + "`."
+    )
+    out = Path(a.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out.with_suffix(".md"), caption + "\n\n" + markdown_table(rows, COLS) + "\n")
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=COLS, extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write_text(out.with_suffix(".csv"), buf.getvalue())
+    print(f"wrote {out.with_suffix('.md')}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
