@@ -94,6 +94,11 @@ def _prepare(step: Path, args, groups_file):
         pinfo = rep["pairing"]
     else:
         comp, pinfo = groups_for(model, args.pairing, groups_file, args.checkpoint, args.theta, features=features)
+        if not comp.groups:
+            raise MidSurfError(
+                f"{model.name}: {pinfo['source']} found no face groups ({len(comp.non_bipartite)} non-bipartite "
+                "component(s)); try --pairing best-rule (or midsurfer, classical, woo) or give --groups FILE"
+            )
         t0 = time.perf_counter()
         shell = build_shell(model, comp, mesh_size=args.mesh_size, thickness_mm=thick.dominant, max_elements=args.max_elements)
         rep = shell_report(model, shell, comp, pinfo)

@@ -309,3 +309,13 @@ def test_best_rule_pairing_tries_every_rule_pipeline(l_bracket, tmp_path, capsys
     assert rc == 0 and "(best of midsurfer, classical, woo)" in text
     assert [c["source"] for c in rep["pairing"]["candidates"]] == ["rules:midsurfer", "rules:classical", "rules:woo"]
     assert rep["connected_as_walls"] and rep["volume_ratio"] == pytest.approx(1.0, abs=0.03)
+
+
+def test_no_groups_says_which_source_and_what_to_try(l_bracket, tmp_path, capsys, monkeypatch):
+    import midsurf_lib.shellcheck as sc
+    from midsurf_lib.compose import Composition
+
+    monkeypatch.setattr(sc, "groups_for", lambda *a, **k: (Composition((), ()), {"source": "MidSurfNet (test)", "seconds": 0.0}))
+    rc, _, err = _run(capsys, "midsurface", l_bracket[0], "--out", tmp_path / "x.vtu")
+    assert rc == 2 and "MidSurfNet (test) found no face groups" in err and "--pairing best-rule" in err
+    assert not (tmp_path / "x.vtu").exists()
