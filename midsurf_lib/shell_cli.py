@@ -285,7 +285,10 @@ def pair_many(args, items) -> int:
                 from midsurf_lib.viz import scene
 
                 if args.png:
-                    scene.render_png(res.model, res.composition, Path(args.png) / f"{step.stem}.png")
+                    from midsurf_lib.viz.shell_views import render_shell_png
+
+                    render_shell_png(res.model, res.composition, None, Path(args.png) / f"{step.stem}.png",
+                                     face_ids=getattr(args, "face_ids", False))  # fmt: skip
                 if args.html:
                     scene.export_html(res.model, res.composition, Path(args.html) / f"{step.stem}.html")
         except MidSurfError as exc:

@@ -319,3 +319,15 @@ def test_no_groups_says_which_source_and_what_to_try(l_bracket, tmp_path, capsys
     rc, _, err = _run(capsys, "midsurface", l_bracket[0], "--out", tmp_path / "x.vtu")
     assert rc == 2 and "MidSurfNet (test) found no face groups" in err and "--pairing best-rule" in err
     assert not (tmp_path / "x.vtu").exists()
+
+
+def test_groups_only_picture(l_bracket, tmp_path):
+    from PIL import Image
+
+    from midsurf_lib.shellcheck import read_groups_file
+    from midsurf_lib.viz.shell_views import VIEWS, render_shell_png
+
+    _, labels, model = l_bracket
+    comp = read_groups_file(labels, model.n_faces)
+    img = np.asarray(Image.open(render_shell_png(model, comp, None, tmp_path / "g.png", panel_size=(200, 160))))
+    assert img.shape[:2] == (160, len(VIEWS) * 200 + 300)

@@ -87,7 +87,11 @@ def _add_shell(p, model, shell, report, bar: bool) -> None:
 
 def render_shell_png(model, comp, shell, path: str | os.PathLike, *, report=None, face_ids: bool = False,
                      views=VIEWS, panel_size=(520, 420)) -> Path:
-    """Groups (top row) and shell thickness (bottom row) from several angles, as one PNG."""
+    """Groups (top row) and shell thickness (bottom row) from several angles, as one PNG.
+
+    With ``shell=None`` only the groups row is drawn (``midsurf pair --png``). A legend
+    panel is added on the right.
+    """
     import pyvista as pv
     from PIL import Image
 
@@ -95,12 +99,13 @@ def render_shell_png(model, comp, shell, path: str | os.PathLike, *, report=None
     from midsurf_lib.viz.backend import headless_vtk
 
     headless_vtk()
-    if report is None:
+    if report is None and shell is not None:
         from midsurf_lib.shellcheck import shell_report
 
         report = shell_report(model, shell, comp)
     n = len(views)
-    p = pv.Plotter(shape=(2, n), off_screen=True, window_size=[panel_size[0] * n, panel_size[1] * 2], border=False)
+    rows = 1 if shell is None else 2
+    p = pv.Plotter(shape=(rows, n), off_screen=True, window_size=[panel_size[0] * n, panel_size[1] * rows], border=False)
     p.set_background("white")
     for c, (name, view) in enumerate(views):
         p.subplot(0, c)
@@ -109,6 +114,8 @@ def render_shell_png(model, comp, shell, path: str | os.PathLike, *, report=None
                    position="upper_left")  # fmt: skip
         getattr(p, view)()
         p.reset_camera()
+        if shell is None:
+            continue
         p.subplot(1, c)
         _add_shell(p, model, shell, report, bar=c == 0)
         p.add_text(f"mid-surface: {shell.n_triangles} triangles, {report['n_components']} component(s) - {name}"
@@ -120,7 +127,7 @@ def render_shell_png(model, comp, shell, path: str | os.PathLike, *, report=None
     finally:
         p.close()
     entries = legend_entries(comp, model.n_faces)
-    n_open = len(_open_points(shell, report))
+    n_open = len(_open_points(shell, report)) if shell is not None else 0
     if n_open:
         entries.append((f"open junction ({n_open}), red dot", (1.0, 0.0, 0.0)))
     img = np.concatenate([img, _legend_image(entries, img.shape[0])], axis=1)
