@@ -231,11 +231,15 @@ def cmd_modal(args) -> int:
     model, comp, shell, rep, thick = _prepare(step, args, _groups_file_for(args.groups, step, False))
     print(format_report(rep))
     result = {"shell_report": rep}
-    if not rep["connected_as_walls"] and not args.allow_open:
+    if rep["n_components"] > 1 and not args.allow_open:
+        # the solid is one body: a shell in several pieces is compared with nothing it models
         names = "; ".join(f"groups {j['groups'][0]}-{j['groups'][1]} ({j['size_mm']:.3g} mm at "
                           f"({', '.join(f'{x:.1f}' for x in j['location_mm'])}))" for j in rep["open_junctions"])  # fmt: skip
-        msg = (f"{model.name}: the shell has {rep['n_components']} component(s) for {rep['n_wall_sets']} wall set(s); "
-               f"open junction(s): {names or 'none found (walls missing from the grouping?)'}. "
+        sets = "" if rep["n_wall_sets"] == 1 else (
+            f" The groups form {rep['n_wall_sets']} wall sets that no grouped wall links "
+            f"({'; '.join(str(w) for w in rep['wall_sets'][:6])}): walls between them are missing from the grouping.")  # fmt: skip
+        msg = (f"{model.name}: the shell has {rep['n_components']} components for {rep['n_wall_sets']} wall set(s); "
+               f"open junction(s): {names or 'none'}.{sets} "
                "Not solving a loose shell (it would show extra rigid-body modes); fix the groups or pass --allow-open.")  # fmt: skip
         result["error"] = msg
         io.write_json(out / "modal.json", result)

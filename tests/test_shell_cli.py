@@ -331,3 +331,21 @@ def test_groups_only_picture(l_bracket, tmp_path):
     comp = read_groups_file(labels, model.n_faces)
     img = np.asarray(Image.open(render_shell_png(model, comp, None, tmp_path / "g.png", panel_size=(200, 160))))
     assert img.shape[:2] == (160, len(VIEWS) * 200 + 300)
+
+
+def test_modal_refuses_two_wall_sets_and_says_walls_are_missing(l_bracket, tmp_path, capsys, monkeypatch):
+    import midsurf_lib.shellcheck as sc
+    from midsurf_lib.shell_cli import EXIT_NOT_CONNECTED
+
+    real = sc.shell_report
+
+    def two_sets(*a, **k):  # as if the two flanges were linked only through an ungrouped wall
+        rep = real(*a, **k)
+        rep.update(n_components=2, n_wall_sets=2, wall_sets=[[0], [1]], connected_as_walls=True, open_junctions=[])
+        return rep
+
+    monkeypatch.setattr(sc, "shell_report", two_sets)
+    step, labels, _ = l_bracket
+    rc, _, err = _run(capsys, "modal", step, "--groups", labels, "--out", tmp_path / "m", "--shell-only")
+    assert rc == EXIT_NOT_CONNECTED
+    assert "2 wall sets that no grouped wall links ([0]; [1])" in err and "open junction(s): none" in err
