@@ -672,6 +672,10 @@ def modal_markdown(res: dict) -> str:
     lines = [f"### Free-free modes: {res['model']}", ""]
     lines.append(f"- shell: {sh['n_dof']} DOF, {sh['seconds']:.1f} s, {sh['n_rigid']} rigid-body modes "
                  f"({sh['n_components']} component(s))")
+    if sh["n_rigid"] != 6 * sh["n_components"]:
+        lines.append(f"- WARNING: {sh['n_rigid']} rigid-body modes for {sh['n_components']} component(s), expected "
+                     f"{6 * sh['n_components']}: a mechanism (pieces held together at a few nodes) or a "
+                     "spurious zero-energy mode; the comparison below is not trustworthy")  # fmt: skip
     if "skipped" in so:
         lines.append(f"- solid: skipped ({so['skipped']})")
     else:

@@ -349,3 +349,13 @@ def test_modal_refuses_two_wall_sets_and_says_walls_are_missing(l_bracket, tmp_p
     rc, _, err = _run(capsys, "modal", step, "--groups", labels, "--out", tmp_path / "m", "--shell-only")
     assert rc == EXIT_NOT_CONNECTED
     assert "2 wall sets that no grouped wall links ([0]; [1])" in err and "open junction(s): none" in err
+
+
+def test_modal_markdown_warns_about_extra_rigid_modes():
+    from midsurf_lib.shellcheck import modal_markdown
+
+    res = {"model": "x", "n_modes": 2, "solid": {"skipped": "--shell-only"},
+           "shell": {"n_dof": 60, "seconds": 1.0, "n_rigid": 8, "n_components": 1, "frequencies_hz": [10.0, 20.0]}}  # fmt: skip
+    assert "WARNING: 8 rigid-body modes for 1 component(s), expected 6" in modal_markdown(res)
+    res["shell"]["n_rigid"] = 6
+    assert "WARNING" not in modal_markdown(res)
