@@ -185,14 +185,15 @@ def groups_for(model, source: str = "model", groups_file=None, checkpoint=None, 
 def shell_quality_key(rep: dict) -> tuple:
     """Sort key of a :func:`shell_report`, best first (uses no labels, only the solid).
 
-    In order: one connected component per wall set; ``t * A`` of the shell close to the
+    In order: one connected component per wall set; no group held by only one or two
+    nodes (a mechanism, see ``weak_groups``); ``t * A`` of the shell close to the
     solid volume (``|1 - ratio|`` in steps of 0.05, so walls left out weigh more than a
     small difference); fewer open junctions; then the exact volume deviation.
     """
     vr = rep.get("volume_ratio")
     dev = abs(1.0 - vr) if vr is not None else math.inf
-    return (not rep["connected_as_walls"], round(dev / 0.05) if math.isfinite(dev) else math.inf,
-            len(rep["open_junctions"]), dev)  # fmt: skip
+    return (not rep["connected_as_walls"], len(rep.get("weak_groups", [])) > 0,
+            round(dev / 0.05) if math.isfinite(dev) else math.inf, len(rep["open_junctions"]), dev)  # fmt: skip
 
 
 def best_rule_shell(model, features, candidates=BEST_RULE_CANDIDATES, **build_kw):
@@ -426,7 +427,8 @@ def shell_report(model, shell, comp=None, pairing: dict | None = None) -> dict:
     each component), ``open_junctions`` (every pair of adjacent groups whose meshes do
     not share nodes, and every junction the builder reports as open, with the smallest
     boundary distance [mm], its size in thicknesses and the location: the midpoint of
-    the closest boundary points), ``volume_ratio`` (``sum t * A`` of the shell over the
+    the closest boundary points), ``weak_groups`` (groups that share only one or two
+    nodes with the rest of the shell: a mechanism in a free-free solve), ``volume_ratio`` (``sum t * A`` of the shell over the
     solid volume), ``area_mm2``, ``thickness_classes`` (thickness, area share), counts.
     """
     from scipy.sparse import coo_matrix
@@ -478,6 +480,18 @@ def shell_report(model, shell, comp=None, pairing: dict | None = None) -> dict:
             m0, m1 = gid == g.group_a, gid == g.group_b
         d, loc = _nearest(nodes[bnodes(m0)], nodes[bnodes(m1)])
         opened[key] = (float(g.size) if g.connected else d, loc)
+    # groups held to the rest by one or two nodes only: a point or a hinge, a mechanism
+    gnodes = {g: np.unique(tris[gid == g]) for g in built}
+    weak = []
+    if len(built) > 1:
+        node_groups = np.zeros(n, dtype=np.int64)
+        for g in built:
+            node_groups[gnodes[g]] += 1
+        for g in built:
+            shared = gnodes[g][node_groups[gnodes[g]] > 1]
+            if 0 < len(shared) <= 2:
+                weak.append({"group": int(g), "shared_nodes": int(len(shared)),
+                             "location_mm": [round(float(x), 3) for x in nodes[shared].mean(axis=0)]})  # fmt: skip
     open_j = []
     for (a, b), (d, loc) in sorted(opened.items(), key=lambda kv: -kv[1][0]):
         t = max(t_g.get(a, math.nan), t_g.get(b, math.nan))
@@ -508,6 +522,7 @@ def shell_report(model, shell, comp=None, pairing: dict | None = None) -> dict:
         "wall_sets": sets,
         "components": comp_groups,
         "open_junctions": open_j,
+        "weak_groups": weak,
         "area_mm2": float(areas.sum()),
         "shell_volume_mm3": float(shell.volume()),
         "solid_volume_mm3": vol,
@@ -549,6 +564,10 @@ def format_report(rep: dict, max_classes: int = 6, max_junctions: int = 12) -> s
             lines.append(f"    ... {len(oj) - max_junctions} more (see the JSON report)")
     else:
         lines.append("  open junctions: none")
+    for w in rep.get("weak_groups", []):
+        x, y, z = w["location_mm"]
+        lines.append(f"  WEAKLY ATTACHED: group {w['group']} shares only {w['shared_nodes']} node(s) with the rest, at "
+                     f"({x:.1f}, {y:.1f}, {z:.1f}) mm (a mechanism in a modal check)")  # fmt: skip
     if rep["unmeshed_faces"]:
         lines.append(f"  faces gmsh did not mesh: {rep['unmeshed_faces']}")
     return "\n".join(lines)

@@ -359,3 +359,28 @@ def test_modal_markdown_warns_about_extra_rigid_modes():
     assert "WARNING: 8 rigid-body modes for 1 component(s), expected 6" in modal_markdown(res)
     res["shell"]["n_rigid"] = 6
     assert "WARNING" not in modal_markdown(res)
+
+
+def test_report_flags_a_group_held_by_one_node(l_bracket):
+    import dataclasses
+
+    from scipy.spatial import cKDTree
+
+    from midsurf_lib.midsurface import build_midsurface
+    from midsurf_lib.shellcheck import format_report, read_groups_file, shell_report, shell_quality_key
+
+    _, labels, model = l_bracket
+    comp = read_groups_file(labels, model.n_faces)
+    opened = build_midsurface(model, comp, join=False)
+    tris, gid = np.array(opened.triangles), np.asarray(opened.group_id)
+    n0, n1 = np.unique(tris[gid == 0]), np.unique(tris[gid == 1])
+    d, j = cKDTree(opened.nodes[n0]).query(opened.nodes[n1])
+    k = int(np.argmin(d))
+    tris[tris == n1[k]] = n0[j[k]]  # the two flanges now share exactly one node: a point hinge
+    pinned = dataclasses.replace(opened, triangles=tris)
+    rep = shell_report(model, pinned, comp)
+    assert rep["n_components"] == 1 and rep["connected_as_walls"]
+    assert sorted(w["group"] for w in rep["weak_groups"]) == [0, 1] and rep["weak_groups"][0]["shared_nodes"] == 1
+    assert "WEAKLY ATTACHED: group 0 shares only 1 node(s)" in format_report(rep)
+    good = shell_report(model, build_midsurface(model, comp), comp)
+    assert good["weak_groups"] == [] and shell_quality_key(good) < shell_quality_key(rep)
