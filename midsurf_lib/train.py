@@ -604,42 +604,51 @@ def load_split(dataset_root, split: str, cache_dir, feature_config=None, one_bas
     return [(it.features, it.relations) for it in items]
 
 
-def parse_data_spec(spec: str) -> tuple[str, int | None, int]:
-    """``DIR[:limit=N][:repeat=K]`` -> ``(DIR, N or None, K)`` (see :func:`load_mixture`)."""
+def parse_data_spec(spec: str) -> tuple[str, int | None, int, int | None]:
+    """``DIR[:limit=N][:repeat=K][:max_faces=F]`` -> ``(DIR, N or None, K, F or None)``
+    (see :func:`load_mixture`)."""
     parts = str(spec).split(":")
-    root, limit, repeat = parts[0], None, 1
+    root, limit, repeat, max_faces = parts[0], None, 1, None
     for opt in parts[1:]:
         key, _, val = opt.partition("=")
         try:
             num = int(val)
         except ValueError:
             num = -1
-        if key not in ("limit", "repeat") or num < 1:
-            raise MidSurfError(f"--data {spec}: options are ':limit=N' and ':repeat=K' with N, K >= 1, got {opt!r}")
+        if key not in ("limit", "repeat", "max_faces") or num < 1:
+            raise MidSurfError(
+                f"--data {spec}: options are ':limit=N', ':repeat=K' and ':max_faces=F', each >= 1, got {opt!r}"
+            )
         if key == "limit":
             limit = num
-        else:
+        elif key == "repeat":
             repeat = num
-    return root, limit, repeat
+        else:
+            max_faces = num
+    return root, limit, repeat, max_faces
 
 
 def load_mixture(specs: Sequence[str], split: str, cache_dir, skip_errors: bool = False) -> tuple[list, list]:
     """``(items, skipped)`` of one split over several MidSurf folders.
 
     Each spec is ``DIR``, optionally with ``:limit=N`` (the first ``N`` models of the
-    split, in ``split.json`` order) and ``:repeat=K`` (each training model listed ``K``
-    times per epoch, to weight a small set; validation ignores it). Items are
-    ``(PairFeatures, relations)`` as :func:`fit` takes them.
+    split, in ``split.json`` order), ``:repeat=K`` (each training model listed ``K``
+    times per epoch, to weight a small set; validation ignores it) and
+    ``:max_faces=F`` (training models with more than ``F`` faces left out, to bound the
+    cost of an epoch: a 500-face part costs about 50 times a 60-face one; validation
+    keeps them). Items are ``(PairFeatures, relations)`` as :func:`fit` takes them.
     """
     from midsurf_lib.evaluation import load_items  # lazy: heavy geometry imports
 
     items, skipped = [], []
     for spec in specs:
-        root, limit, repeat = parse_data_spec(spec)
+        root, limit, repeat, max_faces = parse_data_spec(spec)
         got = load_items(root, split, cache_dir, skip_errors=skip_errors)
         got, why = got if skip_errors else (got, [])
         skipped += [(f"{root}/{n}", w) for n, w in why]
         got = got[:limit] if limit else got
+        if max_faces and split == "train":
+            got = [it for it in got if it.features.n_faces <= max_faces]
         pairs = [(it.features, it.relations) for it in got]
         items += pairs * (repeat if split == "train" else 1)
     return items, skipped

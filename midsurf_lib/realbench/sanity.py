@@ -277,3 +277,34 @@ def write_sanity_step(part: SanityPart, path) -> None:
     from midsurf_lib.brep import save_step
 
     save_step(solids[0].wrapped, path)
+
+
+def check_scorer(checkpoint=None, verbose: bool = True) -> dict:
+    """Pair every sanity part with a checkpoint; ``{name: passed}`` (group-exact)."""
+    import tempfile
+    from pathlib import Path
+
+    from midsurf_lib.brep import load_step
+    from midsurf_lib.pipeline import load_scorer, pair_model
+
+    scorer = load_scorer(checkpoint)
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for part in sanity_parts():
+            path = Path(tmp) / f"{part.name}.step"
+            write_sanity_step(part, path)
+            model = load_step(path)
+            ref = reference_groups(part, model)
+            comp = pair_model(model, scorer).composition
+            out[part.name] = comp.is_valid and comp.groups == ref
+            if verbose:
+                print(f"{part.name:20s} {'pass' if out[part.name] else 'FAIL'}  groups {len(comp.groups)} of {len(ref)}")
+    if verbose:
+        print(f"{sum(out.values())} of {len(out)} sanity parts paired exactly")
+    return out
+
+
+if __name__ == "__main__":  # python -m midsurf_lib.realbench.sanity [CHECKPOINT]
+    import sys
+
+    check_scorer(sys.argv[1] if len(sys.argv) > 1 else None)

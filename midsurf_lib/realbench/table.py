@@ -39,6 +39,16 @@ COLS = ["method", "precision", "recall", "f1", "macro_ap", "completion_constant"
         "completion_multi_wall", "completion_all"]  # fmt: skip
 
 
+MODEL_COLS = ["method", "name", "kind", "n_faces", "relations", "tp", "fp", "fn", "f1", "groups_matched",
+              "groups_ref", "groups_pred", "completed"]  # fmt: skip
+
+
+def _model_row(label: str, r) -> dict:
+    return {"method": label, "name": r.name, "kind": r.kind, "n_faces": r.n_faces, "relations": r.n_gt,
+            "tp": r.prf.tp, "fp": r.prf.fp, "fn": r.prf.fn, "f1": round(r.prf.f1, 4), "groups_matched": r.matched,
+            "groups_ref": r.n_ref_groups, "groups_pred": r.n_pred_groups, "completed": int(bool(r.completed))}  # fmt: skip
+
+
 def _slug(label: str) -> str:
     return re.sub(r"[^a-z0-9]+", "_", label.lower()).strip("_")
 
@@ -112,10 +122,11 @@ def main(argv=None) -> int:
     for name, why in skipped:
         print(f"left out {name}: {why}", file=sys.stderr)
     rec_dir = Path(a.records) / a.split
-    rows, done = [], set()
+    rows, done, per_model = [], set(), []
     for label, recs, info in method_records(a, items, ds):
         _save_stage(rec_dir / _slug(label), recs, info)
         rows.append(summary_row(label, recs))
+        per_model += [_model_row(label, r) for r in recs]
         done.add(_slug(label))
         print(f"{label}: F1 {rows[-1]['f1']:.4f}, completion {rows[-1]['completion_all']:.3f}", flush=True)
     if a.reuse and rec_dir.is_dir():
@@ -123,6 +134,7 @@ def main(argv=None) -> int:
             got = _load_stage(path)
             if got is not None:
                 rows.append(summary_row(got[1].get("method", path.name), got[0]))
+                per_model += [_model_row(got[1].get("method", path.name), r) for r in got[0]]
     n = len(items)
     kinds = {k: sum(it.kind == k for it in items) for k in ("constant", "variable", "multi-wall")}
     caption = (
@@ -141,6 +153,11 @@ def main(argv=None) -> int:
     w.writeheader()
     w.writerows(rows)
     atomic_write_text(out.with_suffix(".csv"), buf.getvalue())
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=MODEL_COLS, lineterminator="\n")
+    w.writeheader()
+    w.writerows(per_model)
+    atomic_write_text(out.parent / f"{out.name}_models.csv", buf.getvalue())
     print(f"wrote {out.with_suffix('.md')}")
     return 0
 
