@@ -185,15 +185,15 @@ def groups_for(model, source: str = "model", groups_file=None, checkpoint=None, 
 def shell_quality_key(rep: dict) -> tuple:
     """Sort key of a :func:`shell_report`, best first (uses no labels, only the solid).
 
-    In order: one connected component per wall set; no group held by only one or two
-    nodes (a mechanism, see ``weak_groups``); ``t * A`` of the shell close to the
+    In order: one connected component per wall set; ``t * A`` of the shell close to the
     solid volume (``|1 - ratio|`` in steps of 0.05, so walls left out weigh more than a
-    small difference); fewer open junctions; then the exact volume deviation.
+    small difference); no group held by only one or two nodes (a mechanism, see
+    ``weak_groups``); fewer open junctions; then the exact volume deviation.
     """
     vr = rep.get("volume_ratio")
     dev = abs(1.0 - vr) if vr is not None else math.inf
-    return (not rep["connected_as_walls"], len(rep.get("weak_groups", [])) > 0,
-            round(dev / 0.05) if math.isfinite(dev) else math.inf, len(rep["open_junctions"]), dev)  # fmt: skip
+    return (not rep["connected_as_walls"], round(dev / 0.05) if math.isfinite(dev) else math.inf,
+            len(rep.get("weak_groups", [])) > 0, len(rep["open_junctions"]), dev)  # fmt: skip
 
 
 def best_rule_shell(model, features, candidates=BEST_RULE_CANDIDATES, **build_kw):

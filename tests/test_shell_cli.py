@@ -384,3 +384,12 @@ def test_report_flags_a_group_held_by_one_node(l_bracket):
     assert "WEAKLY ATTACHED: group 0 shares only 1 node(s)" in format_report(rep)
     good = shell_report(model, build_midsurface(model, comp), comp)
     assert good["weak_groups"] == [] and shell_quality_key(good) < shell_quality_key(rep)
+
+
+def test_shell_quality_key_ranks_a_weak_group_below_a_small_volume_difference():
+    from midsurf_lib.shellcheck import shell_quality_key
+
+    weak = {"connected_as_walls": True, "volume_ratio": 1.002, "open_junctions": [], "weak_groups": [{"group": 3}]}
+    sound = {"connected_as_walls": True, "volume_ratio": 1.02, "open_junctions": [{}], "weak_groups": []}
+    missing = {"connected_as_walls": True, "volume_ratio": 0.4, "open_junctions": [], "weak_groups": []}
+    assert sorted([missing, weak, sound], key=shell_quality_key) == [sound, weak, missing]
