@@ -118,11 +118,10 @@ def _write_mesh(shell, path: Path, fmt: str, n_modes: int) -> Path:
     return io.write_with(path, lambda tmp: writer(tmp, n_modes=n_modes), suffix="." + fmt)
 
 
-def _out_plan(args, steps):
+def _out_plan(args, steps, batch: bool):
     """(mesh path, format, json path, png path, html path) per part; checks the outputs first."""
     from midsurf_lib import io
 
-    batch = len(steps) > 1
     out = Path(args.out)
     plans = []
     if batch or out.is_dir() or (not out.suffix and args.format):
@@ -183,8 +182,8 @@ def cmd_midsurface(args) -> int:
     from midsurf_lib.shellcheck import format_report
 
     steps = expand_steps(args.steps)
-    batch = len(steps) > 1
-    plans = _out_plan(args, steps)
+    batch = len(steps) > 1 or any(Path(x).is_dir() for x in args.steps)  # a folder: --out is a folder
+    plans = _out_plan(args, steps, batch)
     rows, n_bad = [], 0
     for step, (mesh_path, fmt, js, png, html) in _progress(list(zip(steps, plans)), len(steps), not args.quiet):
         t0 = time.perf_counter()

@@ -393,3 +393,12 @@ def test_shell_quality_key_ranks_a_weak_group_below_a_small_volume_difference():
     sound = {"connected_as_walls": True, "volume_ratio": 1.02, "open_junctions": [{}], "weak_groups": []}
     missing = {"connected_as_walls": True, "volume_ratio": 0.4, "open_junctions": [], "weak_groups": []}
     assert sorted([missing, weak, sound], key=shell_quality_key) == [sound, weak, missing]
+
+
+def test_midsurface_on_a_folder_of_one_part_writes_into_the_out_folder(tmp_path, capsys):
+    parts = tmp_path / "parts"
+    parts.mkdir()
+    (parts / "synth_00009.step").write_bytes((SAMPLES / "synth_00009.step").read_bytes())
+    rc, _, _ = _run(capsys, "midsurface", parts, "--groups", SAMPLES, "--out", tmp_path / "shells", "--quiet")
+    assert rc == 0 and (tmp_path / "shells" / "synth_00009.vtu").is_file()
+    assert json.loads((tmp_path / "shells" / "synth_00009.json").read_text())["n_components"] >= 1
