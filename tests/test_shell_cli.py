@@ -402,3 +402,18 @@ def test_midsurface_on_a_folder_of_one_part_writes_into_the_out_folder(tmp_path,
     rc, _, _ = _run(capsys, "midsurface", parts, "--groups", SAMPLES, "--out", tmp_path / "shells", "--quiet")
     assert rc == 0 and (tmp_path / "shells" / "synth_00009.vtu").is_file()
     assert json.loads((tmp_path / "shells" / "synth_00009.json").read_text())["n_components"] >= 1
+
+
+def test_outputs_follow_the_umask(l_bracket, tmp_path, capsys):
+    import os
+    import stat
+
+    step, labels, _ = l_bracket
+    old = os.umask(0o027)
+    try:
+        rc, _, _ = _run(capsys, "midsurface", step, "--groups", labels, "--out", tmp_path / "u.bdf")
+    finally:
+        os.umask(old)
+    assert rc == 0
+    for name in ("u.bdf", "u.json"):
+        assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o640, name
