@@ -233,6 +233,46 @@ def build_benchmark(root, out=None, config: LabellerConfig = LabellerConfig(), n
     return summary
 
 
+def apply_audit(root, out=None) -> list[str]:
+    """Bring the label files in line with ``audit.json`` without relabelling everything.
+
+    Models whose audit adds or removes relations are labelled again (the labeller is
+    deterministic, so this equals a full build for them); for the others only the
+    ``audit`` record of ``NAME.json`` and the manifest's audit column are rewritten.
+    Returns the names touched.
+    """
+    from midsurf_lib.dataset import atomic_write_text
+
+    root = Path(root)
+    out = Path(out) if out else root / "data" / "realbench"
+    audit = _audit(root)
+    relabel = sorted(n for n, a in audit.items() if a.get("added") or a.get("removed"))
+    if relabel:
+        build_benchmark(root, out, names=set(relabel), progress=False)
+    for name, a in audit.items():
+        path = out / f"{name}.json"
+        meta = json.loads(path.read_text())
+        meta["audit"].update({k: a.get(k, "") for k in ("status", "by", "date", "render", "note")})
+        meta["audit"]["added"] = [list(e) for e in sorted(set(_pairs(a.get("added", []))))]
+        meta["audit"]["removed"] = [list(e) for e in sorted(set(_pairs(a.get("removed", []))))]
+        atomic_write_text(path, json.dumps(meta, indent=1) + "\n")
+    man = out / "manifest.tsv"
+    lines = man.read_text().splitlines()
+    head = lines[0].split("\t")
+    col = head.index("audit")
+    for k in range(1, len(lines)):
+        cells = lines[k].split("\t")
+        if cells[0] in audit and cells[1] != "skipped":
+            cells[col] = audit[cells[0]].get("status", "unaudited")
+            if cells[0] in relabel:
+                meta = json.loads((out / f"{cells[0]}.json").read_text())
+                rel = [r for r in (out / f"{cells[0]}.txt").read_text().splitlines() if r.strip()]
+                cells[head.index("relations")] = str(len(rel))
+            lines[k] = "\t".join(cells)
+    atomic_write_text(man, "\n".join(lines) + "\n")
+    return sorted(audit)
+
+
 def main(argv=None) -> int:  # pragma: no cover - thin wrapper used by `midsurf data label-real`
     import argparse
 
@@ -240,7 +280,11 @@ def main(argv=None) -> int:  # pragma: no cover - thin wrapper used by `midsurf 
     ap.add_argument("--root", default=".")
     ap.add_argument("--out", default=None)
     ap.add_argument("--only", nargs="*", default=None)
+    ap.add_argument("--apply-audit", action="store_true", help="only apply data/realbench/audit.json")
     a = ap.parse_args(argv)
+    if a.apply_audit:
+        print(f"audit applied to {len(apply_audit(a.root, a.out))} model(s)")
+        return 0
     build_benchmark(a.root, a.out, names=set(a.only) if a.only else None)
     return 0
 
