@@ -306,6 +306,23 @@ def pair_many(args, items) -> int:
     return 1 if n_bad else 0
 
 
+def _at_least(lo, kind=int):
+    """argparse type: a number of ``kind`` that is ``>= lo`` (``> 0`` for floats with ``lo=0``)."""
+    import argparse
+    import math
+
+    def parse(text):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if (kind is float and not (math.isfinite(v) and v > lo)) or (kind is int and v < lo):
+            raise argparse.ArgumentTypeError(f"must be {'>' if kind is float else '>='} {lo}, got {text}")
+        return v
+
+    return parse
+
+
 def _common(p) -> None:
     from midsurf_lib.shellcheck import DEFAULT_MAX_ELEMENTS, PAIRING_SOURCES
 
@@ -319,9 +336,9 @@ def _common(p) -> None:
     p.add_argument("--checkpoint", default=None, help="scorer checkpoint for --pairing model (default: shipped)")
     p.add_argument("--theta", type=float, default=None, help="override the checkpoint's threshold")
     p.add_argument("--solid", type=int, default=None, help="solid index for multi-body files")
-    p.add_argument("--mesh-size", type=float, default=None,
+    p.add_argument("--mesh-size", type=_at_least(0, float), default=None,
                    help="shell element size [mm] (default: clip(diagonal/80, t, 4t) for the dominant thickness t)")
-    p.add_argument("--max-elements", type=int, default=DEFAULT_MAX_ELEMENTS,
+    p.add_argument("--max-elements", type=_at_least(10), default=DEFAULT_MAX_ELEMENTS,
                    help=f"triangle budget; the element size grows to meet it (default {DEFAULT_MAX_ELEMENTS})")
 
 
@@ -334,17 +351,17 @@ def register(sub) -> None:
     p.add_argument("--png", default=None, help="picture of the groups and the shell (a folder for several parts)")
     p.add_argument("--html", default=None, help="interactive offline HTML view (a folder for several parts)")
     p.add_argument("--face-ids", action="store_true", help="label the faces with their ids in the PNG")
-    p.add_argument("--modes-in-deck", type=int, default=12, help="modes asked for in the .inp/.bdf frequency step")
+    p.add_argument("--modes-in-deck", type=_at_least(0), default=12, help="modes asked for in the .inp/.bdf frequency step")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _common(p)
     p.set_defaults(func=cmd_midsurface)
 
     p = sub.add_parser("modal", help="free-free modes of the mid-surface shell vs the solid reference (MAC-matched)")
     p.add_argument("step", help="STEP file")
-    p.add_argument("--modes", type=int, default=6, help="elastic modes to compare (default 6)")
+    p.add_argument("--modes", type=_at_least(1), default=6, help="elastic modes to compare (default 6)")
     p.add_argument("--shell-only", action="store_true", help="no solid reference")
     p.add_argument("--out", default=None, help="folder for modal.json, modal.md, modal.png (default NAME_modal)")
-    p.add_argument("--max-solid-dof", type=int, default=500_000,
+    p.add_argument("--max-solid-dof", type=_at_least(0), default=500_000,
                    help="skip the solid reference when its estimated P2 DOF count exceeds this (default 500000)")
     p.add_argument("--allow-open", action="store_true", help="solve even when the shell is not connected")
     _common(p)

@@ -417,3 +417,14 @@ def test_outputs_follow_the_umask(l_bracket, tmp_path, capsys):
     assert rc == 0
     for name in ("u.bdf", "u.json"):
         assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o640, name
+
+
+@pytest.mark.parametrize("argv", [["modal", "x.step", "--modes", "0"], ["midsurface", "x.step", "--out", "a.vtu", "--mesh-size", "-1"],
+                                  ["midsurface", "x.step", "--out", "a.vtu", "--max-elements", "3"],
+                                  ["midsurface", "x.step", "--out", "a.vtu", "--mesh-size", "nan"]])  # fmt: skip
+def test_bad_numbers_are_usage_errors(argv, capsys):
+    from midsurf_lib.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2 and "must be" in capsys.readouterr().err
