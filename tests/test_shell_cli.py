@@ -250,6 +250,7 @@ def test_pictures_have_legend_views_and_work_offline(l_bracket, tmp_path):
     assert "group 0 side A (1 faces)" in labels_ and any(lab.startswith("lateral faces") for lab in labels_)
     html = export_shell_html(model, comp, shell, tmp_path / "v.html").read_text(errors="replace")
     assert not re.search(r"<(script|link|img)[^>]+(src|href)=[\"']https?://", html)
+    assert 'id="midsurf-legend"' in html and "group 0 side A (1 faces)" in html and "wall thickness 2-2 mm" in html
 
 
 @pytest.mark.skipif(not real_step_files(), reason="../shared/realdata not present")

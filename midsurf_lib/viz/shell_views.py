@@ -22,7 +22,7 @@ import numpy as np
 
 from midsurf_lib.viz.scene import LATERAL_RGB, NON_BIPARTITE_RGB, face_colors, group_hue, _shade
 
-__all__ = ["VIEWS", "render_shell_png", "export_shell_html", "legend_entries"]
+__all__ = ["VIEWS", "render_shell_png", "export_shell_html", "legend_entries", "legend_html"]
 
 #: Camera views of the PNG grid (name, pyvista view call).
 VIEWS = (("isometric", "view_isometric"), ("top (+z)", "view_xy"), ("front (-y)", "view_xz"))
@@ -173,14 +173,40 @@ def export_shell_html(model, comp, shell, path: str | os.PathLike, *, report=Non
     _add_shell_only(p, shell, report)
     p.view_isometric()
 
+    t = np.asarray(shell.thickness, float)
+    entries = legend_entries(comp, model.n_faces)
+    n_open = len(_open_points(shell, report))
+    if n_open:
+        entries.append((f"open junction ({n_open}), red dot", (1.0, 0.0, 0.0)))
+    title = (f"{model.name}: {len(comp.groups)} groups (translucent solid); mid-surface coloured by wall thickness "
+             f"{t.min():.3g}-{t.max():.3g} mm, {shell.n_triangles} triangles, {report['n_components']} component(s)")  # fmt: skip
+
     def put(tmp):
         trame = getattr(p, "trame", None)
         (trame.export_html if trame is not None else p.export_html)(str(tmp))
+        text = Path(tmp).read_text(encoding="utf-8", errors="surrogateescape")
+        overlay = legend_html(title, entries)
+        text = text.replace("</body>", overlay + "</body>", 1) if "</body>" in text else text + overlay
+        Path(tmp).write_text(text, encoding="utf-8", errors="surrogateescape")
 
     try:
         return io.write_with(path, put, suffix=".html")
     finally:
         p.close()
+
+
+def legend_html(title: str, entries) -> str:
+    """A fixed overlay ``<div>`` with the title and one colour swatch per legend entry (no network)."""
+    import html
+
+    rows = "".join(
+        f'<div><span style="display:inline-block;width:12px;height:12px;margin-right:6px;border:1px solid #555;'
+        f'background:rgb({int(255 * r)},{int(255 * g)},{int(255 * b)})"></span>{html.escape(label)}</div>'
+        for label, (r, g, b) in entries
+    )
+    return ('<div id="midsurf-legend" style="position:fixed;top:8px;left:8px;z-index:10;background:rgba(255,255,255,0.85);'
+            'font:12px sans-serif;color:#000;padding:6px 8px;border:1px solid #999;max-width:40%">'
+            f'<div style="font-weight:bold;margin-bottom:4px">{html.escape(title)}</div>{rows}</div>')  # fmt: skip
 
 
 def _add_shell_only(p, shell, report) -> None:
