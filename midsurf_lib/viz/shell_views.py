@@ -30,15 +30,20 @@ VIEWS = (("isometric", "view_isometric"), ("top (+z)", "view_xy"), ("front (-y)"
 MAX_LEGEND_GROUPS = 8
 
 
-def legend_entries(comp, n_faces: int) -> list:
-    """``[(label, rgb), ...]`` for the groups panel's legend."""
+def legend_entries(comp, n_faces: int, area=None) -> list:
+    """``[(label, rgb), ...]`` for the groups panel's legend (the largest groups by area first)."""
     out = []
-    for k, (a, b) in enumerate(comp.groups[:MAX_LEGEND_GROUPS]):
+    areas = np.asarray(area, float) if area is not None else None
+    order = list(range(len(comp.groups)))
+    if areas is not None:
+        order.sort(key=lambda k: -float(areas[list(comp.groups[k][0] + comp.groups[k][1])].sum()))
+    for k in order[:MAX_LEGEND_GROUPS]:
+        a, b = comp.groups[k]
         h = group_hue(a[0])
         out.append((f"group {k} side A ({len(a)} faces)", _shade(h, 0)))
         out.append((f"group {k} side B ({len(b)} faces)", _shade(h, 1)))
     if len(comp.groups) > MAX_LEGEND_GROUPS:
-        out.append((f"... {len(comp.groups) - MAX_LEGEND_GROUPS} more groups", (1.0, 1.0, 1.0)))
+        out.append((f"... {len(comp.groups) - MAX_LEGEND_GROUPS} smaller groups", (1.0, 1.0, 1.0)))
     if comp.lateral_faces(n_faces):
         out.append((f"lateral faces ({len(comp.lateral_faces(n_faces))})", LATERAL_RGB))
     if comp.non_bipartite:
@@ -126,7 +131,7 @@ def render_shell_png(model, comp, shell, path: str | os.PathLike, *, report=None
         img = np.asarray(p.screenshot(None, return_img=True))[..., :3]
     finally:
         p.close()
-    entries = legend_entries(comp, model.n_faces)
+    entries = legend_entries(comp, model.n_faces, model.area)
     n_open = len(_open_points(shell, report)) if shell is not None else 0
     if n_open:
         entries.append((f"open junction ({n_open}), red dot", (1.0, 0.0, 0.0)))
@@ -174,7 +179,7 @@ def export_shell_html(model, comp, shell, path: str | os.PathLike, *, report=Non
     p.view_isometric()
 
     t = np.asarray(shell.thickness, float)
-    entries = legend_entries(comp, model.n_faces)
+    entries = legend_entries(comp, model.n_faces, model.area)
     n_open = len(_open_points(shell, report))
     if n_open:
         entries.append((f"open junction ({n_open}), red dot", (1.0, 0.0, 0.0)))
