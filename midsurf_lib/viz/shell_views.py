@@ -57,13 +57,15 @@ def _open_points(shell, report) -> np.ndarray:
     return np.array([j["location_mm"] for j in report.get("open_junctions", [])], dtype=float).reshape(-1, 3)
 
 
-def _add_groups(p, model, comp, face_ids: bool) -> None:
+def _add_groups(p, model, comp, face_ids: bool = False, opacity: float = 1.0) -> None:
+    """The solid's faces coloured by group (see :func:`~midsurf_lib.viz.scene.face_colors`)."""
     from midsurf_lib.viz.scene import model_mesh
 
     mesh = model_mesh(model)
     rgb = face_colors(comp, model.n_faces)[mesh.cell_data["face_id"]]
     mesh.cell_data["rgb"] = np.round(rgb * 255).astype(np.uint8)
-    p.add_mesh(mesh, scalars="rgb", rgb=True, preference="cell", show_scalar_bar=False, ambient=0.35, diffuse=0.7)
+    p.add_mesh(mesh, scalars="rgb", rgb=True, preference="cell", show_scalar_bar=False, ambient=0.35, diffuse=0.7,
+               opacity=opacity)  # fmt: skip
     if face_ids:
         pts = np.asarray(model.centroid, dtype=float)
         p.add_point_labels(pts, [str(i) for i in range(len(pts))], font_size=9, point_size=1, shape_opacity=0.4,
@@ -169,12 +171,7 @@ def export_shell_html(model, comp, shell, path: str | os.PathLike, *, report=Non
         report = shell_report(model, shell, comp)
     p = pv.Plotter(off_screen=True, window_size=[900, 700])
     p.set_background("white")
-    from midsurf_lib.viz.scene import model_mesh
-
-    mesh = model_mesh(model)
-    rgb = face_colors(comp, model.n_faces)[mesh.cell_data["face_id"]]
-    mesh.cell_data["rgb"] = np.round(rgb * 255).astype(np.uint8)
-    p.add_mesh(mesh, scalars="rgb", rgb=True, preference="cell", opacity=0.25, show_scalar_bar=False)
+    _add_groups(p, model, comp, opacity=0.25)
     _add_shell_only(p, shell, report)
     p.view_isometric()
 
