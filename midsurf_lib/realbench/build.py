@@ -4,7 +4,7 @@ Inputs
     * the parts: ``SOURCES.tsv`` of each source folder (``../shared/realdata``,
       ``../shared/realdata_more``), which names each file's repository, commit, path and
       licence;
-    * the audit file ``AUDIT`` (``data/realbench/audit.json``): per model, the audit
+    * the audit file ``AUDIT`` (``data/realbench/audit/audit.json``): per model, the audit
       status, the corrections (relations added or removed by hand, in canonical ids) and
       a note. It is written by people (notebook 01's annotation mode prints the lines to
       paste), never by this module.
@@ -91,7 +91,7 @@ def read_sources(root: Path) -> list[dict]:
 
 
 def _audit(root: Path) -> dict:
-    path = root / "data" / "realbench" / "audit.json"
+    path = root / "data" / "realbench" / "audit" / "audit.json"
     return json.loads(path.read_text()) if path.exists() else {}
 
 
@@ -280,7 +280,7 @@ def main(argv=None) -> int:  # pragma: no cover - thin wrapper used by `midsurf 
     ap.add_argument("--root", default=".")
     ap.add_argument("--out", default=None)
     ap.add_argument("--only", nargs="*", default=None)
-    ap.add_argument("--apply-audit", action="store_true", help="only apply data/realbench/audit.json")
+    ap.add_argument("--apply-audit", action="store_true", help="only apply data/realbench/audit/audit.json")
     a = ap.parse_args(argv)
     if a.apply_audit:
         print(f"audit applied to {len(apply_audit(a.root, a.out))} model(s)")

@@ -139,7 +139,8 @@ def main(argv=None) -> int:
     kinds = {k: sum(it.kind == k for it in items) for k in ("constant", "variable", "multi-wall")}
     caption = (
         f"Real-part benchmark `{a.data}`, split `{a.split}`: {n} models "
-        f"({kinds['constant']} constant, {kinds['variable']} variable, {kinds['multi-wall']} multi-wall) from source "
+        f"({kinds['constant']} constant, {kinds['variable'] + kinds['multi-wall']} variable of which {kinds['multi-wall']} "
+        f"multi-wall) from source "
         f"repositories not used for training or threshold selection. Labels: gauge-aware ray labeller + audit "
         f"(docs/real_benchmark.md). Command: `python -m midsurf_lib.realbench.table "
         + " ".join(shlex.quote(x) for x in (argv if argv is not None else sys.argv[1:]))
