@@ -27,7 +27,9 @@
 # * how to read one pair's **evidence**: its criteria, shape comparisons, structural
 #   statistics and route context, the inputs the scorer saw;
 # * how to edit pairs in the viewer's **annotation mode** (`PairViewerState`), save them
-#   in the MidSurf format to a new dataset folder and read it back with `Dataset`.
+#   in the MidSurf format to a new dataset folder and read it back with `Dataset`;
+# * why real parts are the truth: where a scorer trained only on generated parts fails
+#   on the labelled real benchmark, and what the shipped scorer does on the same parts.
 #
 # The scorer is the shipped checkpoint when present, else a model trained here for one
 # epoch in fast mode, which makes plenty of mistakes to look at.
@@ -156,6 +158,56 @@ print(f"wrote {edited_root}: {sorted(p.name for p in edited_root.iterdir())}")
 print(f"re-read {len(reread.relations)} relations; equals the labels: {groups_equal(reread.reference(), sample.reference())}")
 
 # %% [markdown]
+# ## 6 · Real parts: the failures a synthetic score hides
+# Everything above ranks *generated* parts, where a scorer can look perfect by learning
+# the generator. `data/realbench` holds 128 real parts from 17 public sources, labelled by
+# a gauge-aware ray labeller plus an audit (`docs/real_benchmark.md`), and split by
+# **source repository**, so its test split is CAD nobody here tuned on. The stored table
+# below was made by the command in its caption (`figures/tables/real_test.md`); we read
+# it, list the test parts where the scorer trained on synthetic parts only failed, and
+# look at one of them with both scorers.
+
+# %%
+from midsurf_lib.metrics import markdown_table
+from midsurf_lib.realbench.lesson import regressions, stored_model_rows, stored_rows
+
+real_rows = stored_rows("real_test")
+print(markdown_table(real_rows, ["method", "precision", "recall", "f1", "completion_all"]))
+real_models = stored_model_rows("real_test")
+BEFORE = next(r["method"] for r in real_rows if "synth-2 only" in r["method"])
+AFTER = next(r["method"] for r in real_rows if r["method"].startswith("MidSurfNet, shipped"))
+real_cases = regressions(real_models, BEFORE, AFTER)
+print(f"\nworst real test parts for '{BEFORE}', and the shipped scorer on the same parts:")
+for a, b in real_cases[:N_WORST]:
+    print(f"  {a['name'][:44]:44s} {a['n_faces']:4d} faces | before F1 {a['f1']:.3f}, groups {a['groups_pred']:3d} of "
+          f"{a['groups_ref']:3d} | after F1 {b['f1']:.3f}, groups {b['groups_pred']:3d}, completed {bool(b['completed'])}")
+
+# %% [markdown]
+# The geometry is not in the repository (the parts keep their own licences and live in
+# `../shared`); without it the next cell only says so. With it, it draws the smallest of
+# the five worst parts: labels, then the synthetic-only scorer, then the shipped one.
+
+# %%
+from midsurf_lib.dataset import Dataset
+from midsurf_lib.pipeline import load_scorer, pair_model
+from midsurf_lib.realbench.lesson import real_benchmark_dir
+from midsurf_lib.viz.examples import real_parts
+
+real_case = min(real_cases[:N_WORST], key=lambda ab: ab[0]["n_faces"])[0]["name"] if real_cases else None
+real_views = {}
+if real_case and real_parts():
+    real_sample = Dataset(real_benchmark_dir()).sample(real_case)
+    real_model = real_sample.load_model()
+    synth_only = load_scorer(real_benchmark_dir().parents[1] / "midsurf_lib" / "weights" / "midsurfnet_synth2.pt")
+    real_views["labels"] = render_image(real_model, real_sample.reference(), window_size=(320, 260))
+    for label, sc in (("synth-2 scorer", synth_only), ("shipped scorer", load_scorer())):
+        comp = pair_model(real_model, sc).composition
+        real_views[f"{label}: {len(comp.groups)} groups"] = render_image(real_model, comp, window_size=(320, 260))
+    display(Image(figure_png(grouping_panel(real_views, title=real_case))))
+else:
+    print("../shared/realdata is absent: the real parts cannot be drawn here (the table above still holds).")
+
+# %% [markdown]
 # ## Results
 
 # %%
@@ -166,6 +218,8 @@ assert set(evidence) == {"criteria", "shape", "eta", "route"}
 assert state.annotations == labelled and state.mode == "annotate"
 assert {tuple(map(int, r)) for r in reread.relations} == labelled
 assert groups_equal(reread.reference(), sample.reference()) and one_based.exists()
+assert real_rows and {BEFORE, AFTER} <= {r["method"] for r in real_rows} and real_cases
+assert not real_parts() or len(real_views) == 3
 print("all results present")
 
 # %% [markdown]

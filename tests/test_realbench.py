@@ -72,7 +72,6 @@ def test_labeller_pairs_sanity_part_exactly(part, sanity_models):
     assert comp.groups == reference_groups(part, model)
 
 
-@pytest.mark.xfail(reason="issue 15: the synth-2 scorer misses these; removed when the retrained model ships", strict=False)
 @pytest.mark.parametrize("part", PARTS, ids=[p.name for p in PARTS])
 def test_shipped_scorer_pairs_sanity_part_exactly(part, sanity_models, shipped):
     from midsurf_lib.pipeline import pair_model
