@@ -142,7 +142,8 @@ def main(argv=None) -> int:
         f"({kinds['constant']} constant, {kinds['variable'] + kinds['multi-wall']} variable of which {kinds['multi-wall']} "
         f"multi-wall) from source "
         f"repositories not used for training or threshold selection. Labels: gauge-aware ray labeller + audit "
-        f"(docs/real_benchmark.md). Command: `python -m midsurf_lib.realbench.table "
+        f"(docs/real_benchmark.md). Command of this call (rows loaded with `--reuse` come from earlier calls, "
+        f"named in benchmarks/RESULTS.md): `python -m midsurf_lib.realbench.table "
         + " ".join(shlex.quote(x) for x in (argv if argv is not None else sys.argv[1:]))
         + "`."
     )
