@@ -156,7 +156,7 @@ def test_every_label_file_records_its_provenance():
         assert d["generator"] == "real"
         assert d["source"]["repo"] and d["source"]["license"] and d["source"]["content_hash"]
         assert d["labels"]["labeller"] and d["labels"]["procedure"]
-        assert d["audit"]["status"] in ("unaudited", "accepted", "corrected")
+        assert d["audit"]["status"] in ("unaudited", "accepted", "corrected", "flagged")
         rel = (m.with_suffix(".txt")).read_text().split("\n")
         assert len([r for r in rel if r.strip()]) == len(d["labels"]["relation_thickness"])
 
