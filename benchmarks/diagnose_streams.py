@@ -39,16 +39,15 @@ SIZE_STATS = [NODE_ATTR_NAMES.index(k) for k in ("degree_frac", "mean_dist", "ec
 
 def _synth_medians():
     from midsurf_lib.dataset import Dataset
+    from midsurf_lib.metrics import pair_labels
 
     ds = Dataset(ROOT / "data" / "samples")
     etas, nodes = [], []
     for name in ds.names():
         s = ds.sample(name)
-        f = compute_features(s.load_model())
-        iu = np.triu_indices(f.n_faces, 1) if hasattr(f, "n_faces") else None
-        lab = {tuple(sorted(map(int, r))) for r in s.relations}
-        pairs = np.column_stack(np.triu_indices(s.load_model().n_faces, 1))
-        pos = np.array([tuple(p) in lab for p in map(tuple, pairs)])
+        model = s.load_model()
+        f = compute_features(model)
+        pos = pair_labels(s.relations, model.n_faces)  # bool [P] in the bundle's pair order
         etas.append(np.asarray(f.eta)[pos])
         nodes.append(np.asarray(f.node_attr))
     return np.median(np.concatenate(etas), 0), np.median(np.concatenate(nodes), 0)

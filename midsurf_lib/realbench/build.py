@@ -90,8 +90,9 @@ def read_sources(root: Path) -> list[dict]:
     return rows
 
 
-def _audit(root: Path) -> dict:
-    path = root / "data" / "realbench" / "audit" / "audit.json"
+def _audit(out: Path) -> dict:
+    """The audit records of the benchmark folder ``out`` (``out/audit/audit.json``)."""
+    path = out / "audit" / "audit.json"
     return json.loads(path.read_text()) if path.exists() else {}
 
 
@@ -112,7 +113,7 @@ def build_benchmark(root, out=None, config: LabellerConfig = LabellerConfig(), n
     root = Path(root)
     out = Path(out) if out else root / "data" / "realbench"
     out.mkdir(parents=True, exist_ok=True)
-    audit = _audit(root)
+    audit = _audit(out)
     rows = read_sources(root)
     if not rows:
         raise MidSurfError(f"no SOURCES.tsv under {[str(root / d) for d in SOURCE_DIRS]}")
@@ -245,7 +246,7 @@ def apply_audit(root, out=None) -> list[str]:
 
     root = Path(root)
     out = Path(out) if out else root / "data" / "realbench"
-    audit = _audit(root)
+    audit = _audit(out)
     relabel = sorted(n for n, a in audit.items() if a.get("added") or a.get("removed"))
     if relabel:
         build_benchmark(root, out, names=set(relabel), progress=False)
@@ -265,7 +266,6 @@ def apply_audit(root, out=None) -> list[str]:
         if cells[0] in audit and cells[1] != "skipped":
             cells[col] = audit[cells[0]].get("status", "unaudited")
             if cells[0] in relabel:
-                meta = json.loads((out / f"{cells[0]}.json").read_text())
                 rel = [r for r in (out / f"{cells[0]}.txt").read_text().splitlines() if r.strip()]
                 cells[head.index("relations")] = str(len(rel))
             lines[k] = "\t".join(cells)

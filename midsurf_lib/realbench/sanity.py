@@ -24,7 +24,17 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["SanityPart", "sanity_parts", "reference_groups", "probe_faces", "write_sanity_step"]
+__all__ = [
+    "SanityPart",
+    "bend_probes",
+    "check_scorer",
+    "leg_probes",
+    "open_profile",
+    "probe_faces",
+    "reference_groups",
+    "sanity_parts",
+    "write_sanity_step",
+]
 
 
 @dataclass(frozen=True)
@@ -48,7 +58,7 @@ def _skins(t, xy=(30.0, 25.0)):
     return (((x, y, t / 2),), ((x, y, -t / 2),))
 
 
-def _open_profile(points, radius=0.0, t=2.0, depth=60.0):
+def open_profile(points, radius=0.0, t=2.0, depth=60.0):
     """A sheet of thickness ``t`` along an open centre line in the XZ plane, extruded in -Y.
 
     Built as a closed outline (the centre line offset by +-t/2 on both sides) so sharp
@@ -67,13 +77,12 @@ def _open_profile(points, radius=0.0, t=2.0, depth=60.0):
     return cq.Workplane("XY").add(solid)
 
 
-def _leg_probes(points, t=2.0, y=-30.0, margin=8.0):
+def leg_probes(points, t=2.0, y=-30.0):
     """Probe groups of each straight leg of an open profile (midpoint, both sides)."""
     out = []
     for (x0, z0), (x1, z1) in zip(points[:-1], points[1:]):
         d = np.array([x1 - x0, z1 - z0], float)
-        length = np.linalg.norm(d)
-        d /= length
+        d /= np.linalg.norm(d)
         nrm = np.array([-d[1], d[0]])
         mx, mz = (x0 + x1) / 2, (z0 + z1) / 2
         a = (mx + nrm[0] * t / 2, y, mz + nrm[1] * t / 2)
@@ -82,7 +91,7 @@ def _leg_probes(points, t=2.0, y=-30.0, margin=8.0):
     return tuple(out)
 
 
-def _bend_probes(points, radius, t=2.0, y=-30.0):
+def bend_probes(points, radius, t=2.0, y=-30.0):
     """Probe groups of each bend (inner and outer cylinder, at the arc's middle)."""
     out = []
     for p0, p1, p2 in zip(points[:-2], points[1:-1], points[2:]):
@@ -113,16 +122,16 @@ def _profile_parts():
         parts.append(
             SanityPart(
                 f"{pname}_sharp",
-                lambda pts=pts: _open_profile(pts, 0.0),
-                _leg_probes(pts),
+                lambda pts=pts: open_profile(pts, 0.0),
+                leg_probes(pts),
                 "sharp fold, no bend radius",
             )
         )
         parts.append(
             SanityPart(
                 f"{pname}_radiused",
-                lambda pts=pts: _open_profile(pts, 3.0),
-                _leg_probes(pts) + _bend_probes(pts, 3.0),
+                lambda pts=pts: open_profile(pts, 3.0),
+                leg_probes(pts) + bend_probes(pts, 3.0),
                 "bends of inner radius 3: each bend is a wall of its own",
             )
         )
@@ -222,36 +231,15 @@ def sanity_parts() -> list[SanityPart]:
     return parts + _profile_parts()
 
 
-def _point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Distance from one point to each triangle ``(a, b, c)`` [T, 3] (exact)."""
-    ab, ac, ap = b - a, c - a, p - a
-    nrm = np.cross(ab, ac)
-    nn = np.einsum("ij,ij->i", nrm, nrm)
-    # barycentric projection
-    d00, d01, d11 = np.einsum("ij,ij->i", ab, ab), np.einsum("ij,ij->i", ab, ac), np.einsum("ij,ij->i", ac, ac)
-    d20, d21 = np.einsum("ij,ij->i", ap, ab), np.einsum("ij,ij->i", ap, ac)
-    den = np.where(np.abs(d00 * d11 - d01 * d01) > 0, d00 * d11 - d01 * d01, 1.0)
-    v = (d11 * d20 - d01 * d21) / den
-    w = (d00 * d21 - d01 * d20) / den
-    inside = (v >= 0) & (w >= 0) & (v + w <= 1) & (nn > 0)
-    plane = np.abs(np.einsum("ij,ij->i", ap, nrm)) / np.sqrt(np.where(nn > 0, nn, 1.0))
-
-    def seg(p0, p1):
-        d = p1 - p0
-        tt = np.clip(np.einsum("ij,ij->i", p - p0, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300), 0, 1)
-        return np.linalg.norm(p - (p0 + tt[:, None] * d), axis=1)
-
-    edge = np.minimum(np.minimum(seg(a, b), seg(b, c)), seg(c, a))
-    return np.where(inside, plane, edge)
-
-
 def probe_faces(model, points) -> list[int]:
     """Canonical id of the face nearest to each probe point (on the tessellation)."""
+    from midsurf_lib.features.criteria import point_triangle_distance
+
     v, t = model.tri_vertices, model.tri_faces
     a, b, c = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
     out = []
     for p in points:
-        d = _point_triangle_distance(np.asarray(p, float), a, b, c)
+        d = point_triangle_distance(np.broadcast_to(np.asarray(p, float), a.shape), a, b, c)
         out.append(int(model.tri_face_id[int(np.argmin(d))]))
     return out
 
@@ -267,15 +255,11 @@ def reference_groups(part: SanityPart, model) -> tuple:
 
 def write_sanity_step(part: SanityPart, path) -> None:
     """Build the part and write it as a STEP file (one solid)."""
-    import cadquery as cq
-
-    wp = part.build()
-    solid = wp.val() if not isinstance(wp, cq.Shape) else wp
-    solids = wp.solids().vals() if hasattr(wp, "solids") else [solid]
-    if len(solids) != 1:
-        raise RuntimeError(f"sanity part {part.name}: {len(solids)} solids, expected 1")
     from midsurf_lib.brep import save_step
 
+    solids = part.build().solids().vals()
+    if len(solids) != 1:
+        raise RuntimeError(f"sanity part {part.name}: {len(solids)} solids, expected 1")
     save_step(solids[0].wrapped, path)
 
 

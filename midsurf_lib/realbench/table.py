@@ -72,10 +72,10 @@ def method_records(args, items, ds):
             t0 = time.perf_counter()
             recs, info = rule_records(items, load_model, cfg, label)
             yield label, recs, {**info, "wall_s": round(time.perf_counter() - t0, 1)}
+    from midsurf_lib.pipeline import load_scorer
+
     for spec in args.scorer:
         label, _, path = spec.partition("=")
-        from midsurf_lib.pipeline import load_scorer
-
         sc = load_scorer(path or None)
         t0 = time.perf_counter()
         recs = evaluate_scores(items, sc.score, sc.theta)

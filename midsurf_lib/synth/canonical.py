@@ -47,7 +47,6 @@ def _plate_part(rng, s):
     t = min(t, 0.15 * min(a, b))
     wp = cq.Workplane("XY").box(a, b, t)
     feature = rng.choice(["plain", "plain", "drilled", "countersunk", "counterbored", "slot", "chamfer", "fillet"])
-    probe = (0.0, 0.0)
     top_extra = []
     params = {"type": "plate", "a": a, "b": b, "t": t, "feature": str(feature)}
     if feature in ("drilled", "countersunk", "counterbored", "slot"):
@@ -84,13 +83,12 @@ def _plate_part(rng, s):
         wp = wp.edges(str(rng.choice([">Z and >X", "<Z and <Y", ">Z"]))).chamfer(c)
     elif feature == "fillet":
         wp = wp.edges("|Z").fillet(rng.uniform(0.05, 0.3) * min(a, b))
-    px, py = probe
-    groups = [([(px, py, t / 2)] + top_extra, [(px, py, -t / 2)])]
+    groups = [([(0.0, 0.0, t / 2)] + top_extra, [(0.0, 0.0, -t / 2)])]  # probes at the centre, kept free
     return wp, groups, params, [t]
 
 
 def _profile_part(rng, s):
-    from midsurf_lib.realbench.sanity import _bend_probes, _leg_probes, _open_profile
+    from midsurf_lib.realbench.sanity import bend_probes, leg_probes, open_profile
 
     legs = int(rng.integers(2, 6))
     t = rng.uniform(0.5, 4.0) * s
@@ -104,10 +102,10 @@ def _profile_part(rng, s):
         ang += turn
     radius = 0.0 if rng.random() < 0.5 else float(rng.uniform(0.5, 3.0) * t)
     depth = rng.uniform(15, 120) * s
-    wp = _open_profile(pts, radius, t=t, depth=depth)
-    groups = list(_leg_probes(pts, t=t, y=-depth / 2))
+    wp = open_profile(pts, radius, t=t, depth=depth)
+    groups = list(leg_probes(pts, t=t, y=-depth / 2))
     if radius > 0:
-        groups += list(_bend_probes(pts, radius, t=t, y=-depth / 2))
+        groups += list(bend_probes(pts, radius, t=t, y=-depth / 2))
     params = {"type": "profile", "legs": legs, "t": t, "radius": radius, "depth": depth}
     return wp, groups, params, [t]
 
