@@ -3,7 +3,7 @@
 ::
 
     midsurf midsurface PART.step --out PART.inp [--png P] [--html H] [--mesh-size S]
-                       [--pairing model|midsurfer|classical|woo] [--groups FILE]
+                       [--pairing model|midsurfer|classical|woo|best|best-rule] [--groups FILE]
     midsurf midsurface parts/ --out shells/ --format bdf        (one mesh + JSON per part)
     midsurf modal PART.step [--modes K] [--shell-only] [--groups FILE] [--out DIR]
 
@@ -78,7 +78,7 @@ def _prepare(step: Path, args, groups_file):
     """Load, pair, measure the thickness and build the shell of one part."""
     from midsurf_lib.brep import load_step
     from midsurf_lib.features import FeatureConfig, compute_features
-    from midsurf_lib.shellcheck import build_shell, groups_for, shell_report, wall_thickness
+    from midsurf_lib.shellcheck import BEST_CHOICES, build_shell, groups_for, shell_report, wall_thickness
 
     t0 = time.perf_counter()
     model = load_step(step, solid_index=args.solid)
@@ -86,18 +86,19 @@ def _prepare(step: Path, args, groups_file):
     t_load = time.perf_counter() - t0
     thick = wall_thickness(model, features)
     t0 = time.perf_counter()
-    if args.pairing == "best-rule" and groups_file is None:
-        from midsurf_lib.shellcheck import best_rule_shell
+    if args.pairing in BEST_CHOICES and groups_file is None:
+        from midsurf_lib.shellcheck import best_shell
 
-        comp, shell, rep = best_rule_shell(model, features, mesh_size=args.mesh_size, thickness_mm=thick.dominant,
-                                           max_elements=args.max_elements)  # fmt: skip
+        comp, shell, rep = best_shell(model, features, BEST_CHOICES[args.pairing], checkpoint=args.checkpoint,
+                                      theta=args.theta, mesh_size=args.mesh_size, thickness_mm=thick.dominant,
+                                      max_elements=args.max_elements)  # fmt: skip
         pinfo = rep["pairing"]
     else:
         comp, pinfo = groups_for(model, args.pairing, groups_file, args.checkpoint, args.theta, features=features)
         if not comp.groups:
             raise MidSurfError(
                 f"{model.name}: {pinfo['source']} found no face groups ({len(comp.non_bipartite)} non-bipartite "
-                "component(s)); try --pairing best-rule (or midsurfer, classical, woo) or give --groups FILE"
+                "component(s)); try --pairing best (or midsurfer, classical, woo) or give --groups FILE"
             )
         t0 = time.perf_counter()
         shell = build_shell(model, comp, mesh_size=args.mesh_size, thickness_mm=thick.dominant, max_elements=args.max_elements)
@@ -324,12 +325,14 @@ def _at_least(lo, kind=int):
 
 
 def _common(p) -> None:
-    from midsurf_lib.shellcheck import DEFAULT_MAX_ELEMENTS, PAIRING_SOURCES
+    from midsurf_lib.shellcheck import BEST_CHOICES, DEFAULT_MAX_ELEMENTS, PAIRING_SOURCES
 
-    p.add_argument("--pairing", default="model", choices=PAIRING_SOURCES + ("best-rule",),
+    p.add_argument("--pairing", default="model", choices=PAIRING_SOURCES + tuple(BEST_CHOICES),
                    help="where the face groups come from when --groups is not given: the shipped "
-                        "MidSurfNet model (default), a rule-based pipeline, or best-rule (every rule "
-                        "pipeline, keeping the shell that is connected and accounts best for the solid volume)")  # fmt: skip
+                        "MidSurfNet model (default), a rule-based pipeline, best (the model and every rule "
+                        "pipeline, keeping the shell that is connected per wall set, accounts best for the "
+                        "solid volume, holds no group by one or two nodes and has fewest open junctions) "
+                        "or best-rule (the same over the rule pipelines only)")  # fmt: skip
     p.add_argument("--groups", default=None, help="face groups from a file: a MidSurf label file NAME.txt "
                    "(support relations, one 'i j' per line) or the JSON of `midsurf pair --json`; "
                    "with several parts, a folder holding one such file per part")  # fmt: skip

@@ -42,12 +42,15 @@ from midsurf_lib.errors import MidSurfError
 
 __all__ = [
     "PAIRING_SOURCES",
+    "BEST_CANDIDATES",
+    "BEST_CHOICES",
     "DEFAULT_MAX_ELEMENTS",
     "SOLID_DOF_PER_VOLUME",
     "ThicknessSummary",
     "read_groups_file",
     "groups_for",
     "shell_quality_key",
+    "best_shell",
     "best_rule_shell",
     "wall_thickness",
     "print_thickness",
@@ -66,6 +69,10 @@ __all__ = [
 PAIRING_SOURCES = ("model", "midsurfer", "classical", "woo")
 #: Rule pipelines ``--pairing best-rule`` tries; the shell that checks out best is kept.
 BEST_RULE_CANDIDATES = ("midsurfer", "classical", "woo")
+#: Sources ``--pairing best`` tries: the shipped model first, then every rule pipeline.
+BEST_CANDIDATES = ("model",) + BEST_RULE_CANDIDATES
+#: ``--pairing`` choices that build several shells and keep the best (:func:`best_shell`).
+BEST_CHOICES = {"best": BEST_CANDIDATES, "best-rule": BEST_RULE_CANDIDATES}
 #: Default triangle budget of ``midsurf midsurface`` (the builder coarsens h to meet it).
 DEFAULT_MAX_ELEMENTS = 15_000
 #: P2 solid degrees of freedom per ``V / h^3`` (measured on gmsh meshes of real parts:
@@ -196,35 +203,47 @@ def shell_quality_key(rep: dict) -> tuple:
             len(rep.get("weak_groups", [])) > 0, len(rep["open_junctions"]), dev)  # fmt: skip
 
 
-def best_rule_shell(model, features, candidates=BEST_RULE_CANDIDATES, **build_kw):
-    """Groups from every rule pipeline, a shell for each, the best by :func:`shell_quality_key`.
+def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, theta=None, **build_kw):
+    """Groups from every candidate source, a shell for each, the best by :func:`shell_quality_key`.
+
+    The candidates are pairing sources (:data:`PAIRING_SOURCES`); all are judged by the
+    same label-free checks of their shells, so the model's grouping competes with the
+    rule pipelines on equal terms (``checkpoint`` and ``theta`` are for ``"model"``).
+    Ties keep the earlier candidate.
 
     Returns
     -------
     (Composition, ShellModel, dict report)
         The report's ``pairing`` names the winner and lists every candidate
-        (connected, open junctions, volume ratio, or the error).
+        (connected, open junctions, weak groups, volume ratio, or the error).
     """
     tried, best = [], None
     t0 = time.perf_counter()
     for name in candidates:
+        label = "model" if name == "model" else f"rules:{name}"
         try:
-            comp, info = groups_for(model, name, features=features)
+            comp, info = groups_for(model, name, checkpoint=checkpoint, theta=theta, features=features)
             shell = build_shell(model, comp, **build_kw)
         except MidSurfError as exc:
-            tried.append({"source": f"rules:{name}", "error": str(exc)[:200]})
+            tried.append({"source": label, "error": str(exc)[:200]})
             continue
         rep = shell_report(model, shell, comp, info)
-        tried.append({"source": f"rules:{name}", "n_groups": rep["n_groups"], "connected_as_walls": rep["connected_as_walls"],
-                      "open_junctions": len(rep["open_junctions"]), "volume_ratio": rep["volume_ratio"]})  # fmt: skip
+        tried.append({"source": label, "n_groups": rep["n_groups"], "connected_as_walls": rep["connected_as_walls"],
+                      "open_junctions": len(rep["open_junctions"]), "weak_groups": len(rep["weak_groups"]),
+                      "volume_ratio": rep["volume_ratio"]})  # fmt: skip
         if best is None or shell_quality_key(rep) < shell_quality_key(best[2]):
             best = (comp, shell, rep)
     if best is None:
-        raise MidSurfError(f"{model.name}: no rule pipeline gave a shell (" + "; ".join(t["error"] for t in tried) + ")")
+        raise MidSurfError(f"{model.name}: no pairing source gave a shell (" + "; ".join(t["error"] for t in tried) + ")")
     comp, shell, rep = best
     rep["pairing"] = {**rep["pairing"], "source": rep["pairing"]["source"] + " (best of " + ", ".join(candidates) + ")",
                       "candidates": tried, "seconds": time.perf_counter() - t0}  # fmt: skip
     return comp, shell, rep
+
+
+def best_rule_shell(model, features, candidates=BEST_RULE_CANDIDATES, **build_kw):
+    """:func:`best_shell` over the rule pipelines only (``--pairing best-rule``)."""
+    return best_shell(model, features, candidates, **build_kw)
 
 
 # -------------------------------------------------------------------------- thickness

@@ -312,13 +312,41 @@ def test_best_rule_pairing_tries_every_rule_pipeline(l_bracket, tmp_path, capsys
     assert rep["connected_as_walls"] and rep["volume_ratio"] == pytest.approx(1.0, abs=0.03)
 
 
+@pytest.mark.parametrize("good", ["model", "classical"])
+def test_best_pairing_ranks_the_model_with_the_rules(l_bracket, tmp_path, capsys, monkeypatch, good):
+    """``--pairing best`` builds the model's and every rule pipeline's shell and keeps the
+    one that accounts for both flanges, whichever source gave it."""
+    import midsurf_lib.shellcheck as sc
+    from midsurf_lib.compose import Composition
+
+    step, labels, model = l_bracket
+    full = sc.read_groups_file(labels, model.n_faces)
+    assert len(full.groups) == 2
+    one_flange = Composition(full.groups[:1], ())
+    calls = []
+
+    def fake(model, source, *a, **k):
+        calls.append(source)
+        return (full if source == good else one_flange), {"source": f"fake:{source}", "seconds": 0.0}
+
+    monkeypatch.setattr(sc, "groups_for", fake)
+    rc, text, _ = _run(capsys, "midsurface", step, "--pairing", "best", "--out", tmp_path / "b.vtu")
+    rep = json.loads((tmp_path / "b.json").read_text())
+    assert rc == 0 and calls == ["model", "midsurfer", "classical", "woo"]
+    assert rep["pairing"]["source"] == f"fake:{good} (best of model, midsurfer, classical, woo)"
+    ratios = {c["source"]: c["volume_ratio"] for c in rep["pairing"]["candidates"]}
+    label = "model" if good == "model" else f"rules:{good}"
+    assert ratios[label] == pytest.approx(1.0, abs=0.03)
+    assert all(r < 0.7 for s, r in ratios.items() if s != label)
+
+
 def test_no_groups_says_which_source_and_what_to_try(l_bracket, tmp_path, capsys, monkeypatch):
     import midsurf_lib.shellcheck as sc
     from midsurf_lib.compose import Composition
 
     monkeypatch.setattr(sc, "groups_for", lambda *a, **k: (Composition((), ()), {"source": "MidSurfNet (test)", "seconds": 0.0}))
     rc, _, err = _run(capsys, "midsurface", l_bracket[0], "--out", tmp_path / "x.vtu")
-    assert rc == 2 and "MidSurfNet (test) found no face groups" in err and "--pairing best-rule" in err
+    assert rc == 2 and "MidSurfNet (test) found no face groups" in err and "--pairing best" in err
     assert not (tmp_path / "x.vtu").exists()
 
 
