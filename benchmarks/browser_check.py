@@ -136,7 +136,7 @@ def pick_theta(scores: np.ndarray, theta: float, step: float = 0.01) -> float:
 def notebook_scores() -> tuple:
     """The part and scores notebook 00 shows in its second viewer (same calls as the notebook)."""
     from midsurf_lib.pipeline import load_scorer, pair_model
-    from midsurf_lib.viz.examples import load_example
+    from midsurf_lib.teaching.examples import load_example
 
     example = load_example(None)
     res = pair_model(example.model, load_scorer())

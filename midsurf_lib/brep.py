@@ -41,6 +41,7 @@ from typing import Any, Iterator
 import numpy as np
 
 from midsurf_lib.errors import MidSurfError, MidSurfWarning
+from midsurf_lib.io import write_bytes
 
 # OCP imports are grouped here so the rest of the module reads as plain Python.
 from OCP.Bnd import Bnd_Box
@@ -88,6 +89,7 @@ __all__ = [
     "save_step",
     "read_step_shape",
     "face_map",
+    "select_solid",
     "file_hash",
     "occt_baseline_seconds",
 ]
@@ -374,7 +376,18 @@ def _count(shape: TopoDS_Shape, kind) -> int:
     return m.Extent()
 
 
-def _select_solid(shape: TopoDS_Shape, where: str, solid_index: int | None) -> TopoDS_Shape:
+def select_solid(shape: TopoDS_Shape, where: str, solid_index: int | None = None) -> TopoDS_Shape:
+    """The one solid of ``shape`` to work on, or a :class:`MidSurfError` that says why there is none.
+
+    Parameters
+    ----------
+    shape : TopoDS_Shape
+        A shape read from a STEP file (:func:`read_step_shape`).
+    where : str
+        What to name in the error message (usually the file path).
+    solid_index : int, optional
+        Which solid of a multi-body file; required when there are several.
+    """
     solids = _solids(shape)
     if not solids:
         n_faces = _count(shape, TopAbs_FACE)
@@ -475,8 +488,6 @@ class _quiet_occt:
 
 
 def _save_step(shape, path: Path, deterministic: bool) -> Path:
-    from midsurf_lib.dataset import atomic_write_bytes
-
     writer = STEPControl_Writer()
     Interface_Static.SetCVal_s("write.step.unit", "MM")
     Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
@@ -495,7 +506,7 @@ def _save_step(shape, path: Path, deterministic: bool) -> Path:
         text = re.sub(
             r"(= PRODUCT\(')[^']*(',\s*')[^']*(')", lambda m: f"{m.group(1)}{stem}{m.group(2)}{stem}{m.group(3)}", text
         )
-    return atomic_write_bytes(path, text.encode("latin-1"))
+    return write_bytes(path, text.encode("latin-1"))
 
 
 def _as_topods(shape: Any) -> TopoDS_Shape:
@@ -539,7 +550,7 @@ def load_step(
     """
     path = Path(path)
     shape = read_step_shape(path)
-    solid = _select_solid(shape, str(path), solid_index)
+    solid = select_solid(shape, str(path), solid_index)
     return model_from_shape(
         solid, name=name or path.stem, source=str(path), content_hash=file_hash(path), config=config
     )
@@ -551,7 +562,7 @@ def iter_step_solids(path: str | os.PathLike, config: SampleConfig = SampleConfi
     shape = read_step_shape(path)
     solids = _solids(shape)
     if not solids:
-        _select_solid(shape, str(path), None)  # raises the right message
+        select_solid(shape, str(path), None)  # raises the right message
     digest = file_hash(path)
     for k, solid in enumerate(solids):
         yield model_from_shape(
@@ -1100,7 +1111,7 @@ def occt_baseline_seconds(path: str | os.PathLike, config: SampleConfig = Sample
     from time import perf_counter
 
     t0 = perf_counter()
-    solid = _select_solid(read_step_shape(path), str(path), None)
+    solid = select_solid(read_step_shape(path), str(path), None)
     box = Bnd_Box()
     BRepBndLib.Add_s(solid, box, True)
     x0, y0, z0, x1, y1, z1 = box.Get()
@@ -1122,7 +1133,7 @@ def model_from_shape(
     shape = _as_topods(shape)
     where = source or name
     if shape.ShapeType() != TopAbs_SOLID:
-        shape = _select_solid(shape, where, None)
+        shape = select_solid(shape, where, None)
     fmap = face_map(shape)
     n = fmap.Extent()
     if n == 0:

@@ -27,9 +27,8 @@ from pathlib import Path
 
 import torch
 
-from midsurf_lib.dataset import atomic_write_bytes, atomic_write_text
 from midsurf_lib.errors import MidSurfError, check_probability
-from midsurf_lib.io import dumps_json, jsonable
+from midsurf_lib.io import dumps_json, jsonable, write_bytes, write_text
 from midsurf_lib.scorer import MidSurfNet, ScorerConfig
 
 __all__ = ["FORMAT", "VERSION", "Checkpoint", "load_checkpoint", "save_checkpoint"]
@@ -98,8 +97,8 @@ def save_checkpoint(
     state = {k: v.detach().cpu().clone() for k, v in model.state_dict().items()}
     buf = io.BytesIO()
     torch.save({"format": FORMAT, "version": VERSION, "state_dict": state, "meta": text}, buf)
-    atomic_write_bytes(path, buf.getvalue())
-    atomic_write_text(path.with_suffix(".json"), text + "\n")
+    write_bytes(path, buf.getvalue())
+    write_text(path.with_suffix(".json"), text + "\n")
     return path
 
 

@@ -33,6 +33,7 @@ import numpy as np
 
 from midsurf_lib.compose import Composition, compose
 from midsurf_lib.errors import MidSurfError
+from midsurf_lib.io import default_file_mode, write_bytes, write_text  # noqa: F401 - default_file_mode kept for old imports
 
 __all__ = [
     "CATEGORIES",
@@ -58,23 +59,9 @@ _LINE = re.compile(r"^\(?\s*([+-]?\d+)\s*(?:,\s*|\s+)([+-]?\d+)\s*\)?$")
 # ------------------------------------------------------------------ atomic file writes
 
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
-    """Write ``data`` to ``path`` safely (:func:`midsurf_lib.io.write_bytes`; kept for old imports)."""
-    from midsurf_lib.io import write_bytes
-
-    return write_bytes(path, data)
-
-
-def default_file_mode() -> int:
-    """``0o666`` less the process umask (:func:`midsurf_lib.io.default_file_mode`)."""
-    from midsurf_lib.io import default_file_mode as mode
-
-    return mode()
-
-
-def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
-    """Text version of :func:`atomic_write_bytes` (UTF-8)."""
-    return atomic_write_bytes(path, text.encode("utf-8"))
+# Safe writes live in :mod:`midsurf_lib.io`; these names stay for old imports.
+atomic_write_bytes = write_bytes
+atomic_write_text = write_text
 
 
 # ---------------------------------------------------------------------- relations files
@@ -390,9 +377,9 @@ def dataset_stats(root: str | os.PathLike, n_faces_from_step: bool = False) -> d
         s = ds.sample(n)
         nf = s.meta.n_faces
         if nf is None or n_faces_from_step:
-            from midsurf_lib.brep import face_map, read_step_shape, _select_solid
+            from midsurf_lib.brep import face_map, read_step_shape, select_solid
 
-            nf = face_map(_select_solid(read_step_shape(s.step_path), str(s.step_path), None)).Extent()
+            nf = face_map(select_solid(read_step_shape(s.step_path), str(s.step_path), None)).Extent()
         faces.append(int(nf))
         rels.append(len(s.relations))
         cats.append(s.meta.category)

@@ -34,13 +34,10 @@ import numpy as np
 from midsurf_lib.dataset import Dataset, atomic_write_text
 from midsurf_lib.errors import MidSurfError
 from midsurf_lib.evaluation import SplitItem, evaluate_scores, load_items, summary_row
-from midsurf_lib.features.cli import DEFAULT_CACHE
 from midsurf_lib.metrics import PRF, ModelRecord, average_precision, breakdown, group_metrics, markdown_table, pair_labels
+from midsurf_lib.paths import DEFAULT_CACHE, REALDATA_DIR
 
 __all__ = ["SuiteConfig", "run_suite", "register", "record_to_json", "record_from_json"]
-
-REPO = Path(__file__).resolve().parent.parent
-
 
 @dataclass(frozen=True)
 class SuiteConfig:
@@ -56,7 +53,7 @@ class SuiteConfig:
     xgb_rounds: int = 300
     threads: int | None = None
     max_models: int | None = None
-    realdata: str | None = str(REPO.parent / "shared" / "realdata")
+    realdata: str | None = str(REALDATA_DIR)
     stages: tuple = ("midsurfnet", "rules", "learned", "ablations", "realdata", "fea")
     #: Table 4 rows to train in this call (names or slugs, e.g. ``global_fusion``); None: all.
     #: Two calls with disjoint rows can share the work on two cores.

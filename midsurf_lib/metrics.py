@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from midsurf_lib.compose import Composition
+from midsurf_lib.decision import retained
 from midsurf_lib.errors import MidSurfError
 
 __all__ = [
@@ -299,7 +300,7 @@ def model_record(name: str, kind: str, n_faces: int, probs, relations, theta: fl
     labels = pair_labels(relations, n_faces)
     if p.shape != labels.shape:
         raise MidSurfError(f"{name}: {p.shape[0]} scores for {labels.shape[0]} pairs")
-    pred = p >= theta
+    pred = retained(p, theta)
     edges = pair_index(n_faces)[pred] if pred_edges is None else np.asarray(pred_edges).reshape(-1, 2)
     g = group_metrics(compose(edges), compose(relations))
     return ModelRecord(

@@ -19,7 +19,9 @@ import numpy as np
 
 from midsurf_lib.brep import Model, SampleConfig, load_step
 from midsurf_lib.compose import Composition, compose
+from midsurf_lib.decision import support_edges
 from midsurf_lib.errors import MidSurfError, check_probability
+from midsurf_lib.paths import WEIGHTS_DIR
 
 __all__ = [
     "PairingResult",
@@ -32,7 +34,7 @@ __all__ = [
 ]
 
 #: The shipped checkpoint (state dict + JSON side file), installed with the package.
-DEFAULT_CHECKPOINT = Path(__file__).resolve().parent / "weights" / "midsurfnet.pt"
+DEFAULT_CHECKPOINT = WEIGHTS_DIR / "midsurfnet.pt"
 
 
 def decide(scores: np.ndarray, theta: float) -> np.ndarray:
@@ -42,10 +44,7 @@ def decide(scores: np.ndarray, theta: float) -> np.ndarray:
         raise MidSurfError(f"score matrix must be square, got shape {scores.shape}")
     if not np.all(np.isfinite(scores)):
         raise MidSurfError("score matrix contains NaN/inf")
-    theta = check_probability(theta)
-    i, j = np.triu_indices(scores.shape[0], 1)
-    keep = scores[i, j] >= theta
-    return np.stack([i[keep], j[keep]], axis=1).astype(np.int64)
+    return support_edges(scores, check_probability(theta))
 
 
 @dataclass(frozen=True)

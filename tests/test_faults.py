@@ -611,7 +611,7 @@ def test_face_that_never_tessellates_is_kept_lateral(monkeypatch):
     from midsurf_lib import brep
     from midsurf_lib.pipeline import Scorer, pair_model
 
-    shape = brep._select_solid(brep.read_step_shape(SAMPLE), str(SAMPLE), None)
+    shape = brep.select_solid(brep.read_step_shape(SAMPLE), str(SAMPLE), None)
     target = brep.TopoDS.Face_s(brep.face_map(shape).FindKey(4))  # face id 3
     real = brep._read_triangulation
     monkeypatch.setattr(brep, "_read_triangulation", lambda f: None if f.IsSame(target) else real(f))

@@ -49,7 +49,7 @@ def unmet_needs(nb) -> list[str]:
                 if not need:
                     continue
                 if need in ("samples", "realdata"):
-                    from midsurf_lib.viz.examples import real_parts, samples_dir
+                    from midsurf_lib.teaching.examples import real_parts, samples_dir
 
                     ok = samples_dir() is not None if need == "samples" else bool(real_parts())
                 else:

@@ -234,9 +234,9 @@ class PairFeatures:
 
     def save(self, path: str | Path) -> Path:
         """Write atomically to ``path`` (``.npz``)."""
-        from midsurf_lib.dataset import atomic_write_bytes
+        from midsurf_lib.io import write_bytes
 
-        return atomic_write_bytes(path, self.to_bytes())
+        return write_bytes(path, self.to_bytes())
 
     @classmethod
     def load(cls, path: str | Path) -> "PairFeatures":

@@ -17,34 +17,17 @@ pool or, given a scheduler address or a ``dask.distributed.Client``, on a Dask c
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
 import sys
 import time
 import warnings
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 from midsurf_lib.errors import MidSurfError, MidSurfWarning, one_line_warnings
+from midsurf_lib.features.config import FEATURE_VERSION, config_key
 
 __all__ = ["FEATURE_VERSION", "config_key", "cache_path", "read_entry", "load_or_compute", "build_cache", "BuildResult"]
-
-#: Version of the feature definitions; part of every cache key.
-FEATURE_VERSION = 1
-
-
-def config_key(config, sample_config=None) -> str:
-    """Short (12 hex) hash of the feature and sampling configuration.
-
-    ``sample_config`` defaults to ``config.sample``; pass the model's own
-    :class:`~midsurf_lib.brep.SampleConfig` when it was sampled differently.
-    """
-    fc = asdict(config)
-    fc["sample"] = asdict(sample_config if sample_config is not None else config.sample)
-    blob = json.dumps({"version": FEATURE_VERSION, "config": fc}, sort_keys=True, default=str)
-    return hashlib.sha256(blob.encode()).hexdigest()[:12]
-
 
 def cache_path(cache_dir, content_hash: str, key: str) -> Path:
     """``cache_dir / f"{content_hash[:16]}-{key}.npz"``."""
@@ -67,7 +50,8 @@ def load_or_compute(step_path, cache_dir, config=None):
     PairFeatures
     """
     from midsurf_lib.brep import file_hash, load_step
-    from midsurf_lib.features import FeatureConfig, compute_features
+    from midsurf_lib.features.compute import compute_features
+    from midsurf_lib.features.config import FeatureConfig
 
     config = config if config is not None else FeatureConfig()
     step_path = Path(step_path)
@@ -149,7 +133,7 @@ def build_cache(paths, cache_dir, config=None, jobs: int = 2, scheduler=None, pr
     """
     from tqdm.auto import tqdm
 
-    from midsurf_lib.features import FeatureConfig
+    from midsurf_lib.features.config import FeatureConfig
 
     config = config if config is not None else FeatureConfig()
     from midsurf_lib.io import check_output_dir, remove_stale_temporaries

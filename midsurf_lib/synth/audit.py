@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from midsurf_lib.brep import _select_solid, face_map, read_step_shape
+from midsurf_lib.brep import select_solid, face_map, read_step_shape
 from midsurf_lib.compose import compose
 from midsurf_lib.dataset import Dataset
 from midsurf_lib.errors import MidSurfError
@@ -81,7 +81,7 @@ def audit_model(ds: Dataset, name: str, cfg: AuditConfig = AuditConfig()) -> Mod
     meta = sample.meta
     rel = sample.relations
     try:
-        solid = _select_solid(read_step_shape(sample.step_path), str(sample.step_path), None)
+        solid = select_solid(read_step_shape(sample.step_path), str(sample.step_path), None)
     except MidSurfError as exc:
         return ModelAudit(name, 0, len(rel), 0, (str(exc),))
     fmap = face_map(solid)

@@ -23,6 +23,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from midsurf_lib.decision import retained
+
 __all__ = [
     "completion_by_kind",
     "criteria_scatter",
@@ -105,7 +107,7 @@ def score_heatmap(
         a, b = inv[lab[:, 0]], inv[lab[:, 1]]
         ax.scatter(np.r_[a, b], np.r_[b, a], s=36, facecolors="none", edgecolors="red", lw=1.0, label="label")
     if theta is not None:
-        i, j = np.nonzero(P[np.ix_(order, order)] >= theta)
+        i, j = np.nonzero(retained(P[np.ix_(order, order)], theta))
         keep = i != j
         ax.scatter(j[keep], i[keep], s=4, c="white", label=f"p >= {theta:.2f}")
     if labels is not None or theta is not None:

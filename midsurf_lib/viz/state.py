@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from midsurf_lib.compose import Composition, compose, side_labels
+from midsurf_lib.decision import support_edges
 from midsurf_lib.errors import MidSurfError
 
 __all__ = ["PairViewerState", "Partner", "relations_matrix", "retained_edges", "scores_from_pairs"]
@@ -64,9 +65,7 @@ def relations_matrix(relations: Iterable, n_faces: int) -> np.ndarray:
 
 def retained_edges(P: np.ndarray, theta: float) -> np.ndarray:
     """Support edges ``{(i, j) : i < j, p_ij >= theta}`` as ``[E, 2]`` (paper, Eq. for E-hat)."""
-    i, j = np.triu_indices(P.shape[0], 1)
-    keep = P[i, j] >= theta
-    return np.stack([i[keep], j[keep]], axis=1).astype(np.int64)
+    return support_edges(P, theta)
 
 
 @dataclass(frozen=True)

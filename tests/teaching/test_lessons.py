@@ -1,4 +1,4 @@
-"""The notebook helpers of ``midsurf_lib.viz.lessons`` (small, on synthetic models)."""
+"""The notebook helpers of ``midsurf_lib.teaching.lessons`` (small, on synthetic models)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from midsurf_lib.errors import MidSurfError
 from midsurf_lib.features.bundle import CRITERIA_NAMES, ETA_NAMES, SHAPE_NAMES
 from midsurf_lib.metrics import PRF, ModelRecord
 from midsurf_lib.train import synthetic_model
-from midsurf_lib.viz import lessons
+from midsurf_lib.teaching import lessons
 
 
 @pytest.fixture(scope="module")
