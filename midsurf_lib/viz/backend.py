@@ -18,15 +18,30 @@ Backends
 Resolution order: the ``backend`` argument, then ``MIDSURF_3D_BACKEND``, then
 ``"static"`` when ``MIDSURF_FAST=1`` (the notebook tests), when ``PYVISTA_OFF_SCREEN`` is
 true, or when trame is not importable, else ``"trame"``.
+
+Local assets only: the trame backend serves everything the view needs from the installed
+packages; :func:`local_assets_only` stops trame-vtklocal from downloading VTK's
+WebAssembly bundle from the internet when pyvista starts its trame server.
 """
 
 from __future__ import annotations
 
 import importlib.util
 import os
+import tempfile
 import warnings
+from pathlib import Path
 
-__all__ = ["BACKENDS", "configure", "current", "fast_mode", "headless_vtk", "resolve", "trame_available"]
+__all__ = [
+    "BACKENDS",
+    "configure",
+    "current",
+    "fast_mode",
+    "headless_vtk",
+    "local_assets_only",
+    "resolve",
+    "trame_available",
+]
 
 BACKENDS = ("trame", "static")
 
@@ -63,6 +78,26 @@ def headless_vtk() -> None:
         os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkEGLRenderWindow"
 
 
+def local_assets_only() -> Path:
+    """Keep pyvista's trame server from reaching the internet for VTK's WebAssembly bundle.
+
+    pyvista's Jupyter trame server enables trame-vtklocal whenever it is installed (it
+    comes with trame-pyvista), and trame-vtklocal then downloads ``vtk-wasm*.tar.gz`` from
+    gitlab.kitware.com unless the bundle is already installed; offline, the failed
+    download prints a traceback into the notebook some time after the cell ran. The kit's
+    views render on the server and need no WebAssembly, so this points trame-vtklocal at a
+    local folder (``VTK_WASM_DIR_OVERRIDE``), which it serves instead of downloading
+    anything. A value the user set is kept. Returns the folder.
+    """
+    current = os.environ.get("VTK_WASM_DIR_OVERRIDE")
+    if current and Path(current).is_dir():
+        return Path(current)
+    folder = Path(tempfile.gettempdir()) / "midsurf-vtk-wasm-local"
+    folder.mkdir(exist_ok=True)
+    os.environ["VTK_WASM_DIR_OVERRIDE"] = str(folder)
+    return folder
+
+
 def resolve(backend: str | None = None) -> str:
     """The backend that :func:`configure` would pick (see the module docstring)."""
     choice = backend or os.environ.get("MIDSURF_3D_BACKEND") or None
@@ -93,6 +128,7 @@ def configure(backend: str | None = None) -> str:
     else:
         # The trame iframe reaches the kernel's trame server on localhost; a proxied
         # deployment (JupyterHub) sets pyvista.global_theme.trame.server_proxy_enabled.
+        local_assets_only()
         try:
             pyvista.set_jupyter_backend("trame")
         except Exception as exc:  # noqa: BLE001  # pragma: no cover - depends on the installed extras
