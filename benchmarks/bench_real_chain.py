@@ -8,8 +8,10 @@ shell alone is solved again), then writes one Markdown table from the per-part
     nice -n 10 .venv/bin/python benchmarks/bench_real_chain.py                 # all parts
     .venv/bin/python benchmarks/bench_real_chain.py --table-only               # redraw the table
 
-Groups come from ``--pairing`` (default: the MidSurfer-style rule pipeline, while the
-shipped scorer is being fixed for real parts) or from ``--groups DIR`` (label files).
+Groups come from ``--pairing`` (default: the MidSurfer-style rule pipeline, the first
+measured) or from ``--groups DIR`` (label files); the table names the source that gave
+each part's groups (the winner for ``best``/``best-rule``) and how many lateral faces
+the completion step added (``--no-complete``: none).
 The done-when counts of issue 17 are printed at the end: parts whose shell has one
 connected component per wall set *and* exactly 6 rigid-body modes per component, or
 whose open junctions are all named; parts with a solid reference whose first elastic
@@ -34,6 +36,7 @@ def run_part(step: Path, out: Path, args) -> dict:
     base = [sys.executable, "-m", "midsurf_lib.cli", "modal", str(step), "--allow-open", "--modes", str(args.modes),
             "--out", str(out), "--max-solid-dof", str(args.max_solid_dof), "--max-elements", str(args.max_elements)]  # fmt: skip
     base += ["--groups", str(args.groups)] if args.groups else ["--pairing", args.pairing]
+    base += ["--no-complete"] if args.no_complete else []
     t0 = time.perf_counter()
     note = ""
     try:
@@ -67,8 +70,12 @@ def row(name: str, res: dict) -> dict:
     comps = rep["n_components"]
     connected = rep["connected_as_walls"]
     rigid_ok = n_rigid == 6 * comps
+    src = rep.get("pairing", {}).get("source", "")
+    src = "model" if src.startswith("MidSurfNet") else src.split(" ")[0].replace("rules:", "")
     return {
         "part": name,
+        "source": src,
+        "completed": len(rep.get("pairing", {}).get("completed_faces", [])),
         "faces": rep["n_faces"],
         "groups": rep["n_groups"],
         "lateral": rep.get("n_lateral_faces"),
@@ -96,7 +103,7 @@ def row(name: str, res: dict) -> dict:
 
 
 def table(rows) -> str:
-    head = ["part", "faces", "groups", "lateral", "triangles", "h [mm]", "shell comps / wall sets", "open junctions (max gap mm)",
+    head = ["part", "groups from", "faces", "groups", "completed", "lateral", "triangles", "h [mm]", "shell comps / wall sets", "open junctions (max gap mm)",
             "tA/V", "rigid modes", "shell DOF / s", "solid DOF / s", "freq-rel", "max err", "MAC-matched"]  # fmt: skip
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
@@ -108,7 +115,7 @@ def table(rows) -> str:
         fr = f"{100 * r['freq_rel']:.2f} % ({r['n_cmp']})" if r["freq_rel"] is not None else "-"
         me = f"{100 * r['max_err']:.2f} %" if r["max_err"] is not None else "-"
         out.append(
-            f"| {r['part']} | {r['faces']} | {r['groups']} | {r['lateral']} | {r['tris']} | {r['h']:.3g} | {r['comps']} / {r['wall_sets']} | "
+            f"| {r['part']} | {r['source']} | {r['faces']} | {r['groups']} | {r['completed']} | {r['lateral']} | {r['tris']} | {r['h']:.3g} | {r['comps']} / {r['wall_sets']} | "
             f"{r['open']} ({r['max_gap']:.3g}) | {'' if r['tAV'] is None else format(r['tAV'], '.3f')} | {r['rigid']} | "
             f"{r['shell_dof']} / {r['shell_s']:.0f} | {solid} | {fr} | {me} | {r['matching']} |"
         )
@@ -121,6 +128,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(OUT))
     ap.add_argument("--pairing", default="midsurfer")
     ap.add_argument("--groups", default=None, help="folder of NAME.txt label files instead of --pairing")
+    ap.add_argument("--no-complete", action="store_true", help="pass --no-complete (groups as the pairing gives them)")
     ap.add_argument("--modes", type=int, default=6)
     ap.add_argument("--max-solid-dof", type=int, default=400_000)
     ap.add_argument("--max-elements", type=int, default=15_000)

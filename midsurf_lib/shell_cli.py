@@ -90,11 +90,12 @@ def _prepare(step: Path, args, groups_file):
         from midsurf_lib.shellcheck import best_shell
 
         comp, shell, rep = best_shell(model, features, BEST_CHOICES[args.pairing], checkpoint=args.checkpoint,
-                                      theta=args.theta, mesh_size=args.mesh_size, thickness_mm=thick.dominant,
-                                      max_elements=args.max_elements)  # fmt: skip
+                                      theta=args.theta, complete=not args.no_complete, mesh_size=args.mesh_size,
+                                      thickness_mm=thick.dominant, max_elements=args.max_elements)  # fmt: skip
         pinfo = rep["pairing"]
     else:
-        comp, pinfo = groups_for(model, args.pairing, groups_file, args.checkpoint, args.theta, features=features)
+        comp, pinfo = groups_for(model, args.pairing, groups_file, args.checkpoint, args.theta, features=features,
+                                 complete=not args.no_complete)  # fmt: skip
         if not comp.groups:
             raise MidSurfError(
                 f"{model.name}: {pinfo['source']} found no face groups ({len(comp.non_bipartite)} non-bipartite "
@@ -336,6 +337,9 @@ def _common(p) -> None:
     p.add_argument("--groups", default=None, help="face groups from a file: a MidSurf label file NAME.txt "
                    "(support relations, one 'i j' per line) or the JSON of `midsurf pair --json`; "
                    "with several parts, a folder holding one such file per part")  # fmt: skip
+    p.add_argument("--no-complete", action="store_true",
+                   help="use the pairing's groups as they are (default: add lateral faces that continue a side "
+                        "of a group at another thickness, such as a recess, before building the shell)")  # fmt: skip
     p.add_argument("--checkpoint", default=None, help="scorer checkpoint for --pairing model (default: shipped)")
     p.add_argument("--theta", type=float, default=None, help="override the checkpoint's threshold")
     p.add_argument("--solid", type=int, default=None, help="solid index for multi-body files")

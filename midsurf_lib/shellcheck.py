@@ -135,7 +135,8 @@ def read_groups_file(path: str | Path, n_faces: int):
     return compose(parse_relations(text, str(path), n_faces=n_faces))
 
 
-def groups_for(model, source: str = "model", groups_file=None, checkpoint=None, theta=None, features=None):
+def groups_for(model, source: str = "model", groups_file=None, checkpoint=None, theta=None, features=None,
+               complete: bool = False):
     """Face groups of a model and where they came from.
 
     Parameters
@@ -150,6 +151,11 @@ def groups_for(model, source: str = "model", groups_file=None, checkpoint=None, 
         optional threshold.
     features : PairFeatures, optional
         Reused when given (the rule pipelines and the scorer need them).
+    complete : bool
+        Add to the source's groups the lateral faces that continue one of their sides
+        at another thickness (:func:`midsurf_lib.midsurface.complete_groups`; a recess
+        or pad the source left out would be a hole in the shell). Not applied to a
+        groups file. The faces added are listed under ``completed_faces``.
 
     Returns
     -------
@@ -185,6 +191,12 @@ def groups_for(model, source: str = "model", groups_file=None, checkpoint=None, 
         info = {"source": f"rules:{source}"}
         if res.info.get("thickness") is not None:
             info["rule_thickness_mm"] = float(res.info["thickness"])
+    if complete and comp.groups:
+        from midsurf_lib.midsurface import complete_groups
+
+        comp, added = complete_groups(model, comp)
+        info["completed_faces"] = [{"face": f, "group": k, "side": "AB"[s], "thickness_mm": t, "coverage": c}
+                                   for f, k, s, t, c in added]  # fmt: skip
     info["seconds"] = time.perf_counter() - t0
     return comp, info
 
@@ -203,13 +215,15 @@ def shell_quality_key(rep: dict) -> tuple:
             len(rep.get("weak_groups", [])) > 0, len(rep["open_junctions"]), dev)  # fmt: skip
 
 
-def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, theta=None, **build_kw):
+def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, theta=None, complete: bool = False,
+               **build_kw):
     """Groups from every candidate source, a shell for each, the best by :func:`shell_quality_key`.
 
     The candidates are pairing sources (:data:`PAIRING_SOURCES`); all are judged by the
     same label-free checks of their shells, so the model's grouping competes with the
-    rule pipelines on equal terms (``checkpoint`` and ``theta`` are for ``"model"``).
-    Ties keep the earlier candidate.
+    rule pipelines on equal terms (``checkpoint`` and ``theta`` are for ``"model"``;
+    ``complete`` as in :func:`groups_for`, for every candidate). Ties keep the earlier
+    candidate.
 
     Returns
     -------
@@ -222,7 +236,7 @@ def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, the
     for name in candidates:
         label = "model" if name == "model" else f"rules:{name}"
         try:
-            comp, info = groups_for(model, name, checkpoint=checkpoint, theta=theta, features=features)
+            comp, info = groups_for(model, name, checkpoint=checkpoint, theta=theta, features=features, complete=complete)
             shell = build_shell(model, comp, **build_kw)
         except MidSurfError as exc:
             tried.append({"source": label, "error": str(exc)[:200]})
@@ -230,7 +244,7 @@ def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, the
         rep = shell_report(model, shell, comp, info)
         tried.append({"source": label, "n_groups": rep["n_groups"], "connected_as_walls": rep["connected_as_walls"],
                       "open_junctions": len(rep["open_junctions"]), "weak_groups": len(rep["weak_groups"]),
-                      "volume_ratio": rep["volume_ratio"]})  # fmt: skip
+                      "volume_ratio": rep["volume_ratio"], "completed_faces": len(info.get("completed_faces", []))})  # fmt: skip
         if best is None or shell_quality_key(rep) < shell_quality_key(best[2]):
             best = (comp, shell, rep)
     if best is None:
@@ -564,6 +578,11 @@ def format_report(rep: dict, max_classes: int = 6, max_junctions: int = 12) -> s
         + ("connected" if rep["connected_as_walls"] and rep["n_components"] == 1 else
            "one component per wall set" if rep["connected_as_walls"] else "NOT CONNECTED"),
     ]
+    done = rep.get("pairing", {}).get("completed_faces")
+    if done:
+        lines.insert(1, f"  completed: {len(done)} lateral face(s) added to the side they continue: "
+                        + ", ".join(f"{c['face']} -> group {c['group']}{c['side']} ({c['thickness_mm']:.3g} mm)" for c in done[:8])
+                        + (" ..." if len(done) > 8 else ""))  # fmt: skip
     vr = rep.get("volume_ratio")
     lines.append(f"  t*A_shell = {rep['shell_volume_mm3']:.6g} mm^3 vs solid V = {rep['solid_volume_mm3']:.6g} mm^3"
                  + (f" (ratio {vr:.3f})" if vr is not None else ""))

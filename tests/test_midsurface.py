@@ -477,3 +477,31 @@ def test_tube_on_a_plate_joins_along_a_circle(cq):
     # curved neighbour is linearised at the neighbour's boundary nodes)
     assert np.allclose(np.hypot(seam[:, 0], seam[:, 1]), 19.0, atol=0.1 * T)
     assert s.area() == pytest.approx(80 * 80 + 2 * math.pi * 19 * (30 + T / 2), rel=0.002)
+
+
+def test_complete_groups_adds_a_recess_floor_and_nothing_else(cq):
+    """A 0.8 mm deep pocket in a 2 mm plate (floor 1.2 mm above the bottom) and a boss:
+    grouping only the top and bottom skins leaves a hole in the shell; completion adds
+    the pocket floor (parallel, 0.6 t) and no pocket wall, boss side or boss top."""
+    from midsurf_lib.midsurface import complete_groups
+
+    wp = cq.Workplane().box(100, 60, T).faces(">Z").workplane().center(-20, 0).rect(30, 20).cutBlind(-0.8)
+    wp = wp.union(cq.Workplane().center(25, 0).circle(5).extrude(5))
+    m = model_from_shape(solid(wp), name="pocket_plate")
+    z = m.centroid[:, 2]
+    flat = [i for i in range(m.n_faces) if m.surface_type[i] == 0]
+    top = max((i for i in flat if abs(z[i] - 1.0) < 1e-6), key=lambda i: m.area[i])
+    bottom = int(np.argmin(z))
+    floor = [i for i in flat if abs(z[i] - 0.2) < 1e-6]
+    assert len(floor) == 1
+    comp = Composition((((top,), (bottom,)),), ())
+    done, added = complete_groups(m, comp)
+    assert [(f, k) for f, k, *_ in added] == [(floor[0], 0)]
+    assert added[0][3] == pytest.approx(1.2, abs=1e-6)
+    side = 0 if top in done.groups[0][0] else 1
+    assert floor[0] in done.groups[0][side] and bottom in done.groups[0][1 - side]
+    holed, full = build_midsurface(m, comp), build_midsurface(m, done)
+    skins = 100 * 60 * T - 30 * 20 * 0.8  # the plate without the boss
+    assert holed.volume() < 0.95 * skins
+    assert full.volume() == pytest.approx(skins, rel=0.02)
+    assert full.n_components == 1

@@ -72,10 +72,12 @@ Examples
 """
 
 from midsurf_lib.midsurface.build import build_midsurface
+from midsurf_lib.midsurface.complete import complete_groups
 from midsurf_lib.midsurface.config import MidSurfaceConfig
 from midsurf_lib.midsurface.result import Gap, GroupInfo, ShellModel, thickness_classes
 
 __all__ = [
+    "complete_groups",
     "MidSurfaceConfig",
     "Gap",
     "GroupInfo",
