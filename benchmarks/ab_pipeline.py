@@ -85,7 +85,7 @@ def main() -> None:
                 t = run(b, c, path, sc)
                 if best[key] is None or sum(t.values()) < sum(best[key].values()):
                     best[key] = t
-        n = new_brep.face_map(new_brep._select_solid(new_brep.read_step_shape(path), str(path), None)).Extent()
+        n = new_brep.face_map(new_brep.select_solid(new_brep.read_step_shape(path), str(path), None)).Extent()
         o, w = best["old"], best["new"]
         print(f"| {path.stem} | {n} | {occt:.2f} | {o['load']:.2f} / {o['features']:.2f} / {sum(o.values()):.2f} | "
               f"{w['load']:.2f} / {w['features']:.2f} / {sum(w.values()):.2f} | {sum(o.values()) / occt:.1f} | "

@@ -40,9 +40,9 @@ def parts(args) -> list[Path]:
         return [Path(p) for p in args.steps]
     out = []
     for p in sorted(REAL.glob("*.step")) if REAL.is_dir() else []:
-        from midsurf_lib.brep import face_map, read_step_shape, _select_solid
+        from midsurf_lib.brep import face_map, read_step_shape, select_solid
 
-        n = face_map(_select_solid(read_step_shape(p), str(p), None)).Extent()
+        n = face_map(select_solid(read_step_shape(p), str(p), None)).Extent()
         if 150 <= n <= 300:
             out.append(p)
     from midsurf_lib.synth import make_large_part

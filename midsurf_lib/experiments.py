@@ -23,21 +23,32 @@ import csv
 import dataclasses
 import io
 import json
-import shlex
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from midsurf_lib.dataset import Dataset, atomic_write_text
+from midsurf_lib.dataset import Dataset
 from midsurf_lib.errors import MidSurfError
 from midsurf_lib.evaluation import SplitItem, evaluate_scores, load_items, summary_row
+from midsurf_lib.io import write_text
 from midsurf_lib.metrics import PRF, ModelRecord, average_precision, breakdown, group_metrics, markdown_table, pair_labels
 from midsurf_lib.paths import DEFAULT_CACHE, REALDATA_DIR
 
-__all__ = ["SuiteConfig", "run_suite", "register", "record_to_json", "record_from_json"]
+__all__ = [
+    "COMPLETION_COLS",
+    "PAIR_COLS",
+    "SuiteConfig",
+    "load_stage",
+    "record_from_json",
+    "record_to_json",
+    "regenerate_figures",
+    "run_suite",
+    "save_stage",
+    "slug",
+    "wall_so_far",
+]
 
 @dataclass(frozen=True)
 class SuiteConfig:
@@ -92,9 +103,9 @@ def record_from_json(d: dict) -> ModelRecord:
     return ModelRecord(**d)
 
 
-def _save_stage(path: Path, records, info: dict) -> None:
+def save_stage(path: Path, records, info: dict) -> None:
     data = {"info": info, "records": [record_to_json(r) for r in records]}
-    atomic_write_text(path / "records.json", json.dumps(data, indent=1, default=_nan_none) + "\n")
+    write_text(path / "records.json", json.dumps(data, indent=1, default=_nan_none) + "\n")
 
 
 def _nan_none(x):
@@ -107,7 +118,7 @@ def _nan_none(x):
     raise TypeError(type(x).__name__)
 
 
-def _load_stage(path: Path):
+def load_stage(path: Path):
     f = path / "records.json"
     if not f.exists():
         return None
@@ -153,7 +164,7 @@ class _Suite:
 
     def stage(self, name: str, fn):
         path = self.out / name
-        got = _load_stage(path)
+        got = load_stage(path)
         if got is not None and got[1].get("partial"):
             self.log(f"{name}: recorded earlier after {got[1].get('epochs_trained')} of {got[1].get('epochs')} "
                      "epochs; continuing")  # fmt: skip
@@ -165,7 +176,7 @@ class _Suite:
             t0 = time.perf_counter()
             records, info = fn(path)
             info = {**info, "wall_s": round(time.perf_counter() - t0, 1), "command": self.command}
-            _save_stage(path, records, info)
+            save_stage(path, records, info)
             got = (records, info)
             self.log(f"{name}: done in {info['wall_s']} s")
         self.results[name] = got
@@ -207,7 +218,7 @@ class _Suite:
         n_attr = int(self.items("train")[0].features.node_attr.shape[1])
         for row in rows:
             scfg = dataclasses.replace(ABLATIONS[row], node_attr_dim=n_attr)
-            slug = _slug(row)
+            slug = slug(row)
             self.stage(f"ablation/{slug}", lambda p, s=scfg, r=row: self._train_scorer(p, s, self.cfg.ablation_epochs_, r))
 
     # -- rule-based pipelines -------------------------------------------------------------
@@ -257,7 +268,7 @@ class _Suite:
         """Per-face UV grids, cached beside the features (keyed by the STEP content hash)."""
         from midsurf_lib.baselines.learned import uv_face_grids
         from midsurf_lib.brep import file_hash
-        from midsurf_lib.dataset import atomic_write_bytes
+        from midsurf_lib.io import write_bytes
 
         step = self.ds.sample(it.name).step_path
         path = Path(self.cfg.cache) / "uv" / f"{file_hash(step)[:16]}.npy"
@@ -266,7 +277,7 @@ class _Suite:
         grids = uv_face_grids(self.model(it.name))
         buf = io.BytesIO()
         np.save(buf, grids, allow_pickle=False)
-        atomic_write_bytes(path, buf.getvalue())
+        write_bytes(path, buf.getvalue())
         self._models.pop(it.name, None)  # keep memory bounded
         return grids
 
@@ -310,15 +321,15 @@ def ablation_rows(wanted=None) -> list[str]:
 
     if wanted is None:
         return list(ABLATIONS)
-    known = {_slug(r): r for r in ABLATIONS}
-    keys = [_slug(w) for w in wanted]
+    known = {slug(r): r for r in ABLATIONS}
+    keys = [slug(w) for w in wanted]
     bad = [w for w, k in zip(wanted, keys) if k not in known]
     if bad:
         raise MidSurfError(f"unknown ablation row(s) {', '.join(map(repr, bad))}; known: {', '.join(known)}")
-    return [r for r in ABLATIONS if _slug(r) in keys]
+    return [r for r in ABLATIONS if slug(r) in keys]
 
 
-def _slug(row: str) -> str:
+def slug(row: str) -> str:
     return "".join(c if c.isalnum() else "_" for c in row.lower()).strip("_")
 
 
@@ -328,13 +339,13 @@ def _slug(row: str) -> str:
 def _write_table(figdir: Path, stem: str, rows: list[dict], columns: list[str], caption: str) -> None:
     tables = figdir / "tables"
     md = f"{caption}\n\n{markdown_table(rows, columns)}\n"
-    atomic_write_text(tables / f"{stem}.md", md)
+    write_text(tables / f"{stem}.md", md)
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
     w.writeheader()
     for r in rows:
         w.writerow({k: (f"{v:.6f}" if isinstance(v, float) else v) for k, v in r.items()})
-    atomic_write_text(tables / f"{stem}.csv", buf.getvalue())
+    write_text(tables / f"{stem}.csv", buf.getvalue())
 
 
 PAIR_COLS = ["method", "precision", "recall", "f1", "macro_ap"]
@@ -396,7 +407,7 @@ def write_tables(suite: _Suite, wall_s: float) -> None:
         _write_table(fig, "table3_learned_baselines", [row(s) for s in learned], PAIR_COLS + COMPLETION_COLS,
                      "Table 3 (measured here): learned baselines replacing only the scorer; same split, pair domain, "
                      f"class weighting and validation threshold rule. {_budget(res, learned)}" + prov(learned))  # fmt: skip
-    order = {f"ablation/{_slug(r)}": k for k, r in enumerate(ablation_rows())}  # the paper's row order
+    order = {f"ablation/{slug(r)}": k for k, r in enumerate(ablation_rows())}  # the paper's row order
     abl = sorted((s for s in res if s.startswith("ablation/")), key=lambda s: (order.get(s, len(order)), s))
     if abl:
         budgets = sorted({res[s][1]["epochs"] for s in abl if "epochs" in res[s][1]})
@@ -480,7 +491,7 @@ def write_grouping_stability(suite: _Suite) -> None:
                        title=f"{it.name}: {len(outs)} distinct rule-based groupings over orders x thresholds vs one composition")
     save_figure(f, Path(suite.cfg.figures) / "grouping_stability.png")
     info = {"model": it.name, "distinct_groupings": len(outs), "runs": sum(o.count for o in outs)}
-    atomic_write_text(Path(suite.cfg.figures) / "grouping_stability.json", json.dumps(info, indent=1) + "\n")
+    write_text(Path(suite.cfg.figures) / "grouping_stability.json", json.dumps(info, indent=1) + "\n")
 
 
 def write_realdata(suite: _Suite) -> None:
@@ -597,7 +608,7 @@ def write_fea_case(suite: _Suite, n_models: int = 4, max_dof: float = 3.0e5) -> 
         for r in rows[name]:
             r.family = meta.generator
         commands.append(suite.command)
-        atomic_write_text(done, json.dumps({"compositions": key, "command": suite.command,
+        write_text(done, json.dumps({"compositions": key, "command": suite.command,
                                             "rows": [dataclasses.asdict(r) for r in rows[name]]}, default=float) + "\n")  # fmt: skip
     write_case(suite.out / "fea_case", suite.cfg.figures, rows, command=list(dict.fromkeys(commands)) or suite.command)
 
@@ -633,12 +644,12 @@ def _load_stored(suite: _Suite) -> list[str]:
     for rec in sorted(Path(suite.cfg.out).glob("**/records.json")):
         stage = str(rec.parent.relative_to(suite.cfg.out))
         if stage not in suite.results:
-            suite.results[stage] = _load_stage(rec.parent)
+            suite.results[stage] = load_stage(rec.parent)
         found.append(stage)
     return found
 
 
-def _wall_so_far(out: Path, this_call: float) -> float:
+def wall_so_far(out: Path, this_call: float) -> float:
     """Wall time of every stage recorded under ``out`` (resumed calls included)."""
     stages = sum(json.loads(p.read_text())["info"].get("wall_s", 0.0) for p in out.glob("**/records.json"))
     return max(stages, this_call)
@@ -670,68 +681,5 @@ def regenerate_figures(cfg: SuiteConfig, command: str = "midsurf figures") -> li
     return found
 
 
-def cmd_figures(args) -> int:
-    d = SuiteConfig()
-    cfg = SuiteConfig(data=args.data, cache=args.cache, out=args.out, figures=args.figures,
-                      realdata=args.realdata if args.realdata else None,
-                      stages=d.stages if args.realdata else tuple(s for s in d.stages if s != "realdata"))  # fmt: skip
-    found = regenerate_figures(cfg)
-    print(f"regenerated tables and figures in {cfg.figures}/ from {len(found)} stage(s): {', '.join(found)}")
-    from midsurf_lib.fea.case_study import regenerate as fea_regenerate
-
-    fea_regenerate(Path(cfg.out) / "fea_case", Path(cfg.figures))
-    return 0
-
-
-def cmd_run(args) -> int:
-    if args.suite != "paper":
-        raise MidSurfError(f"unknown suite {args.suite!r} (only 'paper')")
-    stages = tuple(args.stages.split(",")) if args.stages else SuiteConfig.stages
-    cfg = SuiteConfig(data=args.data, cache=args.cache, out=args.out, figures=args.figures, epochs=args.epochs,
-                      ablation_epochs=args.ablation_epochs, baseline_epochs=args.baseline_epochs,
-                      xgb_rounds=args.xgb_rounds, threads=args.threads, max_models=args.max_models,
-                      realdata=args.realdata, stages=stages,
-                      ablation_rows=tuple(args.ablation_rows.split(",")) if args.ablation_rows else None,
-                      max_epochs=args.max_epochs)  # fmt: skip
-    command = "midsurf experiments " + " ".join(shlex.quote(a) for a in sys.argv[2:])
-    t0 = time.perf_counter()
-    rows = run_suite(cfg, command)
-    atomic_write_text(Path(cfg.out) / "suite.json", json.dumps(
-        {"command": command, "wall_s": _wall_so_far(Path(cfg.out), time.perf_counter() - t0), "config": dataclasses.asdict(cfg)},
-        indent=1) + "\n")  # fmt: skip
-    print(markdown_table(list(rows.values()), PAIR_COLS + COMPLETION_COLS))
-    return 0
-
-
-def register(sub) -> None:
-    exp = sub.add_parser("experiments", help="run the paper's comparison suite (resumable)")
-    esub = exp.add_subparsers(dest="experiments_command", required=True)
-    p = esub.add_parser("run")
-    d = SuiteConfig()
-    p.add_argument("--suite", default="paper")
-    p.add_argument("--data", default=d.data)
-    p.add_argument("--cache", default=d.cache)
-    p.add_argument("--out", default=d.out)
-    p.add_argument("--figures", default=d.figures)
-    p.add_argument("--epochs", type=int, default=d.epochs, help="MidSurfNet epochs (paper: 100)")
-    p.add_argument("--ablation-epochs", type=int, default=None, help="default: --epochs")
-    p.add_argument("--baseline-epochs", type=int, default=None, help="MLP / UV-Net epochs; default: --epochs")
-    p.add_argument("--xgb-rounds", type=int, default=d.xgb_rounds)
-    p.add_argument("--threads", type=int, default=None)
-    p.add_argument("--max-models", type=int, default=None, help="use only the first K models of each split (quick runs)")
-    p.add_argument("--realdata", default=d.realdata)
-    p.add_argument("--stages", default=None, help="comma list of: " + ",".join(d.stages))
-    p.add_argument("--max-epochs", type=int, default=None,
-                   help="train at most K more MidSurfNet epochs in this call (0: evaluate what is trained); "
-                        "the stage is recorded as partial and a later call continues it")
-    p.add_argument("--ablation-rows", default=None,
-                   help="comma list of Table 4 rows to train in this call (slugs such as w_o_shape); default: all")
-    p.set_defaults(func=cmd_run)
-
-    p = sub.add_parser("figures", help="regenerate every table and figure in figures/ from experiment artifacts")
-    p.add_argument("--data", default=d.data)
-    p.add_argument("--cache", default=d.cache)
-    p.add_argument("--out", default=d.out)
-    p.add_argument("--figures", default=d.figures)
-    p.add_argument("--realdata", default=None, help="also redo the real-part table from this folder")
-    p.set_defaults(func=cmd_figures)
+# Old private names, still imported by midsurf_lib.realbench.table.
+_load_stage, _save_stage, _slug, _wall_so_far = load_stage, save_stage, slug, wall_so_far

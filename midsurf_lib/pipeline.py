@@ -10,6 +10,7 @@ symmetric probability matrix; :func:`load_scorer` gives the shipped MidSurfNet.
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,6 +33,8 @@ __all__ = [
     "pair_step",
     "decide",
 ]
+
+log = logging.getLogger(__name__)
 
 #: The shipped checkpoint (state dict + JSON side file), installed with the package.
 DEFAULT_CHECKPOINT = WEIGHTS_DIR / "midsurfnet.pt"
@@ -142,6 +145,8 @@ def pair_model(model: Model, scorer: Scorer, feature_config=None, theta: float |
     edges = decide(scores, th)
     comp = compose(edges)
     timings["compose"] = time.perf_counter() - t0
+    log.info("%s: %d faces, %d support edges, %d groups at theta %.4f (%s)", model.name, model.n_faces, len(edges),
+             len(comp.groups), th, ", ".join(f"{k} {v:.2f} s" for k, v in timings.items()))
     return PairingResult(model, features, scores, th, edges, comp, scorer.name, timings)
 
 

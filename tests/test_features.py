@@ -365,7 +365,7 @@ def test_build_on_local_dask_cluster_and_cli(step_dir, tmp_path):
 
     from dask.distributed import Client, LocalCluster
 
-    from midsurf_lib.features import cli
+    from midsurf_lib.cli import features as cli
 
     paths = sorted(step_dir.glob("*.step"))
     with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:

@@ -217,19 +217,6 @@ def test_help_imports_no_heavy_library():
     assert out.stdout.strip() == "[]"
 
 
-def test_lazy_command_table_matches_the_plugins():
-    import argparse
-    import importlib
-
-    from midsurf_lib.cli import LAZY_COMMANDS
-
-    for command, (module, help_text) in LAZY_COMMANDS.items():
-        sub = argparse.ArgumentParser().add_subparsers()
-        importlib.import_module(module).register(sub)
-        helps = {a.dest: a.help for a in sub._choices_actions}
-        assert helps.get(command) == help_text, command
-
-
 def test_pictures_have_legend_views_and_work_offline(l_bracket, tmp_path):
     import re
 

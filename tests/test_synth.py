@@ -200,7 +200,7 @@ def test_make_large_part():
 def test_cli_register_parses():
     import argparse
 
-    from midsurf_lib.synth.cli import register
+    from midsurf_lib.cli.data import register_synth as register
 
     parser = argparse.ArgumentParser()
     sub = parser.add_subparsers(dest="cmd")

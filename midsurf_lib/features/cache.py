@@ -17,6 +17,7 @@ pool or, given a scheduler address or a ``dask.distributed.Client``, on a Dask c
 
 from __future__ import annotations
 
+import logging
 import os
 import sys
 import time
@@ -28,6 +29,9 @@ from midsurf_lib.errors import MidSurfError, MidSurfWarning, one_line_warnings
 from midsurf_lib.features.config import FEATURE_VERSION, config_key
 
 __all__ = ["FEATURE_VERSION", "config_key", "cache_path", "read_entry", "load_or_compute", "build_cache", "BuildResult"]
+
+log = logging.getLogger(__name__)
+
 
 def cache_path(cache_dir, content_hash: str, key: str) -> Path:
     """``cache_dir / f"{content_hash[:16]}-{key}.npz"``."""
@@ -60,7 +64,9 @@ def load_or_compute(step_path, cache_dir, config=None):
     path = cache_path(cache_dir, file_hash(step_path), config_key(config))
     feats = read_entry(path)
     if feats is not None:
+        log.debug("%s: features from the cache (%s)", step_path, path)
         return feats
+    log.debug("%s: computing features into %s", step_path, path)
     model = load_step(step_path, config=config.sample)
     feats = compute_features(model, config)
     feats.save(path)

@@ -1,8 +1,7 @@
-"""``midsurf data generate`` and ``midsurf data audit``.
+"""``midsurf info``, ``midsurf data stats``, ``midsurf data generate`` and ``midsurf data audit``.
 
-The main CLI calls :func:`register` with the subparsers of its ``data`` command group;
-each subcommand sets ``func`` to a callable taking the parsed arguments and returning an
-exit status.
+Each subcommand sets ``func`` to a handler taking the parsed arguments and returning
+an exit status; the handlers import the geometry and generator modules themselves.
 """
 
 from __future__ import annotations
@@ -10,7 +9,27 @@ from __future__ import annotations
 import argparse
 import sys
 
-__all__ = ["register", "cmd_generate", "cmd_audit", "main"]
+__all__ = ["register", "register_info", "cmd_info", "cmd_data_stats", "cmd_generate", "cmd_audit"]
+
+
+def cmd_info(args) -> int:
+    """Describe one STEP solid and its wall thickness."""
+    from midsurf_lib.brep import load_step
+    from midsurf_lib.shellcheck import print_thickness
+
+    model = load_step(args.step, solid_index=args.solid)
+    print(model.describe())
+    print_thickness(model)
+    return 0
+
+
+def cmd_data_stats(args) -> int:
+    """Print the Table-1 statistics of a MidSurf-format folder."""
+    from midsurf_lib.dataset import dataset_stats, format_stats_table
+
+    stats = dataset_stats(args.dir, n_faces_from_step=args.from_step)
+    print(format_stats_table(stats))
+    return 0
 
 
 def _fractions(text: str) -> tuple:
@@ -46,7 +65,26 @@ def cmd_audit(args) -> int:
     return 0 if not rep["failed"] and rep["split_ok"] else 1
 
 
-def register(subparsers) -> None:
+def register_info(sub) -> None:
+    """Add ``info`` to the top-level subparsers."""
+    p = sub.add_parser("info", help="describe one STEP solid")
+    p.add_argument("step")
+    p.add_argument("--solid", type=int, default=None, help="solid index for multi-body files")
+    p.set_defaults(func=cmd_info)
+
+
+def register(sub) -> None:
+    """Add the ``data`` group (``stats``, ``generate``, ``audit``) to the top-level subparsers."""
+    data = sub.add_parser("data", help="MidSurf-format datasets")
+    data_sub = data.add_subparsers(dest="data_command", required=True)
+    p = data_sub.add_parser("stats", help="print the Table-1 statistics of a dataset folder")
+    p.add_argument("dir")
+    p.add_argument("--from-step", action="store_true", help="count faces from the STEP files, not the metadata")
+    p.set_defaults(func=cmd_data_stats)
+    register_synth(data_sub)
+
+
+def register_synth(subparsers) -> None:
     """Add ``generate`` and ``audit`` to the ``midsurf data`` subparsers."""
     g = subparsers.add_parser("generate", help="generate the synthetic MidSurf benchmark (resumable, deterministic)")
     g.add_argument("--out", required=True, help="dataset folder (an interrupted run there is resumed)")
@@ -69,16 +107,3 @@ def register(subparsers) -> None:
     a.add_argument("--jobs", type=int, default=1, help="worker processes")
     a.add_argument("--quiet", action="store_true", help="no progress bar")
     a.set_defaults(func=cmd_audit)
-
-
-def main(argv=None) -> int:
-    """Stand-alone entry: ``python -m midsurf_lib.synth.cli generate|audit ...``."""
-    parser = argparse.ArgumentParser(prog="midsurf data")
-    sub = parser.add_subparsers(dest="cmd", required=True)
-    register(sub)
-    args = parser.parse_args(argv)
-    return args.func(args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,16 +1,14 @@
-"""``midsurf pair``, ``midsurf train``, ``midsurf evaluate`` and the demo's main job."""
+"""``midsurf pair``, ``midsurf evaluate`` and ``midsurf demo``: the learned scorer on parts and splits."""
 
 from __future__ import annotations
 
-import dataclasses
-import json
-import shlex
 import sys
-import time
 from pathlib import Path
 
-from midsurf_lib.errors import MidSurfError, positive_int, probability
-from midsurf_lib.features.cli import DEFAULT_CACHE
+from midsurf_lib.errors import MidSurfError, probability
+from midsurf_lib.paths import DEFAULT_CACHE, SAMPLES_DIR
+
+__all__ = ["cmd_demo", "cmd_evaluate", "cmd_pair", "register_demo", "register_evaluate", "register_pair"]
 
 
 def cmd_pair(args) -> int:
@@ -56,66 +54,6 @@ def cmd_pair(args) -> int:
     return 0
 
 
-def _ship(result, dest: Path, command: str) -> None:
-    from midsurf_lib.checkpoint import save_checkpoint
-
-    names = tuple(f"attr{k}" for k in range(result.model.config.node_attr_dim))
-    src = result.out_dir / "best.json" if result.out_dir else None
-    if src and src.exists():
-        names = tuple(json.loads(src.read_text())["node_attr_names"])
-    save_checkpoint(dest, result.model, result.theta, names, metrics=result.best, command=command,
-                    extra={"epochs_completed": len(result.history)})  # fmt: skip
-
-
-def _init_state(path, scfg):
-    """Weights of a checkpoint to fine-tune from (``--init``), checked against the config."""
-    if not path:
-        return None
-    from midsurf_lib.checkpoint import load_checkpoint
-
-    ck = load_checkpoint(path)
-    if ck.config.to_dict() != scfg.to_dict():
-        raise MidSurfError(f"{path}: --init checkpoint has another scorer config than this run")
-    return ck.model.state_dict()
-
-
-def cmd_train(args) -> int:
-    from midsurf_lib.evaluation import load_items
-    from midsurf_lib.io import check_output_dir, check_output_file
-    from midsurf_lib.scorer import ABLATIONS, ScorerConfig
-    from midsurf_lib.train import TrainConfig, fit, load_mixture
-
-    check_output_dir(args.out)
-    if args.ship:
-        check_output_file(args.ship)
-    t0 = time.perf_counter()
-    splits = {}
-    for split in ("train", "val"):
-        items, skipped = load_mixture(args.data, split, args.cache, skip_errors=args.skip_broken)
-        for name, why in skipped:
-            print(f"skipped {split} model {name}: {why}", file=sys.stderr)
-        splits[split] = items
-    train, val = splits["train"], splits["val"]
-    print(f"features ready: {len(train)} train / {len(val)} val models ({time.perf_counter() - t0:.1f} s)")
-    n_attr = int(train[0][0].node_attr.shape[1])
-    if args.ablation:
-        if args.ablation not in ABLATIONS:
-            raise MidSurfError(f"unknown ablation {args.ablation!r}; choose from {sorted(ABLATIONS)}")
-        scfg = dataclasses.replace(ABLATIONS[args.ablation], node_attr_dim=n_attr)
-    else:
-        scfg = ScorerConfig(node_attr_dim=n_attr)
-    cfg = TrainConfig(epochs=args.epochs, num_threads=args.threads)
-    command = "midsurf train " + " ".join(shlex.quote(a) for a in sys.argv[2:])
-    res = fit(train, val, scfg, cfg, out_dir=args.out, resume=not args.restart, max_epochs=args.max_epochs,
-              command=command, init_state=_init_state(args.init, scfg))  # fmt: skip
-    print(f"trained {res.epochs_run} epoch(s) in this call; best epoch {res.best.get('epoch')}: "
-          f"val AP {res.best.get('ap', float('nan')):.4f}, F1 {res.best.get('f1', float('nan')):.4f}, theta {res.theta:.4f}")  # fmt: skip
-    if args.ship:
-        _ship(res, Path(args.ship), command)
-        print(f"shipped checkpoint -> {args.ship}")
-    return 0
-
-
 def cmd_evaluate(args) -> int:
     from midsurf_lib.evaluation import evaluate_scores, load_items, report_markdown, write_report
     from midsurf_lib.pipeline import load_scorer
@@ -139,11 +77,17 @@ def cmd_evaluate(args) -> int:
     return 0
 
 
-def run_demo(ds, args) -> int:
-    """The main job on the bundled sample: pair every model with the shipped scorer."""
+def cmd_demo(args) -> int:
+    """The main job on the bundled sample: its statistics, then every model paired with the shipped scorer."""
     from midsurf_lib.compose import groups_equal
+    from midsurf_lib.dataset import Dataset, dataset_stats, format_stats_table
     from midsurf_lib.pipeline import DEFAULT_CHECKPOINT, load_scorer, pair_model
 
+    root = Path(args.samples)
+    ds = Dataset(root)
+    print(f"MidSurf Kit demo on {root} ({len(ds)} models)\n")
+    print(format_stats_table(dataset_stats(root)))
+    print()
     if not DEFAULT_CHECKPOINT.exists():
         print(f"(no shipped model at {DEFAULT_CHECKPOINT}: describing the sample only)\n")
         for name in ds.names():
@@ -168,7 +112,8 @@ def run_demo(ds, args) -> int:
     return 0
 
 
-def register(sub) -> None:
+def register_pair(sub) -> None:
+    """Add ``pair`` to the top-level subparsers."""
     p = sub.add_parser("pair", help="pair the faces of a STEP solid with a trained scorer")
     p.add_argument("step", nargs="+", help="STEP file, or several / a folder: then --json, --png and --html name folders "
                    "(one NAME.json/.png/.html per part) and a summary table is printed")
@@ -180,22 +125,9 @@ def register(sub) -> None:
     p.add_argument("--html", default=None, help="write an interactive HTML view here")
     p.set_defaults(func=cmd_pair)
 
-    p = sub.add_parser("train", help="train MidSurfNet on a MidSurf-format dataset (resumable)")
-    p.add_argument("--data", required=True, nargs="+", metavar="DIR[:limit=N][:repeat=K]",
-                   help="one or more MidSurf folders; ':limit=N' keeps the first N models of each split, "
-                   "':repeat=K' lists each training model K times per epoch")  # fmt: skip
-    p.add_argument("--init", default=None, help="start from this checkpoint's weights (fine-tuning)")
-    p.add_argument("--out", required=True, help="run folder (resume.pt, log.csv, best.pt)")
-    p.add_argument("--cache", default=DEFAULT_CACHE)
-    p.add_argument("--epochs", type=positive_int, default=100)
-    p.add_argument("--max-epochs", type=positive_int, default=None, help="stop after this many epochs in this call")
-    p.add_argument("--ablation", default=None, help="train an ablation variant (see scorer.ABLATIONS)")
-    p.add_argument("--threads", type=positive_int, default=None)
-    p.add_argument("--ship", default=None, help="also write the selected checkpoint here")
-    p.add_argument("--skip-broken", action="store_true", help="leave out (and list) models that fail to load")
-    p.add_argument("--restart", action="store_true", help="ignore the resume state in --out and train from epoch 0")
-    p.set_defaults(func=cmd_train)
 
+def register_evaluate(sub) -> None:
+    """Add ``evaluate`` to the top-level subparsers."""
     p = sub.add_parser("evaluate", help="evaluate a checkpoint on a dataset split")
     p.add_argument("--checkpoint", default=None, help="default: the shipped model")
     p.add_argument("--data", required=True)
@@ -205,3 +137,10 @@ def register(sub) -> None:
     p.add_argument("--out", default=None, help="folder for metrics.json and metrics.md")
     p.add_argument("--skip-broken", action="store_true", help="leave out (and list) models that fail to load")
     p.set_defaults(func=cmd_evaluate)
+
+
+def register_demo(sub) -> None:
+    """Add ``demo`` to the top-level subparsers."""
+    p = sub.add_parser("demo", help="run the main job on the bundled sample")
+    p.add_argument("--samples", default=str(SAMPLES_DIR))
+    p.set_defaults(func=cmd_demo)

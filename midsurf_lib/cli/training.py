@@ -1,0 +1,97 @@
+"""``midsurf train``: train MidSurfNet on MidSurf-format datasets (resumable, fine-tuning with ``--init``).
+
+The training loop is :func:`midsurf_lib.train.fit`; this module parses the arguments,
+loads the feature mixture and ships the selected checkpoint.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from midsurf_lib.errors import MidSurfError, positive_int
+from midsurf_lib.paths import DEFAULT_CACHE
+
+__all__ = ["cmd_train", "register"]
+
+
+def _ship(result, dest: Path, command: str) -> None:
+    from midsurf_lib.checkpoint import save_checkpoint
+
+    names = tuple(f"attr{k}" for k in range(result.model.config.node_attr_dim))
+    src = result.out_dir / "best.json" if result.out_dir else None
+    if src and src.exists():
+        names = tuple(json.loads(src.read_text())["node_attr_names"])
+    save_checkpoint(dest, result.model, result.theta, names, metrics=result.best, command=command,
+                    extra={"epochs_completed": len(result.history)})  # fmt: skip
+
+
+def _init_state(path, scfg):
+    """Weights of a checkpoint to fine-tune from (``--init``), checked against the config."""
+    if not path:
+        return None
+    from midsurf_lib.checkpoint import load_checkpoint
+
+    ck = load_checkpoint(path)
+    if ck.config.to_dict() != scfg.to_dict():
+        raise MidSurfError(f"{path}: --init checkpoint has another scorer config than this run")
+    return ck.model.state_dict()
+
+
+def cmd_train(args) -> int:
+    from midsurf_lib.io import check_output_dir, check_output_file
+    from midsurf_lib.scorer import ABLATIONS, ScorerConfig
+    from midsurf_lib.train import TrainConfig, fit, load_mixture
+
+    check_output_dir(args.out)
+    if args.ship:
+        check_output_file(args.ship)
+    t0 = time.perf_counter()
+    splits = {}
+    for split in ("train", "val"):
+        items, skipped = load_mixture(args.data, split, args.cache, skip_errors=args.skip_broken)
+        for name, why in skipped:
+            print(f"skipped {split} model {name}: {why}", file=sys.stderr)
+        splits[split] = items
+    train, val = splits["train"], splits["val"]
+    print(f"features ready: {len(train)} train / {len(val)} val models ({time.perf_counter() - t0:.1f} s)")
+    n_attr = int(train[0][0].node_attr.shape[1])
+    if args.ablation:
+        if args.ablation not in ABLATIONS:
+            raise MidSurfError(f"unknown ablation {args.ablation!r}; choose from {sorted(ABLATIONS)}")
+        scfg = dataclasses.replace(ABLATIONS[args.ablation], node_attr_dim=n_attr)
+    else:
+        scfg = ScorerConfig(node_attr_dim=n_attr)
+    cfg = TrainConfig(epochs=args.epochs, num_threads=args.threads)
+    command = "midsurf train " + " ".join(shlex.quote(a) for a in sys.argv[2:])
+    res = fit(train, val, scfg, cfg, out_dir=args.out, resume=not args.restart, max_epochs=args.max_epochs,
+              command=command, init_state=_init_state(args.init, scfg))  # fmt: skip
+    print(f"trained {res.epochs_run} epoch(s) in this call; best epoch {res.best.get('epoch')}: "
+          f"val AP {res.best.get('ap', float('nan')):.4f}, F1 {res.best.get('f1', float('nan')):.4f}, theta {res.theta:.4f}")  # fmt: skip
+    if args.ship:
+        _ship(res, Path(args.ship), command)
+        print(f"shipped checkpoint -> {args.ship}")
+    return 0
+
+
+def register(sub) -> None:
+    """Add ``train`` to the top-level subparsers."""
+    p = sub.add_parser("train", help="train MidSurfNet on a MidSurf-format dataset (resumable)")
+    p.add_argument("--data", required=True, nargs="+", metavar="DIR[:limit=N][:repeat=K]",
+                   help="one or more MidSurf folders; ':limit=N' keeps the first N models of each split, "
+                   "':repeat=K' lists each training model K times per epoch")  # fmt: skip
+    p.add_argument("--init", default=None, help="start from this checkpoint's weights (fine-tuning)")
+    p.add_argument("--out", required=True, help="run folder (resume.pt, log.csv, best.pt)")
+    p.add_argument("--cache", default=DEFAULT_CACHE)
+    p.add_argument("--epochs", type=positive_int, default=100)
+    p.add_argument("--max-epochs", type=positive_int, default=None, help="stop after this many epochs in this call")
+    p.add_argument("--ablation", default=None, help="train an ablation variant (see scorer.ABLATIONS)")
+    p.add_argument("--threads", type=positive_int, default=None)
+    p.add_argument("--ship", default=None, help="also write the selected checkpoint here")
+    p.add_argument("--skip-broken", action="store_true", help="leave out (and list) models that fail to load")
+    p.add_argument("--restart", action="store_true", help="ignore the resume state in --out and train from epoch 0")
+    p.set_defaults(func=cmd_train)
