@@ -12,13 +12,17 @@ What it does, in one run:
    viewer) and measures the fraction of non-background pixels (the view renders);
    (before that it types face 0 into the face box, which must list its partners, and
    clicks the middle of the 3D view, which must select the face under the pointer);
-4. types a new threshold into the viewer's theta slider, waits, and records the summary
-   line (edges, groups, non-bipartite components) and a second screenshot: the slider
-   must change the groups (the *counts* in the summary, not just the theta it prints) and
-   the picture. The new threshold is chosen from the part's own scores (computed here the
-   way notebook 00 computes them): the slider value nearest the model's theta at which
-   the composition has a different number of groups. A confident scorer puts almost every
-   score near 0 or 1, so a fixed value such as 0.95 may change nothing.
+4. moves the viewer's theta slider to two values strictly inside (0, 1), by typing them
+   into its readout, and records the summary line (edges, groups, non-bipartite
+   components) and a screenshot after each: between the two interior values the *counts*
+   of the summary (not just the theta it prints) must change, the counts must equal the
+   ones the library computes, and the picture must change. The values come from the
+   part's own scores (computed here the way notebook 00 computes them: the real part
+   ``REAL_PART`` of its parameters cell, or its sample when the real STEP file is absent):
+   the middle of the slider, 0.50, and the interior value nearest it at which the
+   composition has a different number of groups;
+5. fails if any page request goes to a host other than this machine (every 3D asset is
+   served locally) or if any notebook output shows a traceback.
 
 Writes ``build/browser_check/result.json`` and the screenshots, prints a summary and
 exits 0 on pass, 1 on fail. Run it with ``make browser-check``.
@@ -122,25 +126,74 @@ def counts_at(scores: np.ndarray, theta: float) -> list:
     return [s["edges"], s["groups"], s["non_bipartite"]]
 
 
-def pick_theta(scores: np.ndarray, theta: float, step: float = 0.01) -> float:
-    """The slider value (a multiple of ``step``) nearest ``theta`` at which the composition
-    has a different number of groups than at ``theta``."""
-    base = counts_at(scores, theta)
-    grid = np.round(np.arange(0.0, 1.0 + step / 2, step), 6)
-    for cand in sorted(grid, key=lambda t: (abs(t - theta), t)):
-        if counts_at(scores, float(cand))[1] != base[1]:
-            return float(cand)
-    raise RuntimeError(f"no slider value changes the number of groups (at theta {theta}: {base})")
+def recoloured_faces(scores: np.ndarray, a: float, b: float) -> int:
+    """Faces whose colour in the viewer differs between thresholds ``a`` and ``b``."""
+    from midsurf_lib.viz.scene import face_colors
+    from midsurf_lib.viz.state import PairViewerState
+
+    ca, cb = (face_colors(PairViewerState(scores, theta=t).composition, len(scores)) for t in (a, b))
+    return int(np.any(ca != cb, axis=1).sum())
+
+
+def pick_interior_thetas(scores: np.ndarray, lo: float = 0.05, hi: float = 0.95, step: float = 0.01) -> tuple:
+    """Two slider values in ``[lo, hi]`` with different numbers of groups: the middle of the
+    slider (0.50), and of the values whose group count differs from it the one that
+    recolours the most faces (the nearest such value on a tie), so the change is visible."""
+    grid = [float(t) for t in np.round(np.arange(lo, hi + step / 2, step), 6)]
+    first = float(np.round(0.5 / step) * step)
+    middle = counts_at(scores, first)[1]
+    others = [t for t in grid if counts_at(scores, t)[1] != middle]
+    if not others:
+        raise RuntimeError(f"no slider value in [{lo}, {hi}] changes the number of groups (all {middle})")
+    return first, min(others, key=lambda t: (-recoloured_faces(scores, first, t), abs(t - first), t))
+
+
+def notebook_real_part() -> str | None:
+    """``REAL_PART`` of notebook 00's parameters cell (None when it has none)."""
+    m = re.search(r'^REAL_PART\s*=\s*"([^"]+)"', NOTEBOOK.with_suffix(".py").read_text(), re.MULTILINE)
+    return m.group(1) if m else None
 
 
 def notebook_scores() -> tuple:
-    """The part and scores notebook 00 shows in its second viewer (same calls as the notebook)."""
+    """The part and scores notebook 00 shows in its last viewer (same calls as the notebook)."""
+    from midsurf_lib.dataset import Dataset
     from midsurf_lib.pipeline import load_scorer, pair_model
     from midsurf_lib.teaching.examples import load_example
 
-    example = load_example(None)
-    res = pair_model(example.model, load_scorer())
-    return example.name, res.scores, res.theta
+    scorer = load_scorer()
+    real = notebook_real_part()
+    step = REPO / "data" / "realbench" / f"{real}.step"
+    if real and step.exists():
+        name, model = real, Dataset(step.parent).sample(real).load_model()
+    else:
+        example = load_example(None)
+        name, model = example.name, example.model
+    res = pair_model(model, scorer)
+    return name, res.scores, res.theta
+
+
+def external(url: str) -> bool:
+    """A request that leaves this machine (http, https or websocket to another host)."""
+    from urllib.parse import urlsplit
+
+    u = urlsplit(url)
+    return u.scheme in ("http", "https", "ws", "wss") and u.hostname not in ("127.0.0.1", "localhost", "::1")
+
+
+def type_theta(page, viewer, value: float, timeout_s: float = 20) -> str:
+    """Type ``value`` into the viewer's theta readout; the summary once its counts changed (or the timeout)."""
+    summary = viewer.locator(".midsurf-summary")
+    before = summary_counts(summary.inner_text())
+    readout = viewer.locator(".widget-slider .widget-readout").first
+    readout.click()
+    page.keyboard.press("Control+A")
+    page.keyboard.type(f"{value:.2f}")
+    page.keyboard.press("Enter")
+    deadline = time.time() + timeout_s
+    while time.time() < deadline and summary_counts(summary.inner_text()) == before:
+        time.sleep(0.5)
+    time.sleep(5)  # the new frame reaches the iframe
+    return summary.inner_text()
 
 
 def run_check(out: Path, timeout_s: float, new_theta: float | None, log) -> dict:
@@ -148,9 +201,11 @@ def run_check(out: Path, timeout_s: float, new_theta: float | None, log) -> dict
 
     result: dict = {"pass": False, "chromium": CHROMIUM, "notebook": "notebooks/00_quick_start.ipynb"}
     part, scores, model_theta = notebook_scores()
-    new_theta = pick_theta(scores, model_theta) if new_theta is None else new_theta
-    base, expected = counts_at(scores, model_theta), counts_at(scores, new_theta)
-    result.update(part=part, model_theta=round(model_theta, 4))
+    first, second = pick_interior_thetas(scores) if new_theta is None else (0.5, new_theta)
+    base = counts_at(scores, model_theta)
+    expected = [counts_at(scores, first), counts_at(scores, second)]
+    result.update(part=part, model_theta=round(model_theta, 4), thetas=[first, second])
+    requests_out: list = []
     work = Path(tempfile.mkdtemp(prefix="midsurf_browser_"))
     shutil.copy(NOTEBOOK, work / NOTEBOOK.name)
     port, token = free_port(), secrets.token_hex(16)
@@ -162,6 +217,7 @@ def run_check(out: Path, timeout_s: float, new_theta: float | None, log) -> dict
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
             page = browser.new_page(viewport={"width": 1500, "height": 1000})
             page.on("console", lambda m: log.write(f"[console] {m.type}: {m.text}\n".encode()))
+            page.on("request", lambda r: requests_out.append(r.url) if external(r.url) else None)
             page.goto(f"http://127.0.0.1:{port}/lab/tree/{NOTEBOOK.name}?token={token}", timeout=120_000)
             page.wait_for_selector(".jp-NotebookPanel .jp-Cell", timeout=120_000)
             page.wait_for_selector(".jp-Notebook-ExecutionIndicator, .jp-Toolbar-kernelName", timeout=60_000)
@@ -201,42 +257,46 @@ def run_check(out: Path, timeout_s: float, new_theta: float | None, log) -> dict
             time.sleep(4)
             result["click_selected_face"] = face_box.input_value() if face_box.input_value() != before_face else None
             summary = viewer.locator(".midsurf-summary")
-            before_txt = summary.inner_text()
+            result["summary_start"] = summary.inner_text()
+            result["counts_start"] = summary_counts(result["summary_start"])
+            # first interior value, then the second: the groups must change between them
+            first_txt = type_theta(page, viewer, first)
             shot0 = out / "view_before.png"
             frame_el.screenshot(path=str(shot0))
             page.screenshot(path=str(out / "page_before.png"))
-            result["summary_before"] = before_txt
+            result["summary_before"] = first_txt
             result["nonblank_before"] = round(nonblank(shot0), 4)
-            # move the slider: type the chosen value into its editable readout
-            readout = viewer.locator(".widget-slider .widget-readout").first
-            readout.click()
-            page.keyboard.press("Control+A")
-            page.keyboard.type(f"{new_theta:.2f}")
-            page.keyboard.press("Enter")
-            deadline = time.time() + 20
-            while time.time() < deadline and summary_counts(summary.inner_text()) == summary_counts(before_txt):
-                time.sleep(0.5)
-            time.sleep(5)  # the new frame reaches the iframe
-            after_txt = summary.inner_text()
+            after_txt = type_theta(page, viewer, second)
             shot1 = out / "view_after.png"
             frame_el.screenshot(path=str(shot1))
             page.screenshot(path=str(out / "page_after.png"))
-            result["theta_set"] = new_theta
+            result["theta_set"] = [first, second]
             result["summary_after"] = after_txt
             result["nonblank_after"] = round(nonblank(shot1), 4)
             result["view_changed_fraction"] = round(changed_fraction(shot0, shot1), 4)
-            result["counts_before"] = summary_counts(before_txt)
+            result["counts_before"] = summary_counts(first_txt)
             result["counts_after"] = summary_counts(after_txt)
             result["counts_expected"] = expected
             result["groups_changed"] = bool(
                 result["counts_before"] and result["counts_after"] and result["counts_before"][1] != result["counts_after"][1]
             )
-            result["matches_library"] = result["counts_before"] == base and result["counts_after"] == expected
+            result["matches_library"] = (
+                result["counts_start"] == base
+                and result["counts_before"] == expected[0]
+                and result["counts_after"] == expected[1]
+            )
+            result["colour_keys"] = page.locator(".midsurf-key").count()
+            result["outputs_with_traceback"] = page.locator(".jp-OutputArea-output", has_text="Traceback").count()
+            result["external_requests"] = sorted(set(requests_out))
             result["pass"] = bool(
                 result["nonblank_before"] > 0.05
+                and 0.0 < first < 1.0
+                and 0.0 < second < 1.0
                 and result["groups_changed"]
                 and result["matches_library"]
                 and result["view_changed_fraction"] > 0.002
+                and result["outputs_with_traceback"] == 0
+                and not result["external_requests"]
             )
             browser.close()
     finally:
@@ -255,7 +315,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(REPO / "build" / "browser_check"))
     ap.add_argument("--timeout", type=float, default=300, help="seconds for Run All to finish")
     ap.add_argument("--theta", type=float, default=None,
-                    help="threshold typed into the slider (default: the nearest value that changes the groups)")
+                    help="second threshold typed into the slider after 0.50 (default: the interior value "
+                         "nearest 0.50 that changes the number of groups)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

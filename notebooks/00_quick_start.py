@@ -26,13 +26,16 @@
 # * how to inspect a part in the **face-pair viewer**: faces coloured by group (the two
 #   sides of a wall in a light and a dark shade of one colour, lateral faces grey,
 #   non-bipartite components red), a face's partners and their scores, and a threshold
-#   slider that re-decides every pair and recomposes the groups live.
+#   slider that re-decides every pair and recomposes the groups live;
+# * why a threshold slider can only act where the scores are spread out, and what that
+#   looks like on a real part the model has never seen.
 
 # %% tags=["parameters"]
 from midsurf_lib.viz import configure_backend, fast_mode
 
 FAST = fast_mode()             # MIDSURF_FAST=1: small part, static 3D view (the tests)
 SAMPLE = None                  # a name from data/samples; None picks a small one
+REAL_PART = "pifinder_pifinder_diy_v2_step_s3"  # a real test part of data/realbench (sections 4-5)
 BACKEND = configure_backend()  # "trame" (interactive) in JupyterLab, "static" otherwise
 print(f"3D backend: {BACKEND}")
 
@@ -70,12 +73,45 @@ for k, (a, b) in enumerate(reference.groups[:6]):
 # Tick *mid-surface* to see the shell that `midsurf_lib.midsurface` builds from the
 # reference groups (coloured by local thickness; the solid turns translucent).
 
+# %% [markdown]
+# Every 3D view below comes with a colour key (under the view) and a colour bar (in the
+# view) for its scalar layer: the mid-surface's thickness here, the pair score later.
+
+# %%
+from IPython.display import HTML, display
+
+from midsurf_lib.compose import compose
+from midsurf_lib.viz.scene import LATERAL_RGB, NON_BIPARTITE_RGB, PARTNER_RGB, SELECTED_RGB, face_colors
+
+light, dark = face_colors(compose([(0, 1)]), 2)  # the two shades of one group's hue
+COLOUR_KEY = {"one side of a wall (each wall has its own hue)": light, "the other side (darker shade)": dark,
+              "lateral face (in no group)": LATERAL_RGB, "non-bipartite component": NON_BIPARTITE_RGB,
+              "selected face (outline)": SELECTED_RGB, "its retained partners (outline)": PARTNER_RGB}
+SWATCH = "<span style='display:inline-block;width:1em;height:1em;background:rgb({});border:1px solid #555;margin:0 4px 0 12px'></span>{}"
+
+
+def colour_key(key=COLOUR_KEY):
+    """The colour key of the 3D views as one line of HTML swatches."""
+    return HTML("<div class='midsurf-key'>" + "".join(
+        SWATCH.format(",".join(str(round(255 * c)) for c in rgb), label) for label, rgb in key.items()) + "</div>")
+
+
+def add_colour_bar(viewer, layer, title):
+    """A colour bar for one layer (``heatmap`` or ``midsurface``) of a viewer's 3D view."""
+    plotter = viewer.scene.plotter
+    plotter.add_scalar_bar(title, mapper=plotter.actors[layer].mapper, color="black", vertical=True, n_labels=5,
+                           position_x=0.86, position_y=0.2, height=0.6, width=0.06, fmt="%.2f")
+    viewer.state.set_theta(viewer.state.theta)  # redraw the view with the bar
+
+
 # %%
 from midsurf_lib.midsurface import build_midsurface
 from midsurf_lib.viz.widgets import PairViewer
 
 shell = build_midsurface(model, reference)
 reference_viewer = PairViewer(model, annotations=relations, midsurface=shell, backend=BACKEND)
+add_colour_bar(reference_viewer, "midsurface", "thickness [mm]")
+display(colour_key())
 reference_viewer
 
 # %% [markdown]
@@ -93,7 +129,8 @@ from midsurf_lib.errors import MidSurfError
 
 try:  # the full pairing chain (midsurf_lib.pipeline)
     from midsurf_lib.pipeline import load_scorer, pair_model
-    result = pair_model(model, load_scorer())
+    scorer = load_scorer()
+    result = pair_model(model, scorer)
     scores, theta, method = result.scores, result.theta, result.method
 except (ImportError, MidSurfError) as exc:
     from midsurf_lib.features import CRIT_OVERLAP_MIN, FeatureConfig, compute_features
@@ -111,28 +148,98 @@ from midsurf_lib.viz.figures import figure_png, score_heatmap
 Image(figure_png(score_heatmap(scores, labels=relations, theta=theta, title=f"{method}: {model.name}")))
 
 # %% [markdown]
-# ## 4 · The face-pair viewer
-# Move **theta**: every pair with `p_ij >= theta` is a support edge, and the groups are
-# recomposed at once. Type a face id (or click a face in the interactive view) to
-# outline it in yellow and its retained partners in cyan, with their scores listed.
-# Tick *score heatmap* to colour every face by its score with the selected face.
+# ## 4 · Where a threshold can act: the spread of the scores
+# The decision `p_ij >= theta` changes only when `theta` crosses a score. So a slider
+# can change the groups only at values where some pair's score lies: if every score is
+# within a hair of 0 or 1, any theta between them gives the same groups and the slider
+# looks dead. `spread` counts the pairs scored between 0.02 and 0.98 and lists the slider
+# values (0.01 steps) at which the composition differs from the one a step below.
 
 # %%
-viewer = PairViewer(model, scores, theta=theta, annotations=relations, backend=BACKEND)
-viewer
+from midsurf_lib.viz.state import PairViewerState
+
+THETAS = np.round(np.arange(0.01, 1.0, 0.01), 2)  # the slider's values strictly between 0 and 1
+
+
+def spread(P):
+    """Pairs scored inside (0.02, 0.98), and the thresholds at which the composition changes."""
+    inside = int(((P > 0.02) & (P < 0.98))[np.triu_indices(len(P), 1)].sum())
+    comps = [PairViewerState(P, float(t)).composition for t in THETAS]
+    return inside, [float(t) for t, a, b in zip(THETAS[1:], comps, comps[1:]) if a != b]
+
+
+sample_inside, sample_changes = spread(scores)
+print(f"{example.name}: {sample_inside} of {len(scores) * (len(scores) - 1) // 2} pairs scored in (0.02, 0.98); "
+      f"the groups change at theta = {sample_changes}")
 
 # %% [markdown]
-# Results in named variables: the predicted composition at the operating threshold
-# and whether it equals the reference (same groups, sides up to exchange, no
-# non-bipartite component: the model is *completed*).
+# The sample is from the synthetic family the shipped model was trained on, and the
+# model is sure of nearly every pair there: the few uncertain pairs sit just above 0, so
+# the groups change only at the low end of the slider (the list above), and between
+# there and 1 the slider changes nothing. A student moving it sees a dead control.
+#
+# A real part shows the other side. `REAL_PART` is a PiFinder case part of the real test
+# split of `data/realbench` (its source repository was never used for training,
+# checkpoint choice or threshold selection) with walls of two thicknesses. The shipped
+# model is unsure about many of its pairs, so the groups change across the whole range
+# of the slider. (Without `../shared`, where the real STEP files live, the cell falls
+# back to the sample.)
+
+# %%
+from midsurf_lib.dataset import Dataset
+from midsurf_lib.paths import REPO
+
+real_step = REPO / "data" / "realbench" / f"{REAL_PART}.step"
+if real_step.exists() and method == "MidSurfNet":  # a link into ../shared/realdata_more
+    real = Dataset(real_step.parent).sample(REAL_PART)
+    part, part_model, part_relations = REAL_PART, real.load_model(), real.relations
+    part_scores = pair_model(part_model, scorer).scores
+else:
+    part, part_model, part_relations, part_scores = example.name, model, relations, scores
+part_reference = compose(part_relations)
+part_inside, part_changes = spread(part_scores)
+iu = np.triu_indices(len(part_scores), 1)
+print(f"{part}: {part_model.n_faces} faces, {len(part_relations)} labelled relations, {len(part_reference.groups)} labelled groups")
+print(f"  {part_inside} of {len(iu[0])} pairs scored in (0.02, 0.98): {np.round(np.sort(part_scores[iu][(part_scores[iu] > 0.02) & (part_scores[iu] < 0.98)]), 2).tolist()}")
+print(f"  the groups change at theta = {part_changes}")
+
+# %% [markdown]
+# The same part at a few thresholds, and at the model's operating point (chosen once on
+# the real validation split): low thresholds keep uncertain pairs and merge or break
+# groups, high ones drop them. `equals labels` says whether the composition is the
+# labelled one.
 
 # %%
 from midsurf_lib.compose import groups_equal
 
+sweep = {t: PairViewerState(part_scores, t) for t in (0.1, 0.3, 0.5, 0.7, 0.9, theta)}
+for t, st in sweep.items():
+    print(f"{st.summary_text()} | equals labels: {groups_equal(st.composition, part_reference)}")
+
+# %% [markdown]
+# ## 5 · The face-pair viewer
+# Move **theta** on this part: every pair with `p_ij >= theta` is a support edge, and the
+# groups are recomposed at once (try the values listed above). Type a face id (or click a
+# face in the interactive view) to outline it in yellow and its retained partners in
+# cyan, with their scores listed. Tick *score heatmap* to colour every face by its score
+# with the selected face (colour bar on the right).
+
+# %%
+viewer = PairViewer(part_model, part_scores, theta=theta, annotations=part_relations, backend=BACKEND)
+add_colour_bar(viewer, "heatmap", "pair score")
+display(colour_key())
+viewer
+
+# %% [markdown]
+# Results in named variables: the predicted composition at the operating threshold
+# and whether it equals the labelled groups (same groups, sides up to exchange, no
+# non-bipartite component: the part is *completed*).
+
+# %%
 predicted = viewer.state.composition
-completed = groups_equal(predicted, reference)
+completed = groups_equal(predicted, part_reference)
 print(viewer.state.summary_text())
-print("completed (equals the reference):", completed)
+print("completed (equals the labelled groups):", completed)
 
 # %% [markdown]
 # ## Results
@@ -140,7 +247,10 @@ print("completed (equals the reference):", completed)
 # %%
 assert model.n_faces > 0 and len(relations) > 0 and len(reference.groups) > 0 and len(shell.triangles) > 0
 assert scores.shape == (model.n_faces, model.n_faces) and np.allclose(scores, scores.T)
+assert part_scores.shape == (part_model.n_faces, part_model.n_faces) and np.allclose(part_scores, part_scores.T)
 assert predicted == viewer.state.composition and isinstance(completed, bool)
+if part == REAL_PART:  # what section 4 says: on the real part the slider acts between 0.05 and 0.95
+    assert any(0.05 <= t <= 0.95 for t in part_changes), part_changes
 assert viewer.state.set_theta(1.01).summary()["edges"] == 0  # above every score: no edges
 viewer.state.set_theta(theta)
 print("all results present")
@@ -149,6 +259,9 @@ print("all results present")
 # ## What to try next
 # * Set `SAMPLE` to another name from `data/samples` (a multi-wall part is the
 #   interesting case) and rerun.
+# * Set `REAL_PART` to another part of `data/realbench/manifest.tsv` (the `test` rows
+#   were never used for training) and see how `spread` changes; which parts leave the
+#   slider dead?
 # * Find the threshold range in which the viewer's groups equal the reference; where
 #   does the first non-bipartite (red) component appear?
 # * Open any STEP file with `midsurf_lib.brep.load_step` and pass the model to

@@ -108,6 +108,10 @@ def test_notebook_runs_in_fast_mode(path, tmp_path, monkeypatch, kernel_dir):
     elapsed = time.perf_counter() - t0
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.get("output_type") == "error"]
     assert not errors
+    # a traceback printed by a library (e.g. a failed background download) is no error output
+    printed = [o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
+               if o.get("output_type") == "stream"]
+    assert not [t for t in printed if "Traceback (most recent call last)" in t], f"{path.name} printed a traceback"
     last = [c for c in nb.cells if c.cell_type == "code"][-1]
     assert "assert" in last.source, "the last code cell must assert the notebook's named results"
     print(f"{path.name}: {elapsed:.1f} s in fast mode")
