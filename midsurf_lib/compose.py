@@ -93,6 +93,17 @@ def compose(edges: Iterable | np.ndarray) -> Composition:
     -------
     Composition
         Valid two-coloured groups and non-bipartite components.
+
+    Examples
+    --------
+    A chain of relations is one group with two sides; an odd cycle cannot be two-coloured
+    and is reported as a non-bipartite component instead:
+
+    >>> c = compose([(0, 1), (1, 2), (2, 3)])
+    >>> c.groups, c.non_bipartite
+    ((((0, 2), (1, 3)),), ())
+    >>> compose([(0, 1), (1, 2), (2, 0)]).non_bipartite
+    ((0, 1, 2),)
     """
     adj: dict[int, set[int]] = {}
     for a, b in _edge_list(edges):

@@ -228,7 +228,7 @@ class Sample:
 
 
 class Dataset:
-    """A MidSurf-format folder.
+    """A MidSurf-format folder: per model ``NAME.step``, ``NAME.txt`` and ``NAME.json``, plus ``split.json``.
 
     Parameters
     ----------
@@ -236,6 +236,20 @@ class Dataset:
         The folder.
     one_based
         Relation files use 1-based ids.
+
+    Raises
+    ------
+    MidSurfError
+        The folder does not exist.
+
+    Examples
+    --------
+    >>> ds = Dataset("data/samples")                          # doctest: +SKIP
+    >>> len(ds), ds.names()[:2]                               # doctest: +SKIP
+    (12, ['synth_00000', 'synth_00001'])
+    >>> sample = ds.sample("synth_00000")                     # doctest: +SKIP
+    >>> sample.meta.kind, len(sample.relations), len(sample.reference().groups)  # doctest: +SKIP
+    ('constant', 6, 6)
     """
 
     def __init__(self, root: str | os.PathLike, one_based: bool = False):

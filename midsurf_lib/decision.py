@@ -41,6 +41,19 @@ def support_edges(P: np.ndarray, theta: float) -> np.ndarray:
         Symmetric pair scores (only the upper triangle is read).
     theta : float
         Operating threshold.
+
+    Returns
+    -------
+    ndarray, shape (E, 2)
+        Pairs ``i < j`` in pair order (row-major upper triangle).
+
+    Examples
+    --------
+    >>> P = np.array([[0.0, 0.9, 0.4], [0.9, 0.0, 0.4], [0.4, 0.4, 0.0]])
+    >>> support_edges(P, 0.4).tolist()
+    [[0, 1], [0, 2], [1, 2]]
+    >>> support_edges(P, 0.5).tolist()
+    [[0, 1]]
     """
     i, j = np.triu_indices(P.shape[0], 1)
     keep = retained(P[i, j], theta)

@@ -61,7 +61,32 @@ class Scorer:
 
 
 def load_scorer(checkpoint: str | Path | None = None) -> Scorer:
-    """The MidSurfNet scorer of a checkpoint (the shipped one by default)."""
+    """The MidSurfNet scorer of a checkpoint (the shipped one by default).
+
+    Parameters
+    ----------
+    checkpoint : str or Path, optional
+        A ``.pt`` file written by :func:`midsurf_lib.checkpoint.save_checkpoint` (``midsurf
+        train --ship``); default :data:`DEFAULT_CHECKPOINT`. It is read with
+        ``torch.load(weights_only=True)``, never unpickling code.
+
+    Returns
+    -------
+    Scorer
+        ``score(features) -> P [N, N]`` (symmetric pair probabilities, zero diagonal), the
+        checkpoint's validation-selected ``theta``, and ``info`` (path, metrics).
+
+    Raises
+    ------
+    MidSurfError
+        The file is missing or is not a MidSurfNet checkpoint.
+
+    Examples
+    --------
+    >>> scorer = load_scorer()                     # doctest: +SKIP
+    >>> scorer.name, round(scorer.theta, 4)        # doctest: +SKIP
+    ('MidSurfNet', 0.999)
+    """
     from midsurf_lib.checkpoint import load_checkpoint
     from midsurf_lib.scorer import predict
 
@@ -122,7 +147,39 @@ class PairingResult:
 
 
 def pair_model(model: Model, scorer: Scorer, feature_config=None, theta: float | None = None, features=None) -> PairingResult:
-    """Run features (unless given), scoring, decision and composition on a loaded model."""
+    """Run features (unless given), scoring, decision and composition on a loaded model.
+
+    Parameters
+    ----------
+    model : Model
+        A loaded solid (:func:`~midsurf_lib.brep.load_step`,
+        :func:`~midsurf_lib.brep.model_from_shape`).
+    scorer : Scorer
+        MidSurfNet (:func:`load_scorer`) or any ``Scorer`` wrapping a baseline.
+    feature_config : FeatureConfig, optional
+        Feature settings (default ``FeatureConfig()``, the ones the shipped model was trained on).
+    theta : float, optional
+        Decision threshold in [0, 1]; default ``scorer.theta``. A pair is a support edge
+        when ``p_ij >= theta`` (:func:`midsurf_lib.decision.support_edges`).
+    features : PairFeatures, optional
+        Precomputed features of ``model`` (skips the feature stage).
+
+    Returns
+    -------
+    PairingResult
+        Scores, support edges, the composition (groups, non-bipartite components),
+        lateral faces and per-stage timings; faces that could not be tessellated are
+        kept lateral.
+
+    Examples
+    --------
+    >>> import cadquery as cq                                        # doctest: +SKIP
+    >>> from midsurf_lib.brep import model_from_shape                # doctest: +SKIP
+    >>> model = model_from_shape(cq.Workplane().box(100, 60, 2))     # doctest: +SKIP
+    >>> res = pair_model(model, load_scorer())                       # doctest: +SKIP
+    >>> res.composition.groups                                       # doctest: +SKIP
+    (((0,), (1,)),)
+    """
     from midsurf_lib.features import FeatureConfig, compute_features
 
     timings = {}
@@ -157,7 +214,41 @@ def pair_step(
     sample_config: SampleConfig = SampleConfig(),
     theta: float | None = None,
 ) -> PairingResult:
-    """Pair the faces of one STEP solid end to end (load, features, score, compose)."""
+    """Pair the faces of one STEP solid end to end (load, features, score, compose).
+
+    Parameters
+    ----------
+    path : str or Path
+        STEP file (millimetres).
+    scorer : Scorer, optional
+        Default: the shipped MidSurfNet (:func:`load_scorer`).
+    solid_index : int, optional
+        Which solid of a multi-body file; required when there are several.
+    sample_config : SampleConfig
+        How faces are sampled and tessellated (the default is what the features expect).
+    theta : float, optional
+        Decision threshold; default the scorer's.
+
+    Returns
+    -------
+    PairingResult
+        As :func:`pair_model`, with the load time in ``timings["load"]``;
+        :meth:`PairingResult.to_json` is what ``midsurf pair --json`` writes.
+
+    Raises
+    ------
+    MidSurfError
+        An unreadable, empty or open STEP file, no solid or several without
+        ``solid_index``, a missing checkpoint; the message names the file.
+
+    Examples
+    --------
+    >>> res = pair_step("data/samples/synth_00000.step")             # doctest: +SKIP
+    >>> res.model.n_faces, len(res.edges), len(res.composition.groups)  # doctest: +SKIP
+    (45, 6, 6)
+    >>> res.lateral_faces[:5]                                        # doctest: +SKIP
+    (1, 2, 3, 6, 8)
+    """
     t0 = time.perf_counter()
     model = load_step(path, solid_index=solid_index, config=sample_config)
     t_load = time.perf_counter() - t0

@@ -608,16 +608,19 @@ def test_real_parts_with_hard_faces_load(name):
 
 
 def test_face_that_never_tessellates_is_kept_lateral(monkeypatch):
+    from OCP.TopoDS import TopoDS
+
     from midsurf_lib import brep
+    from midsurf_lib.brep import build  # where model_from_shape looks the triangulation reader up
     from midsurf_lib.pipeline import Scorer, pair_model
 
     shape = brep.select_solid(brep.read_step_shape(SAMPLE), str(SAMPLE), None)
-    target = brep.TopoDS.Face_s(brep.face_map(shape).FindKey(4))  # face id 3
-    real = brep._read_triangulation
-    monkeypatch.setattr(brep, "_read_triangulation", lambda f: None if f.IsSame(target) else real(f))
+    target = TopoDS.Face_s(brep.face_map(shape).FindKey(4))  # face id 3
+    real = build._read_triangulation
+    monkeypatch.setattr(build, "_read_triangulation", lambda f: None if f.IsSame(target) else real(f))
     with pytest.warns(MidSurfWarning, match="face 3 could not be tessellated"):
         m = brep.model_from_shape(shape, name="x", source=str(SAMPLE))
-    monkeypatch.setattr(brep, "_read_triangulation", real)
+    monkeypatch.setattr(build, "_read_triangulation", real)
     assert m.unmeshed_faces == (3,) and (m.tri_face_id == 3).sum() > 0
     assert "not tessellated" in m.describe()
     # even a scorer that pairs everything leaves face 3 lateral

@@ -382,7 +382,7 @@ def test_route_pooling_exact_on_random_graphs(case):
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import shortest_path
 
-    from midsurf_lib.scorer import _decode_keys, _route_max_keys, _route_mean
+    from midsurf_lib.scorer.routes import _decode_keys, _route_max_keys, _route_mean
 
     n, edges, seed = case
     e = np.array(sorted({(min(a, b), max(a, b)) for a, b in edges if a != b}), dtype=np.int64).reshape(-1, 2)
@@ -412,7 +412,7 @@ def _reference_outputs(net, inp):
     """Frozen copy of the pre-optimisation decode: materialise ``z`` (dense route-mean
     mask, packed-key max recursion), apply the whole ``topo_mlp``, then the gate."""
     from midsurf_lib.features.bundle import SHAPE_AVAIL
-    from midsurf_lib.scorer import (
+    from midsurf_lib.scorer.routes import (
         _decode_keys,
         _route_max_keys,
         _route_mean,

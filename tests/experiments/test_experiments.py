@@ -10,13 +10,12 @@ rebuilds the tables from the records alone.
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 
 from midsurf_lib.experiments import SuiteConfig, estimated_solid_dof, regenerate_figures, run_suite
 
-SAMPLES = Path(__file__).resolve().parent.parent / "data" / "samples"
+from conftest import SAMPLES
 
 pytestmark = pytest.mark.skipif(not (SAMPLES / "split.json").exists(), reason="data/samples not generated")
 

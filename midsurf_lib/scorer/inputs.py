@@ -1,0 +1,127 @@
+"""What MidSurfNet reads and returns: ``ScorerInput`` (tensors of one model) and ``ScorerOutput``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from midsurf_lib.errors import MidSurfError
+from midsurf_lib.features.bundle import PairFeatures
+from midsurf_lib.scorer.config import ScorerConfig
+
+__all__ = ["ScorerInput", "ScorerOutput", "as_input"]
+
+
+def _check_finite(name: str, key: str, t: Tensor) -> None:
+    if t.numel() and not bool(torch.isfinite(t).all()):
+        bad = int((~torch.isfinite(t)).sum())
+        raise MidSurfError(f"{name}: scorer input '{key}' contains {bad} NaN/inf value(s)")
+
+
+@dataclass(frozen=True, eq=False)
+class ScorerInput:
+    """Torch view of one model's features (what :meth:`MidSurfNet.forward` reads).
+
+    Shapes: ``criteria [P, 4]``, ``shape [P, 10]``, ``eta [P, 4]``, ``node_attr [N, F]``,
+    ``edge_index [2, 2E]``, ``edge_attr [2E, 4]``, ``dist [N, N]`` (int32, sentinel N).
+    """
+
+    name: str
+    n_faces: int
+    criteria: Tensor
+    shape: Tensor
+    eta: Tensor
+    node_attr: Tensor
+    edge_index: Tensor
+    edge_attr: Tensor
+    dist: Tensor
+    #: Per-input structures that depend only on the graph and the block plan (index
+    #: tensors, route-set structure, finiteness check), filled lazily by the scorer. Not
+    #: an init field, so ``replace`` / :meth:`to` start with an empty cache.
+    cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    @property
+    def n_pairs(self) -> int:
+        return self.n_faces * (self.n_faces - 1) // 2
+
+    @classmethod
+    def from_features(cls, f: PairFeatures) -> ScorerInput:
+        """Convert a bundle (float32 / int64 / int32 tensors; arrays that already have the
+        right dtype are shared, not copied)."""
+        def flt(a):
+            return torch.as_tensor(np.ascontiguousarray(a, dtype=np.float32))
+
+        return cls(
+            name=f.name,
+            n_faces=int(f.n_faces),
+            criteria=flt(f.criteria),
+            shape=flt(f.shape),
+            eta=flt(f.eta),
+            node_attr=flt(f.node_attr),
+            edge_index=torch.as_tensor(np.asarray(f.edge_index, dtype=np.int64)).reshape(2, -1),
+            edge_attr=flt(f.edge_attr).reshape(-1, f.edge_attr.shape[-1] if f.edge_attr.ndim == 2 else 4),
+            dist=torch.as_tensor(np.asarray(f.dist, dtype=np.int32)),
+        )
+
+    def to(self, device) -> ScorerInput:
+        """The same input on another torch device."""
+        keys = ("criteria", "shape", "eta", "node_attr", "edge_index", "edge_attr", "dist")
+        return replace(self, **{k: getattr(self, k).to(device) for k in keys})
+
+    def validate(self, cfg: ScorerConfig) -> None:
+        """Finite values and shapes matching ``cfg``; raise :class:`MidSurfError`."""
+        n, p = self.n_faces, self.n_pairs
+        for key, shp in (("criteria", (p, 4)), ("shape", (p, 10)), ("eta", (p, 4)), ("dist", (n, n))):
+            t = getattr(self, key)
+            if tuple(t.shape) != shp:
+                raise MidSurfError(f"{self.name}: scorer input '{key}' has shape {tuple(t.shape)}, expected {shp}")
+        if cfg.topology_stream and tuple(self.node_attr.shape) != (n, cfg.node_attr_dim):
+            raise MidSurfError(
+                f"{self.name}: node_attr has shape {tuple(self.node_attr.shape)}, "
+                f"the scorer expects ({n}, {cfg.node_attr_dim})"
+            )
+        if self.edge_attr.shape[0] != self.edge_index.shape[1] or self.edge_attr.shape[-1] != cfg.edge_attr_dim:
+            raise MidSurfError(f"{self.name}: edge_attr has shape {tuple(self.edge_attr.shape)}")
+        # finiteness is checked once per tensor state: the stamp holds each tensor's
+        # identity, storage and in-place version counter, so a modified tensor is rechecked
+        stamp = tuple(
+            (id(t), t.data_ptr(), t._version)
+            for t in (getattr(self, k) for k in ("criteria", "shape", "eta", "node_attr", "edge_attr"))
+        )
+        if self.cache.get("finite") == stamp:
+            return
+        for key in ("criteria", "shape", "eta", "node_attr", "edge_attr"):
+            _check_finite(self.name, key, getattr(self, key))
+        self.cache["finite"] = stamp
+
+
+def as_input(data) -> ScorerInput:
+    """Accept a :class:`PairFeatures` or a :class:`ScorerInput`."""
+    if isinstance(data, ScorerInput):
+        return data
+    if isinstance(data, PairFeatures):
+        return ScorerInput.from_features(data)
+    raise MidSurfError(f"scorer input must be PairFeatures or ScorerInput, got {type(data).__name__}")
+
+
+@dataclass
+class ScorerOutput:
+    """All per-pair quantities ``[P]`` (``None`` where an ablation removes the term).
+
+    ``s`` fused logit; ``g`` geometry logit :math:`\\hat g`; ``u`` topology logit; ``a`` raw
+    shape logit; ``v`` shape availability (0/1); ``b`` criterion baseline; ``r`` bounded
+    shape correction; ``omega`` gate weight; ``rho`` topology-conditioning signal.
+    """
+
+    s: Tensor
+    g: Tensor | None = None
+    u: Tensor | None = None
+    a: Tensor | None = None
+    v: Tensor | None = None
+    b: Tensor | None = None
+    r: Tensor | None = None
+    omega: Tensor | None = None
+    rho: Tensor | None = None
