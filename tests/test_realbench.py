@@ -184,3 +184,23 @@ def test_data_stats_reads_the_real_benchmark():
     assert "Total models" in out.stdout
     split = json.loads((REALBENCH / "split.json").read_text())
     assert " / ".join(str(len(split[k])) for k in ("train", "val", "test")) in out.stdout
+
+
+def test_labeller_pairs_a_wall_split_into_narrow_tangent_strips(tmp_path):
+    """A 90-degree curved sheet made of ten 2 mm legs and nine bends (all tangent): every
+    strip is narrower than the 2 mm wall, so only the patch width (ray-gauge-2) sees one
+    wide skin; the two ends and the two caps stay lateral."""
+    from midsurf_lib.brep import save_step
+    from midsurf_lib.realbench.sanity import open_profile
+
+    ang = np.radians(np.arange(0, 91, 10.0))
+    pts = [(12.0 * np.cos(a), 12.0 * np.sin(a)) for a in ang]
+    save_step(open_profile(pts, radius=2.0, t=2.0, depth=40.0).val().wrapped, tmp_path / "c.step")
+    model = load_step(tmp_path / "c.step")
+    prop = propose_relations(model)
+    comp = compose(prop.relations)
+    assert comp.is_valid
+    assert model.n_faces == 38 and len(comp.groups) == 17
+    paired = {f for a, b in comp.groups for f in (*a, *b)}
+    assert len(paired) == 34
+    assert np.allclose(prop.gauges, [2.0], rtol=0.01)

@@ -140,6 +140,9 @@ def build_benchmark(root, out=None, config: LabellerConfig = LabellerConfig(), n
             continue
         prop = propose_relations(model, config)
         a = audit.get(name, {})
+        if a and a.get("labeller", "ray-gauge-1") != LABELLER_VERSION:
+            # An audit looked at another labeller's proposal: it no longer vouches for these labels.
+            a = {**a, "status": f"stale (audited at {a.get('labeller', 'ray-gauge-1')})"}
         removed, added = set(_pairs(a.get("removed", []))), set(_pairs(a.get("added", [])))
         rel = sorted((set(map(tuple, prop.relations.tolist())) - removed) | added)
         for i, j in rel:
@@ -186,6 +189,7 @@ def build_benchmark(root, out=None, config: LabellerConfig = LabellerConfig(), n
             },
             "audit": {
                 "status": a.get("status", "unaudited"),
+                "labeller": a.get("labeller", ""),
                 "by": a.get("by", ""),
                 "date": a.get("date", ""),
                 "render": a.get("render", ""),

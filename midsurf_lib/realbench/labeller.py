@@ -28,6 +28,18 @@ Procedure (``propose_relations``)
        each other all over, like the inner and outer cylinder of a tight bend, whose
        inner face is narrow). This rejects the long axis of a rib (rib top against the
        plate below) and the web between two holes.
+       *Patches* (since ``ray-gauge-2``): a wall skin is often split into narrow faces
+       (the rounded side wall of a moulded shell, modelled as a row of B-spline strips).
+       Each strip alone is narrower than the wall is thick, yet together they are one
+       wide skin. So the width of a face is that of its *patch*: the faces joined to it
+       by smooth (tangent) edges that have a candidate pair of the same thickness
+       (within ``gauge_tol``), with ``w = 2 A / P`` over the union (shared edges do not
+       count in ``P``). A pair passes on its faces' widths (``d <= max_aspect * w``) or on
+       its patches' widths with a stricter bound (``d <= patch_aspect * w_patch``: a wall
+       pieced together from strips must be clearly thin, so chunky blocks whose smooth
+       faces add up to a wide patch stay rejected). Sharp edges never
+       join faces, so the strips of a ledge around a rectangular cut-out, or a rib top
+       between its two sides, stay narrow and are still rejected.
     5. *Gauges.* The area-weighted histogram of the accepted distances gives the part's
        thickness classes (``gauges``, the modes within ``gauge_tol``). Pairs whose
        thickness is far from every class are flagged for the audit, not removed.
@@ -55,7 +67,7 @@ from midsurf_lib.features.raycast import first_hits, stratified_ray_origins, tri
 __all__ = ["LabellerConfig", "Proposal", "propose_relations", "LABELLER_VERSION"]
 
 #: Bump when the procedure changes; label files record it.
-LABELLER_VERSION = "ray-gauge-1"
+LABELLER_VERSION = "ray-gauge-2"
 
 
 @dataclass(frozen=True)
@@ -66,6 +78,7 @@ class LabellerConfig:
     max_angle_deg: float = 30.0
     min_coverage: float = 0.2
     max_aspect: float = 1.0
+    patch_aspect: float = 0.5
     mutual_coverage: float = 0.5
     gauge_tol: float = 0.1
     offset: float = 1e-6
@@ -124,6 +137,36 @@ def _widths(model) -> np.ndarray:
     return 2.0 * np.asarray(model.area, float) / np.maximum(perim, 1e-12)
 
 
+def _patch_widths(model, cand_thick: dict, tol: float) -> np.ndarray:
+    """Width ``2 A / P`` of each face's smooth patch of equal-thickness candidates (step 4)."""
+    from midsurf_lib.brep import CONVEXITY
+
+    n = model.n_faces
+    parent = np.arange(n)
+
+    def find(x):
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    joined = []
+    for (i, j), conv, length in zip(model.adj_edges, model.adj_convexity, model.adj_length):
+        ti, tj = cand_thick.get(int(i)), cand_thick.get(int(j))
+        if conv != CONVEXITY["smooth"] or not ti or not tj:
+            continue
+        if any(abs(a - b) <= tol * max(a, b) for a in ti for b in tj):
+            parent[find(int(i))] = find(int(j))
+            joined.append((int(i), float(length)))
+    root = np.array([find(k) for k in range(n)])
+    perim = np.asarray(model.outer_length, float) + np.asarray(model.inner_length, float)
+    area = np.bincount(root, weights=np.asarray(model.area, float), minlength=n)
+    p = np.bincount(root, weights=perim, minlength=n)
+    for i, length in joined:
+        p[root[i]] -= 2.0 * length
+    return 2.0 * area[root] / np.maximum(p[root], 1e-12)
+
+
 def _weighted_median(values: np.ndarray, weights: np.ndarray) -> float:
     order = np.argsort(values)
     cw = np.cumsum(weights[order])
@@ -179,19 +222,26 @@ def propose_relations(model, config: LabellerConfig = LabellerConfig()) -> Propo
     frac = {}
     for k, s in zip(uniq, wsum):
         frac[(int(k // n), int(k % n))] = s / max(face_area[int(k // n)], 1e-300)
-    widths = _widths(model)
-    cand = sorted({(min(a, b), max(a, b)) for a, b in frac})
-    rel, thick, cov, rejected = [], [], {}, 0
-    for a, b in cand:
+    cand, cand_thick = [], {}
+    for a, b in sorted({(min(a, b), max(a, b)) for a, b in frac}):
         fab, fba = frac.get((a, b), 0.0), frac.get((b, a), 0.0)
         if max(fab, fba) < config.min_coverage:
             continue
         sel = ((i_o == a) & (j_o == b)) | ((i_o == b) & (j_o == a))
         d = _weighted_median(d_o[sel], w_o[sel])
+        cand.append((a, b, fab, fba, d))
+        for f in (a, b):
+            cand_thick.setdefault(f, []).append(d)
+    face_w, patch_w = _widths(model), _patch_widths(model, cand_thick, config.gauge_tol)
+    rel, thick, cov, rejected = [], [], {}, 0
+    for a, b, fab, fba, d in cand:
         covering = [f for f, c in ((a, fab), (b, fba)) if c >= config.min_coverage]
         mutual = min(fab, fba) >= config.mutual_coverage
-        width = max(widths[a], widths[b]) if mutual else min(widths[f] for f in covering)
-        if d > config.max_aspect * width:
+
+        def width(w):
+            return max(w[a], w[b]) if mutual else min(w[f] for f in covering)
+
+        if d > config.max_aspect * width(face_w) and d > config.patch_aspect * width(patch_w):
             rejected += 1
             continue
         rel.append((a, b))
