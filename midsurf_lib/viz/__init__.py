@@ -5,7 +5,7 @@
 ``widgets``   :class:`PairViewer`, the ipywidgets face-pair viewer
 ``figures``   one matplotlib function per figure, and :func:`save_figure`
 ``backend``   the one place that chooses the 3D backend (trame or static)
-``examples``  labelled example parts for notebooks and docs (samples, or a built box)
+``examples``  old path of :mod:`midsurf_lib.teaching.examples` (``load_example`` is served from it)
 
 Heavy modules (pyvista, ipywidgets, matplotlib) are imported on first use, so
 ``import midsurf_lib.viz`` is cheap.
