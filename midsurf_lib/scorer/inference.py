@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from midsurf_lib.decision import retained
 from midsurf_lib.features.bundle import pair_index
 from midsurf_lib.scorer.inputs import as_input
 from midsurf_lib.scorer.model import MidSurfNet
@@ -60,5 +61,5 @@ def predict(model_nn: MidSurfNet, features, theta: float) -> tuple[np.ndarray, n
     iu = np.triu_indices(n, 1)
     mat[iu] = p
     mat.T[iu] = p
-    keep = p >= float(theta)
+    keep = retained(p, float(theta))
     return mat, pair_index(n)[keep]

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from midsurf_lib.compose import Composition, compose, side_labels
-from midsurf_lib.decision import support_edges
+from midsurf_lib.decision import retained, support_edges
 from midsurf_lib.errors import MidSurfError
 
 __all__ = ["PairViewerState", "Partner", "relations_matrix", "retained_edges", "scores_from_pairs"]
@@ -264,7 +264,7 @@ class PairViewerState:
         cand.sort(key=lambda j: (-row[j], j))
         if top is not None:
             cand = cand[:top]
-        return [Partner(int(j), float(row[j]), bool(row[j] >= self.theta), j in ann) for j in cand]
+        return [Partner(int(j), float(row[j]), bool(retained(row[j], self.theta)), j in ann) for j in cand]
 
     def toggle_relation(self, i: int, j: int) -> bool:
         """Add the support relation ``(i, j)`` to the annotation set, or remove it.
