@@ -107,7 +107,8 @@ def build_benchmark(root, out=None, config: LabellerConfig = LabellerConfig(), n
     """
     from midsurf_lib.brep import load_step
     from midsurf_lib.compose import compose
-    from midsurf_lib.dataset import atomic_write_text, write_relations, write_split
+    from midsurf_lib.dataset import write_relations, write_split
+    from midsurf_lib.io import write_text
     from midsurf_lib.errors import MidSurfError
 
     root = Path(root)
@@ -198,7 +199,7 @@ def build_benchmark(root, out=None, config: LabellerConfig = LabellerConfig(), n
                 "note": a.get("note", ""),
             },
         }
-        atomic_write_text(out / f"{name}.json", json.dumps(meta, indent=1) + "\n")
+        write_text(out / f"{name}.json", json.dumps(meta, indent=1) + "\n")
         summary[name] = {
             "split": which,
             "n_faces": model.n_faces,
@@ -234,7 +235,7 @@ def build_benchmark(root, out=None, config: LabellerConfig = LabellerConfig(), n
             )
     if names is None:
         write_split(out, {k: sorted(v) for k, v in split.items()})
-        atomic_write_text(out / "manifest.tsv", "\n".join(manifest) + "\n")
+        write_text(out / "manifest.tsv", "\n".join(manifest) + "\n")
     return summary
 
 
@@ -246,7 +247,7 @@ def apply_audit(root, out=None) -> list[str]:
     ``audit`` record of ``NAME.json`` and the manifest's audit column are rewritten.
     Returns the names touched.
     """
-    from midsurf_lib.dataset import atomic_write_text
+    from midsurf_lib.io import write_text
 
     root = Path(root)
     out = Path(out) if out else root / "data" / "realbench"
@@ -260,7 +261,7 @@ def apply_audit(root, out=None) -> list[str]:
         meta["audit"].update({k: a.get(k, "") for k in ("status", "by", "date", "render", "note")})
         meta["audit"]["added"] = [list(e) for e in sorted(set(_pairs(a.get("added", []))))]
         meta["audit"]["removed"] = [list(e) for e in sorted(set(_pairs(a.get("removed", []))))]
-        atomic_write_text(path, json.dumps(meta, indent=1) + "\n")
+        write_text(path, json.dumps(meta, indent=1) + "\n")
     man = out / "manifest.tsv"
     lines = man.read_text().splitlines()
     head = lines[0].split("\t")
@@ -273,7 +274,7 @@ def apply_audit(root, out=None) -> list[str]:
                 rel = [r for r in (out / f"{cells[0]}.txt").read_text().splitlines() if r.strip()]
                 cells[head.index("relations")] = str(len(rel))
             lines[k] = "\t".join(cells)
-    atomic_write_text(man, "\n".join(lines) + "\n")
+    write_text(man, "\n".join(lines) + "\n")
     return sorted(audit)
 
 

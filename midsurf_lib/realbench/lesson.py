@@ -11,15 +11,16 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+from midsurf_lib.paths import FIGURES_DIR, REPO
+
 __all__ = ["TABLES", "stored_rows", "stored_model_rows", "regressions", "real_benchmark_dir"]
 
-_REPO = Path(__file__).resolve().parents[2]
-TABLES = _REPO / "figures" / "tables"
+TABLES = FIGURES_DIR / "tables"
 
 
 def real_benchmark_dir() -> Path:
     """``data/realbench`` of this checkout."""
-    return _REPO / "data" / "realbench"
+    return REPO / "data" / "realbench"
 
 
 def _read(path: Path) -> list[dict]:

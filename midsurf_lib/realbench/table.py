@@ -24,14 +24,13 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import json
-import re
 import shlex
 import sys
 import time
 from pathlib import Path
 
-from midsurf_lib.dataset import Dataset, atomic_write_text
+from midsurf_lib.dataset import Dataset
+from midsurf_lib.io import write_text
 
 __all__ = ["main", "method_records"]
 
@@ -47,10 +46,6 @@ def _model_row(label: str, r) -> dict:
     return {"method": label, "name": r.name, "kind": r.kind, "n_faces": r.n_faces, "relations": r.n_gt,
             "tp": r.prf.tp, "fp": r.prf.fp, "fn": r.prf.fn, "f1": round(r.prf.f1, 4), "groups_matched": r.matched,
             "groups_ref": r.n_ref_groups, "groups_pred": r.n_pred_groups, "completed": int(bool(r.completed))}  # fmt: skip
-
-
-def _slug(label: str) -> str:
-    return re.sub(r"[^a-z0-9]+", "_", label.lower()).strip("_")
 
 
 def method_records(args, items, ds):
@@ -100,8 +95,8 @@ def method_records(args, items, ds):
 
 def main(argv=None) -> int:
     from midsurf_lib.evaluation import load_items, summary_row
-    from midsurf_lib.experiments import _load_stage, _save_stage
-    from midsurf_lib.features.cli import DEFAULT_CACHE
+    from midsurf_lib.experiments import label_slug, load_stage, save_stage
+    from midsurf_lib.paths import DEFAULT_CACHE
     from midsurf_lib.metrics import markdown_table
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -124,14 +119,14 @@ def main(argv=None) -> int:
     rec_dir = Path(a.records) / a.split
     rows, done, per_model = [], set(), []
     for label, recs, info in method_records(a, items, ds):
-        _save_stage(rec_dir / _slug(label), recs, info)
+        save_stage(rec_dir / label_slug(label), recs, info)
         rows.append(summary_row(label, recs))
         per_model += [_model_row(label, r) for r in recs]
-        done.add(_slug(label))
+        done.add(label_slug(label))
         print(f"{label}: F1 {rows[-1]['f1']:.4f}, completion {rows[-1]['completion_all']:.3f}", flush=True)
     if a.reuse and rec_dir.is_dir():
         for path in sorted(p for p in rec_dir.iterdir() if p.is_dir() and p.name not in done):
-            got = _load_stage(path)
+            got = load_stage(path)
             if got is not None:
                 rows.append(summary_row(got[1].get("method", path.name), got[0]))
                 per_model += [_model_row(got[1].get("method", path.name), r) for r in got[0]]
@@ -149,17 +144,17 @@ def main(argv=None) -> int:
     )
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out.with_suffix(".md"), caption + "\n\n" + markdown_table(rows, COLS) + "\n")
+    write_text(out.with_suffix(".md"), caption + "\n\n" + markdown_table(rows, COLS) + "\n")
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=COLS, extrasaction="ignore", lineterminator="\n")
     w.writeheader()
     w.writerows(rows)
-    atomic_write_text(out.with_suffix(".csv"), buf.getvalue())
+    write_text(out.with_suffix(".csv"), buf.getvalue())
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=MODEL_COLS, lineterminator="\n")
     w.writeheader()
     w.writerows(per_model)
-    atomic_write_text(out.parent / f"{out.name}_models.csv", buf.getvalue())
+    write_text(out.parent / f"{out.name}_models.csv", buf.getvalue())
     print(f"wrote {out.with_suffix('.md')}")
     return 0
 
