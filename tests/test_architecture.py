@@ -25,8 +25,8 @@ LAYERS = (
     ("compose",),  # Algorithm 1 on edge lists
     ("brep",),  # STEP, OCP objects -> Model
     ("dataset",),  # the MidSurf format
-    ("synth",),  # generators writing MidSurf datasets
     ("features",),  # Model -> PairFeatures (+ cache)
+    ("synth",),  # generators writing MidSurf datasets (probe labels use feature geometry)
     ("metrics",),
     ("scorer",),  # MidSurfNet
     ("checkpoint",),
@@ -50,7 +50,6 @@ LAYERS = (
 KNOWN_UPWARD = {
     ("midsurf_lib.midsurface.result", "midsurf_lib.fea.shell"): "fea/midsurface owners (issue 18: fea/compare.py)",
     ("midsurf_lib.fea.case_study", "midsurf_lib.viz.figures"): "fea owner (issue 18: drawing moves out of fea)",
-    ("midsurf_lib.synth.canonical", "midsurf_lib.realbench.sanity"): "realbench owner (profile helpers shared with the sanity parts)",
 }
 #: Cycles that exist today in modules other engineers own (same rule as above).
 KNOWN_CYCLES = {

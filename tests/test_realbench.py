@@ -195,7 +195,7 @@ def test_labeller_pairs_a_wall_split_into_narrow_tangent_strips(tmp_path):
     strip is narrower than the 2 mm wall, so only the patch width (ray-gauge-2) sees one
     wide skin; the two ends and the two caps stay lateral."""
     from midsurf_lib.brep import save_step
-    from midsurf_lib.realbench.sanity import open_profile
+    from midsurf_lib.synth.probes import open_profile
 
     ang = np.radians(np.arange(0, 91, 10.0))
     pts = [(12.0 * np.cos(a), 12.0 * np.sin(a)) for a in ang]

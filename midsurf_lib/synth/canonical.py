@@ -88,7 +88,7 @@ def _plate_part(rng, s):
 
 
 def _profile_part(rng, s):
-    from midsurf_lib.realbench.sanity import bend_probes, leg_probes, open_profile
+    from midsurf_lib.synth.probes import bend_probes, leg_probes, open_profile
 
     legs = int(rng.integers(2, 6))
     t = rng.uniform(0.5, 4.0) * s
@@ -201,7 +201,7 @@ def generate_canonical(out, n: int, seed: int = 3, progress: bool = True) -> lis
     from midsurf_lib.brep import load_step, save_step
     from midsurf_lib.compose import compose
     from midsurf_lib.dataset import ModelMeta, atomic_write_text, write_relations, write_split
-    from midsurf_lib.realbench.sanity import probe_faces
+    from midsurf_lib.synth.probes import probe_faces
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
