@@ -8,10 +8,9 @@ shell alone is solved again), then writes one Markdown table from the per-part
     nice -n 10 .venv/bin/python benchmarks/bench_real_chain.py                 # all parts
     .venv/bin/python benchmarks/bench_real_chain.py --table-only               # redraw the table
 
-Groups come from ``--pairing`` (default: the MidSurfer-style rule pipeline, the first
-measured) or from ``--groups DIR`` (label files); the table names the source that gave
+Groups come from ``--pairing`` (default ``best``, as for ``midsurf modal``) or from ``--groups DIR`` (label files); the table names the source that gave
 each part's groups (the winner for ``best``/``best-rule``) and how many lateral faces
-the completion step added (``--no-complete``: none).
+the completion step added (only with ``--complete``).
 The done-when counts of issue 17 are printed at the end: parts whose shell has one
 connected component per wall set *and* exactly 6 rigid-body modes per component, or
 whose open junctions are all named; parts with a solid reference whose first elastic
@@ -36,7 +35,7 @@ def run_part(step: Path, out: Path, args) -> dict:
     base = [sys.executable, "-m", "midsurf_lib.cli", "modal", str(step), "--allow-open", "--modes", str(args.modes),
             "--out", str(out), "--max-solid-dof", str(args.max_solid_dof), "--max-elements", str(args.max_elements)]  # fmt: skip
     base += ["--groups", str(args.groups)] if args.groups else ["--pairing", args.pairing]
-    base += ["--no-complete"] if args.no_complete else []
+    base += ["--complete"] if args.complete else []
     t0 = time.perf_counter()
     note = ""
     try:
@@ -126,9 +125,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--realdata", default=str(REALDATA))
     ap.add_argument("--out", default=str(OUT))
-    ap.add_argument("--pairing", default="midsurfer")
+    ap.add_argument("--pairing", default="best")
     ap.add_argument("--groups", default=None, help="folder of NAME.txt label files instead of --pairing")
-    ap.add_argument("--no-complete", action="store_true", help="pass --no-complete (groups as the pairing gives them)")
+    ap.add_argument("--complete", action="store_true", help="pass --complete (add lateral faces that continue a group's side)")
     ap.add_argument("--modes", type=int, default=6)
     ap.add_argument("--max-solid-dof", type=int, default=400_000)
     ap.add_argument("--max-elements", type=int, default=15_000)

@@ -3,7 +3,7 @@
 ::
 
     midsurf midsurface PART.step --out PART.inp [--png P] [--html H] [--mesh-size S]
-                       [--pairing model|midsurfer|classical|woo|best|best-rule] [--groups FILE]
+                       [--pairing best|best-rule|model|midsurfer|classical|woo] [--groups FILE]
     midsurf midsurface parts/ --out shells/ --format bdf        (one mesh + JSON per part)
     midsurf modal PART.step [--modes K] [--shell-only] [--groups FILE] [--out DIR]
 
@@ -90,12 +90,12 @@ def _prepare(step: Path, args, groups_file):
         from midsurf_lib.shellcheck import best_shell
 
         comp, shell, rep = best_shell(model, features, BEST_CHOICES[args.pairing], checkpoint=args.checkpoint,
-                                      theta=args.theta, complete=not args.no_complete, mesh_size=args.mesh_size,
+                                      theta=args.theta, complete=args.complete, mesh_size=args.mesh_size,
                                       thickness_mm=thick.dominant, max_elements=args.max_elements)  # fmt: skip
         pinfo = rep["pairing"]
     else:
         comp, pinfo = groups_for(model, args.pairing, groups_file, args.checkpoint, args.theta, features=features,
-                                 complete=not args.no_complete)  # fmt: skip
+                                 complete=args.complete)  # fmt: skip
         if not comp.groups:
             raise MidSurfError(
                 f"{model.name}: {pinfo['source']} found no face groups ({len(comp.non_bipartite)} non-bipartite "
@@ -328,18 +328,19 @@ def _at_least(lo, kind=int):
 def _common(p) -> None:
     from midsurf_lib.shellcheck import BEST_CHOICES, DEFAULT_MAX_ELEMENTS, PAIRING_SOURCES
 
-    p.add_argument("--pairing", default="model", choices=PAIRING_SOURCES + tuple(BEST_CHOICES),
-                   help="where the face groups come from when --groups is not given: the shipped "
-                        "MidSurfNet model (default), a rule-based pipeline, best (the model and every rule "
-                        "pipeline, keeping the shell that is connected per wall set, accounts best for the "
-                        "solid volume, holds no group by one or two nodes and has fewest open junctions) "
-                        "or best-rule (the same over the rule pipelines only)")  # fmt: skip
+    p.add_argument("--pairing", default="best", choices=PAIRING_SOURCES + tuple(BEST_CHOICES),
+                   help="where the face groups come from when --groups is not given: best (default: the "
+                        "shipped MidSurfNet model and every rule pipeline, keeping the shell that is connected "
+                        "per wall set, accounts best for the solid volume, holds no group by one or two nodes "
+                        "and has fewest open junctions), best-rule (the same over the rule pipelines only), "
+                        "or one source: the model or a rule-based pipeline")  # fmt: skip
     p.add_argument("--groups", default=None, help="face groups from a file: a MidSurf label file NAME.txt "
                    "(support relations, one 'i j' per line) or the JSON of `midsurf pair --json`; "
                    "with several parts, a folder holding one such file per part")  # fmt: skip
-    p.add_argument("--no-complete", action="store_true",
-                   help="use the pairing's groups as they are (default: add lateral faces that continue a side "
-                        "of a group at another thickness, such as a recess, before building the shell)")  # fmt: skip
+    p.add_argument("--complete", action="store_true",
+                   help="add to the pairing's groups the lateral faces that continue a side of a group at another "
+                        "thickness (a recess, a pad) before building the shell (off by default: on some real parts "
+                        "the added faces give pieces that are not joined, see benchmarks/RESULTS.md)")  # fmt: skip
     p.add_argument("--checkpoint", default=None, help="scorer checkpoint for --pairing model (default: shipped)")
     p.add_argument("--theta", type=float, default=None, help="override the checkpoint's threshold")
     p.add_argument("--solid", type=int, default=None, help="solid index for multi-body files")

@@ -317,7 +317,8 @@ def test_best_pairing_ranks_the_model_with_the_rules(l_bracket, tmp_path, capsys
         return (full if source == good else one_flange), {"source": f"fake:{source}", "seconds": 0.0}
 
     monkeypatch.setattr(sc, "groups_for", fake)
-    rc, text, _ = _run(capsys, "midsurface", step, "--pairing", "best", "--out", tmp_path / "b.vtu")
+    pairing = ["--pairing", "best"] if good == "model" else []  # best is the default
+    rc, text, _ = _run(capsys, "midsurface", step, *pairing, "--out", tmp_path / "b.vtu")
     rep = json.loads((tmp_path / "b.json").read_text())
     assert rc == 0 and calls == ["model", "midsurfer", "classical", "woo"]
     assert rep["pairing"]["source"] == f"fake:{good} (best of model, midsurfer, classical, woo)"
@@ -332,7 +333,7 @@ def test_no_groups_says_which_source_and_what_to_try(l_bracket, tmp_path, capsys
     from midsurf_lib.compose import Composition
 
     monkeypatch.setattr(sc, "groups_for", lambda *a, **k: (Composition((), ()), {"source": "MidSurfNet (test)", "seconds": 0.0}))
-    rc, _, err = _run(capsys, "midsurface", l_bracket[0], "--out", tmp_path / "x.vtu")
+    rc, _, err = _run(capsys, "midsurface", l_bracket[0], "--pairing", "model", "--out", tmp_path / "x.vtu")
     assert rc == 2 and "MidSurfNet (test) found no face groups" in err and "--pairing best" in err
     assert not (tmp_path / "x.vtu").exists()
 

@@ -5,20 +5,22 @@ pair) can leave out a face that belongs to a wall it did group: a recess or a pa
 one side, where the wall goes on with a second gauge against the same opposite face.
 The shell then has a hole exactly there, usually at a junction, where it hurts the
 stiffness most (``framework_expansion_card_shell``: a 1.2 mm recess along the foot of
-its 1.5 mm back wall, 18 mm of the 30 mm junction with the floor left open).
+its 1.5 mm back wall, 18 mm of the 30 mm junction with the floor left open), or a
+flange of another gauge that shares a face with the wall (the 5 mm base flange of
+``openamr_camera_upper_body`` under its 3 mm floor's bottom face).
 
-Rule (geometric, no labels): a lateral face ``f`` next to side ``S`` of a group
-(sharing an edge with it, or with a lateral face that does: the floor of a pocket sits
-behind the pocket's walls) joins ``S`` when the inward rays from its area samples *see* the other side
+Rule (geometric, no labels): a lateral face ``f`` next to a group (sharing an edge
+with one of its faces, or with a lateral face that does: the floor of a pocket sits
+behind the pocket's walls, a flange's top behind its rim) joins side ``S`` of it when the inward rays from its area samples *see* the other side
 (first hit on a face of the other side with an opposing normal, the same test as the
 side choice of :func:`~midsurf_lib.midsurface.build_midsurface`) over at least
 ``min_coverage`` of its area, at a median distance between ``min_ratio`` and
 ``max_ratio`` times the group's own median thickness, spread little (a face parallel
-to the other side). Partial coverage is enough: the builder trims the patch to where
+to the other side), over an area at least ``min_slenderness`` thicknesses across. Partial coverage is enough: the builder trims the patch to where
 the sides oppose anyway. Faces seen by two groups go to
 the group whose thickness is closest; passes repeat until nothing changes (a stepped
 recess of several faces joins face by face). A hole rim or a rib flank fails the ray
-test (its rays run along the wall), a thick pad or boss fails the thickness bound.
+test (its rays run along the wall), a boss top the thickness and slenderness bounds.
 """
 
 from __future__ import annotations
@@ -33,7 +35,8 @@ __all__ = ["complete_groups"]
 
 
 def complete_groups(model, groups, *, min_coverage: float = 0.3, min_ratio: float = 0.3, max_ratio: float = 1.25,
-                    max_normal_angle_deg: float = 20.0, max_spread: float = 0.25, max_passes: int = 4):  # fmt: skip
+                    max_normal_angle_deg: float = 20.0, max_spread: float = 0.25, min_slenderness: float = 2.0,
+                    max_passes: int = 4):  # fmt: skip
     """Add to each group the lateral faces that continue one of its sides.
 
     Parameters
@@ -48,6 +51,9 @@ def complete_groups(model, groups, *, min_coverage: float = 0.3, min_ratio: floa
         Largest angle between a ray and the outward normal of the face it hits (tighter
         than the builder's, so an oblique face, whose ray distance overstates the
         thickness, is not taken).
+    min_slenderness : float
+        Smallest ``sqrt(opposed area) / thickness`` of the face (a boss top or a short
+        stub is no stretch of wall).
     max_spread : float
         Largest 10-90 % spread of the face's ray distances over their median (the face
         runs parallel to the other side, as a recess or a pad does).
@@ -75,7 +81,6 @@ def complete_groups(model, groups, *, min_coverage: float = 0.3, min_ratio: floa
         nbr[int(i)].add(int(j))
         nbr[int(j)].add(int(i))
     blocked = {int(f) for c in (comp_in.non_bipartite if comp_in is not None else ()) for f in c}
-    s_per_face = model.sample_points.shape[1]
 
     def side_mask(faces):
         m = np.zeros(n, bool)
@@ -106,18 +111,19 @@ def complete_groups(model, groups, *, min_coverage: float = 0.3, min_ratio: floa
             tk = t_group[k]
             if not math.isfinite(tk):
                 continue
-            for s, (own, other) in enumerate(((a, b), (b, a))):
-                near = {g for f in own for g in nbr[f]} - owner - blocked
-                cand = sorted(near | ({h for g in near for h in nbr[g]} - owner - blocked))
-                for f in cand:
+            near = {g for f in (*a, *b) for g in nbr[f]} - owner - blocked
+            cand = sorted(near | ({h for g in near for h in nbr[g]} - owner - blocked))
+            for f in cand:
+                for s, (own, other) in enumerate(((a, b), (b, a))):
                     ok, dist = seen([*own, f], other, [f])
-                    w = np.full(s_per_face, 1.0 / s_per_face)
-                    cov = float(np.sum(w * ok))
+                    cov = float(np.mean(ok))
                     if cov < min_coverage:
                         continue
                     t_f = float(np.median(dist[ok]))
                     if not (min_ratio * tk <= t_f <= max_ratio * tk):
                         continue
+                    if math.sqrt(cov * float(model.area[f])) < min_slenderness * t_f:
+                        continue  # a boss top or a stub, not a stretch of wall
                     spread = float(np.percentile(dist[ok], 90) - np.percentile(dist[ok], 10))
                     if spread > max_spread * t_f:
                         continue
