@@ -46,7 +46,7 @@ print(f"3D backend: {BACKEND}")
 # explores the solid's faces; every array of the model is indexed by them.
 
 # %%
-from midsurf_lib.viz.examples import load_example
+from midsurf_lib.teaching.examples import load_example
 
 example = load_example(SAMPLE, max_faces=60 if FAST else None)
 model = example.model
@@ -75,37 +75,14 @@ for k, (a, b) in enumerate(reference.groups[:6]):
 
 # %% [markdown]
 # Every 3D view below comes with a colour key (under the view) and a colour bar (in the
-# view) for its scalar layer: the mid-surface's thickness here, the pair score later.
+# view) for its scalar layer: the mid-surface's thickness here, the pair score later
+# (`midsurf_lib.viz.legend`: `colour_key`, `add_colour_bar`).
 
 # %%
-from IPython.display import HTML, display
+from IPython.display import display
 
-from midsurf_lib.compose import compose
-from midsurf_lib.viz.scene import LATERAL_RGB, NON_BIPARTITE_RGB, PARTNER_RGB, SELECTED_RGB, face_colors
-
-light, dark = face_colors(compose([(0, 1)]), 2)  # the two shades of one group's hue
-COLOUR_KEY = {"one side of a wall (each wall has its own hue)": light, "the other side (darker shade)": dark,
-              "lateral face (in no group)": LATERAL_RGB, "non-bipartite component": NON_BIPARTITE_RGB,
-              "selected face (outline)": SELECTED_RGB, "its retained partners (outline)": PARTNER_RGB}
-SWATCH = "<span style='display:inline-block;width:1em;height:1em;background:rgb({});border:1px solid #555;margin:0 4px 0 12px'></span>{}"
-
-
-def colour_key(key=COLOUR_KEY):
-    """The colour key of the 3D views as one line of HTML swatches."""
-    return HTML("<div class='midsurf-key'>" + "".join(
-        SWATCH.format(",".join(str(round(255 * c)) for c in rgb), label) for label, rgb in key.items()) + "</div>")
-
-
-def add_colour_bar(viewer, layer, title):
-    """A colour bar for one layer (``heatmap`` or ``midsurface``) of a viewer's 3D view."""
-    plotter = viewer.scene.plotter
-    plotter.add_scalar_bar(title, mapper=plotter.actors[layer].mapper, color="black", vertical=True, n_labels=5,
-                           position_x=0.86, position_y=0.2, height=0.6, width=0.06, fmt="%.2f")
-    viewer.state.set_theta(viewer.state.theta)  # redraw the view with the bar
-
-
-# %%
 from midsurf_lib.midsurface import build_midsurface
+from midsurf_lib.viz.legend import add_colour_bar, colour_key
 from midsurf_lib.viz.widgets import PairViewer
 
 shell = build_midsurface(model, reference)
@@ -186,6 +163,7 @@ print(f"{example.name}: {sample_inside} of {len(scores) * (len(scores) - 1) // 2
 # back to the sample.)
 
 # %%
+from midsurf_lib.compose import compose
 from midsurf_lib.dataset import Dataset
 from midsurf_lib.paths import REPO
 

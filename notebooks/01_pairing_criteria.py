@@ -51,7 +51,7 @@ D_MAX, N_MAX, O_MIN = 3.0, -0.9, 0.5   # starting thresholds: mm, normal cosine,
 import numpy as np
 
 from midsurf_lib.features import CRIT_DIST, CRIT_NORMAL, CRIT_OVERLAP_MIN, compute_features, pair_index
-from midsurf_lib.viz.examples import load_example
+from midsurf_lib.teaching.examples import load_example
 from midsurf_lib.viz.state import relations_matrix
 
 example = load_example(max_faces=MAX_FACES)
@@ -86,7 +86,7 @@ Image(figure_png(criteria_scatter(distance_mm, features.criteria[:, CRIT_NORMAL]
 
 # %%
 from midsurf_lib.brep import load_step
-from midsurf_lib.viz.examples import real_parts
+from midsurf_lib.teaching.examples import real_parts
 
 real_files = real_parts(max_faces=MAX_FACES)[:N_REAL]
 real = {f.stem: compute_features(load_step(f), FEATURES) for f in real_files}

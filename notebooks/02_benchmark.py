@@ -34,7 +34,7 @@
 # %% tags=["parameters"]
 # needs: samples
 from midsurf_lib.viz import configure_backend, fast_mode
-from midsurf_lib.viz.examples import samples_dir
+from midsurf_lib.teaching.examples import samples_dir
 
 FAST = fast_mode()
 BACKEND = configure_backend()
@@ -98,21 +98,9 @@ print("m-to-n groups per model:", {n: k for n, k in m_to_n.items() if k})
 # %%
 from IPython.display import Image
 
-from midsurf_lib.compose import compose
 from midsurf_lib.viz.figures import figure_png, grouping_panel
-from midsurf_lib.viz.scene import LATERAL_RGB, NON_BIPARTITE_RGB, face_colors, render_image
-
-LIGHT, DARK = face_colors(compose([(0, 1)]), 2)  # the two shades of one group's hue
-COLOUR_KEY = {"one side of a wall (a hue per wall)": LIGHT, "its other side": DARK, "lateral face": LATERAL_RGB,
-              "non-bipartite component": NON_BIPARTITE_RGB}
-
-
-def with_colour_key(fig, key=COLOUR_KEY):
-    """The colour key of the group pictures, along the bottom of a figure."""
-    handles = [fig.axes[0].fill([], [], color=rgb, label=label)[0] for label, rgb in key.items()]
-    fig.legend(handles=handles, loc="lower center", ncol=len(key) if len(fig.axes) > 2 else 2, fontsize=8, frameon=False)
-    return fig
-
+from midsurf_lib.viz.legend import with_colour_key
+from midsurf_lib.viz.scene import render_image
 
 first_of_family = [s for k, s in enumerate(samples) if s.meta.generator not in {t.meta.generator for t in samples[:k]}]
 first_of_family = first_of_family[:N_PICTURES]

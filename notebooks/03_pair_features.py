@@ -54,7 +54,7 @@ MAX_FACES = 60 if FAST else None
 import numpy as np
 
 from midsurf_lib.features import compute_features, pair_index
-from midsurf_lib.viz.examples import load_example
+from midsurf_lib.teaching.examples import load_example
 from midsurf_lib.viz.state import relations_matrix
 
 example = load_example(SAMPLE, max_faces=MAX_FACES)
@@ -73,7 +73,7 @@ for name in ("criteria", "shape", "eta", "node_attr", "edge_index", "edge_attr",
 # relation with an unrelated pair of the same part.
 
 # %%
-from midsurf_lib.viz.lessons import pair_evidence
+from midsurf_lib.teaching.lessons import pair_evidence
 
 support_pair = tuple(int(v) for v in pairs[np.flatnonzero(positive)[0]])
 other_pair = tuple(int(v) for v in pairs[np.flatnonzero(~positive)[len(pairs) // 3]])
@@ -132,21 +132,13 @@ Image(figure_png(score_heatmap(features.dist / max(int(hops.max()), 1), labels=e
 # the rim faces between them. (A pair far apart on the graph has a wide route context.)
 
 # %%
-from midsurf_lib.compose import compose
-from midsurf_lib.viz.lessons import route_composition, route_faces
-from midsurf_lib.viz.scene import LATERAL_RGB, NON_BIPARTITE_RGB, face_colors, render_image
+from midsurf_lib.teaching.lessons import route_composition, route_faces
+from midsurf_lib.viz.legend import group_shades, with_colour_key
+from midsurf_lib.viz.scene import LATERAL_RGB, NON_BIPARTITE_RGB, render_image
 
-LIGHT, DARK = face_colors(compose([(0, 1)]), 2)  # the two shades of one group's hue
-COLOUR_KEY = {"the pair / one side of a wall": LIGHT, "the pair / the other side": DARK,
-              "other faces / lateral face": LATERAL_RGB, "route faces (left)": NON_BIPARTITE_RGB}
-
-
-def with_colour_key(fig, key=COLOUR_KEY):
-    """The colour key of the group pictures, along the bottom of a figure."""
-    handles = [fig.axes[0].fill([], [], color=rgb, label=label)[0] for label, rgb in key.items()]
-    fig.legend(handles=handles, loc="lower center", ncol=len(key) if len(fig.axes) > 2 else 2, fontsize=8, frameon=False)
-    return fig
-
+LIGHT, DARK = group_shades()  # the two shades of one group's hue
+ROUTE_KEY = {"the pair / one side of a wall": LIGHT, "the pair / the other side": DARK,
+             "other faces / lateral face": LATERAL_RGB, "route faces (left)": NON_BIPARTITE_RGB}
 
 routes = {tuple(int(v) for v in p): route_faces(features, *p) for p in pairs[positive]}
 route_pair = min((p for p in routes if len(routes[p])), key=lambda p: len(routes[p]), default=support_pair)
@@ -154,7 +146,7 @@ route = route_faces(features, *route_pair)
 print(f"pair {route_pair}: D = {features.dist[route_pair]}, {len(route)} faces on its shortest routes: {route.tolist()}")
 views = {f"route context of {route_pair}": render_image(model, route_composition(features, *route_pair), window_size=(420, 320)),
          "reference groups": render_image(model, example.reference, window_size=(420, 320))}
-Image(figure_png(with_colour_key(grouping_panel(views, title=example.name))))
+Image(figure_png(with_colour_key(grouping_panel(views, title=example.name), ROUTE_KEY)))
 
 # %% [markdown]
 # The statistics `eta_ij` summarise the same graph for the gate: the normalised graph

@@ -40,7 +40,7 @@ from midsurf_lib.features import FeatureConfig
 from midsurf_lib.scorer import ScorerConfig
 from midsurf_lib.train import TrainConfig
 from midsurf_lib.viz import configure_backend, fast_mode
-from midsurf_lib.viz.examples import samples_dir
+from midsurf_lib.teaching.examples import samples_dir
 
 FAST = fast_mode()
 BACKEND = configure_backend()
@@ -59,7 +59,7 @@ TRAIN = TrainConfig(epochs=2 if FAST else 100, progress=not FAST)  # AdamW 3e-4,
 import numpy as np
 
 from midsurf_lib.evaluation import load_items
-from midsurf_lib.viz.lessons import scratch_dir
+from midsurf_lib.teaching.lessons import scratch_dir
 
 WORK = scratch_dir("midsurf_04_")
 items = {split: load_items(ROOT, split, WORK / "cache", FEATURES) for split in ("train", "val", "test")}
@@ -166,7 +166,7 @@ Image(figure_png(threshold_sweep(grid, sweep[:, 0], sweep[:, 1], selected=chosen
 
 # %%
 from midsurf_lib.metrics import summarize
-from midsurf_lib.viz.lessons import scorer_records
+from midsurf_lib.teaching.lessons import scorer_records
 
 records = scorer_records(items["test"], result, result.theta)
 test_summary = summarize(records)

@@ -93,7 +93,7 @@ Image(figure_png(support_graph(edges + [(5, 7)], failing, n_faces=11)))
 # another group (a triangle, the shortest odd cycle) and the component turns red.
 
 # %%
-from midsurf_lib.viz.examples import load_example
+from midsurf_lib.teaching.examples import load_example
 from midsurf_lib.viz.figures import grouping_panel
 from midsurf_lib.viz.scene import render_image
 
@@ -107,20 +107,7 @@ print(f"{example.name}: reference {len(reference.groups)} groups; "
       f"one relation dropped {len(dropped.groups)}; odd cycle -> {len(broken.non_bipartite)} non-bipartite")
 
 # %%
-from midsurf_lib.compose import compose
-from midsurf_lib.viz.scene import LATERAL_RGB, NON_BIPARTITE_RGB, face_colors
-
-LIGHT, DARK = face_colors(compose([(0, 1)]), 2)  # the two shades of one group's hue
-COLOUR_KEY = {"one side of a wall (a hue per wall)": LIGHT, "its other side": DARK, "lateral face": LATERAL_RGB,
-              "non-bipartite component": NON_BIPARTITE_RGB}
-
-
-def with_colour_key(fig, key=COLOUR_KEY):
-    """The colour key of the group pictures, along the bottom of a figure."""
-    handles = [fig.axes[0].fill([], [], color=rgb, label=label)[0] for label, rgb in key.items()]
-    fig.legend(handles=handles, loc="lower center", ncol=len(key) if len(fig.axes) > 2 else 2, fontsize=8, frameon=False)
-    return fig
-
+from midsurf_lib.viz.legend import with_colour_key
 
 views = {name: render_image(example.model, comp, window_size=(360, 280))
          for name, comp in {"reference": reference, "one relation dropped": dropped, "odd cycle added": broken}.items()}

@@ -163,19 +163,8 @@ from IPython.display import Image
 
 from midsurf_lib.compose import Composition, compose
 from midsurf_lib.viz.figures import figure_png, grouping_panel
-from midsurf_lib.viz.scene import LATERAL_RGB, NON_BIPARTITE_RGB, face_colors, render_image
-
-LIGHT, DARK = face_colors(compose([(0, 1)]), 2)  # the two shades of one group's hue
-COLOUR_KEY = {"one side of a wall (a hue per wall)": LIGHT, "its other side": DARK, "lateral face": LATERAL_RGB,
-              "non-bipartite component": NON_BIPARTITE_RGB}
-
-
-def with_colour_key(fig, key=COLOUR_KEY):
-    """The colour key of the group pictures, along the bottom of a figure."""
-    handles = [fig.axes[0].fill([], [], color=rgb, label=label)[0] for label, rgb in key.items()]
-    fig.legend(handles=handles, loc="lower center", ncol=len(key) if len(fig.axes) > 2 else 2, fontsize=8, frameon=False)
-    return fig
-
+from midsurf_lib.viz.legend import with_colour_key
+from midsurf_lib.viz.scene import render_image
 
 views = {"reference (Algorithm 1 on the labels)": render_image(part_model, compose(part.relations), window_size=(320, 240))}
 views.update({f"rule result {k + 1} ({o.count} runs)": render_image(part_model, Composition(o.groups, ()), window_size=(320, 240))

@@ -38,8 +38,8 @@
 # needs: samples, midsurf_lib.train.run_ablations
 from midsurf_lib.train import TrainConfig
 from midsurf_lib.viz import configure_backend, fast_mode
-from midsurf_lib.viz.examples import samples_dir
-from midsurf_lib.viz.lessons import figures_dir, scratch_dir
+from midsurf_lib.teaching.examples import samples_dir
+from midsurf_lib.teaching.lessons import figures_dir, scratch_dir
 
 FAST = fast_mode()
 BACKEND = configure_backend()
@@ -77,7 +77,7 @@ from midsurf_lib.evaluation import load_items, summary_row
 from midsurf_lib.experiments import PAIR_COLS
 from midsurf_lib.metrics import markdown_table
 from midsurf_lib.train import run_ablations
-from midsurf_lib.viz.lessons import read_table, scorer_records
+from midsurf_lib.teaching.lessons import read_table, scorer_records
 
 items = {s: load_items(ROOT, s, CACHE) for s in ("train", "val", "test")}
 pairs = {s: [(it.features, it.relations) for it in its] for s, its in items.items()}

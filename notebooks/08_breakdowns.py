@@ -36,8 +36,8 @@
 # %% tags=["parameters"]
 # needs: samples, midsurf_lib.metrics.breakdown
 from midsurf_lib.viz import configure_backend, fast_mode
-from midsurf_lib.viz.examples import samples_dir
-from midsurf_lib.viz.lessons import scratch_dir
+from midsurf_lib.teaching.examples import samples_dir
+from midsurf_lib.teaching.lessons import scratch_dir
 
 FAST = fast_mode()
 BACKEND = configure_backend()
@@ -54,7 +54,7 @@ FALLBACK_EPOCHS = 1 if FAST else 30  # only used when no checkpoint is shipped
 
 # %%
 from midsurf_lib.evaluation import load_items
-from midsurf_lib.viz.lessons import sample_scorer, scorer_records
+from midsurf_lib.teaching.lessons import sample_scorer, scorer_records
 
 items = {s: load_items(ROOT, s, CACHE) for s in ("train", "val", "test")}
 pairs = {s: [(it.features, it.relations) for it in its] for s, its in items.items()}

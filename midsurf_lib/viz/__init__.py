@@ -5,6 +5,7 @@
 ``widgets``   :class:`PairViewer`, the ipywidgets face-pair viewer
 ``figures``   one matplotlib function per figure, and :func:`save_figure`
 ``backend``   the one place that chooses the 3D backend (trame or static)
+``legend``    colour keys (legends) and colour bars: what the colours of a picture mean
 ``examples``  old path of :mod:`midsurf_lib.teaching.examples` (``load_example`` is served from it)
 
 Heavy modules (pyvista, ipywidgets, matplotlib) are imported on first use, so
@@ -31,6 +32,9 @@ _LAZY = {
     "save_figure": "figures",
     "figure_png": "figures",
     "load_example": "examples",
+    "with_colour_key": "legend",
+    "colour_key": "legend",
+    "add_colour_bar": "legend",
 }
 
 __all__ = [  # noqa: RUF022 - eager names first, then the lazy ones (_LAZY)
@@ -52,6 +56,9 @@ __all__ = [  # noqa: RUF022 - eager names first, then the lazy ones (_LAZY)
     "save_figure",
     "figure_png",
     "load_example",
+    "with_colour_key",
+    "colour_key",
+    "add_colour_bar",
 ]
 assert set(__all__[7:]) == set(_LAZY)
 

@@ -220,6 +220,10 @@ class PairViewer:
         self.scene.update(state.composition, scores=state.P, selected=state.selected, partners=retained, render=False)
         self._redraw()
 
+    def redraw(self) -> None:
+        """Show the scene's current state in the view (after drawing into ``scene.plotter``)."""
+        self._redraw()
+
     def _redraw(self) -> None:
         if self._view is None:
             return
