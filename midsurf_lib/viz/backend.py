@@ -21,13 +21,17 @@ true, or when trame is not importable, else ``"trame"``.
 
 Local assets only: the trame backend serves everything the view needs from the installed
 packages; :func:`local_assets_only` stops trame-vtklocal from downloading VTK's
-WebAssembly bundle from the internet when pyvista starts its trame server.
+WebAssembly bundle from the internet when pyvista starts its trame server, and
+:func:`quiet_wasm_notice` hides the line trame-vtklocal prints about that folder.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
+import io
 import os
+import sys
 import tempfile
 import warnings
 from pathlib import Path
@@ -39,6 +43,7 @@ __all__ = [
     "fast_mode",
     "headless_vtk",
     "local_assets_only",
+    "quiet_wasm_notice",
     "resolve",
     "trame_available",
 ]
@@ -96,6 +101,56 @@ def local_assets_only() -> Path:
     folder.mkdir(exist_ok=True)
     os.environ["VTK_WASM_DIR_OVERRIDE"] = str(folder)
     return folder
+
+
+#: Start of the line trame-vtklocal prints (with ``print``, no logger) for a local bundle.
+WASM_NOTICE = "Using wasm_dir: "
+
+
+class _DropLines(io.TextIOBase):
+    """A text stream that passes whole lines on to ``target`` except those starting with ``prefix``."""
+
+    def __init__(self, target, prefix: str):
+        self._target, self._prefix, self._pending = target, prefix, ""
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, text: str) -> int:
+        *lines, self._pending = (self._pending + text).split("\n")
+        for line in lines:
+            if not line.startswith(self._prefix):
+                self._target.write(line + "\n")
+        return len(text)
+
+    def flush(self) -> None:
+        if self._pending and not self._pending.startswith(self._prefix):
+            self._target.write(self._pending)
+        self._pending = ""
+        self._target.flush()
+
+
+@contextlib.contextmanager
+def quiet_wasm_notice():
+    """Hide trame-vtklocal's ``Using wasm_dir: ...`` lines printed inside the block.
+
+    When pyvista starts its trame server, trame-vtklocal prints that line once per
+    WebAssembly flavour (so twice, into the first interactive view's cell) for the local
+    folder of :func:`local_assets_only`. It is a plain ``print``, not a logger, and says
+    nothing a reader needs, so the viewer starts the server inside this block. Every other
+    line written to ``sys.stdout`` passes through unchanged.
+
+    >>> with quiet_wasm_notice():
+    ...     print("Using wasm_dir: /tmp/x")
+    ...     print("kept")
+    kept
+    """
+    stream = _DropLines(sys.stdout, WASM_NOTICE)
+    with contextlib.redirect_stdout(stream):
+        try:
+            yield
+        finally:
+            stream.flush()
 
 
 def resolve(backend: str | None = None) -> str:

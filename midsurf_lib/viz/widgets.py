@@ -172,7 +172,8 @@ class PairViewer:
             self._view = w.Image(value=self.scene.png_bytes(), format="png")
         else:
             self._enable_picking()
-            self._view = self.scene.plotter.show(jupyter_backend="trame", return_viewer=True)
+            with _backend.quiet_wasm_notice():  # the first view starts the trame server
+                self._view = self.scene.plotter.show(jupyter_backend="trame", return_viewer=True)
         annotate = w.VBox(
             [w.HBox([self.mode]), w.HBox([self.other, self.toggle_btn]), self.adopt_btn,
              w.HBox([self.path, self.save_btn]), self.status],
