@@ -578,6 +578,15 @@ def format_report(rep: dict, max_classes: int = 6, max_junctions: int = 12) -> s
         + ("connected" if rep["connected_as_walls"] and rep["n_components"] == 1 else
            "one component per wall set" if rep["connected_as_walls"] else "NOT CONNECTED"),
     ]
+    cands = rep.get("pairing", {}).get("candidates")
+    if cands:
+        def _cand(c):
+            if "error" in c:
+                return f"{c['source']}: failed"
+            vr = c.get("volume_ratio")
+            return (f"{c['source']}: {'connected' if c['connected_as_walls'] else 'NOT connected'}, tA/V "
+                    f"{'-' if vr is None else format(vr, '.3f')}, {c.get('weak_groups', 0)} weak, {c['open_junctions']} open")
+        lines.append("  candidates: " + "; ".join(_cand(c) for c in cands))
     done = rep.get("pairing", {}).get("completed_faces")
     if done:
         lines.insert(1, f"  completed: {len(done)} lateral face(s) added to the side they continue: "
