@@ -184,22 +184,36 @@ Image(filename=str(case_png)) if case_png.exists() else None
 # The report answers what an engineer checks first: is the shell one connected piece per
 # set of touching walls (`wall sets`), where are the junctions left open (size and
 # location), does `t * A` of the shell account for the solid's volume, and which
-# thickness classes the deck will carry. The groups come from `PAIRING`: the rule-based
-# MidSurfer-style pipeline here, or `"model"` for the shipped MidSurfNet. The element
-# size follows the dominant wall thickness `t` and the part's diagonal `L`:
-# `clip(L / 80, t, 4 t)`. Fast mode solves the shell only; the full setting adds the
-# P2 solid reference (about half a minute for this bracket).
+# thickness classes the deck will carry. The groups come from `PAIRING`: `"best"`, the
+# commands' default, builds a shell from the shipped MidSurfNet model's groups and from
+# each rule-based pipeline's and keeps the one that checks out best (connected per wall
+# set, `t * A` closest to the volume, no group held by one or two nodes, fewest open
+# junctions; `own_report["pairing"]["candidates"]` lists them). Fast mode uses the
+# MidSurfer-style rule pipeline alone (one shell instead of four) and solves the shell
+# only; the full setting adds the P2 solid reference (about half a minute for this
+# bracket). The element size follows the dominant wall thickness `t` and the part's
+# diagonal `L`: `clip(L / 80, t, 4 t)`.
 
 # %%
 from IPython.display import display
 
 from midsurf_lib.brep import load_step
 from midsurf_lib.features import FeatureConfig, compute_features
-from midsurf_lib.shellcheck import build_shell, format_report, groups_for, modal_check, modal_markdown, shell_report, wall_thickness
+from midsurf_lib.shellcheck import (
+    BEST_CHOICES,
+    best_shell,
+    build_shell,
+    format_report,
+    groups_for,
+    modal_check,
+    modal_markdown,
+    shell_report,
+    wall_thickness,
+)
 from midsurf_lib.viz.examples import real_parts
 
 MY_PART = next((p for p in real_parts() if p.stem == "openamr_motor_bracket"), None)
-PAIRING = "midsurfer"
+PAIRING = "midsurfer" if FAST else "best"
 own_report = own_modal = None
 if MY_PART is None:
     print("no real part here (../shared/realdata is absent): set MY_PART to a STEP file of your own")
@@ -207,9 +221,14 @@ else:
     own_model = load_step(MY_PART)
     own_features = compute_features(own_model, FeatureConfig())
     own_thickness = wall_thickness(own_model, own_features)
-    own_groups, own_pairing = groups_for(own_model, PAIRING, features=own_features)
-    own_shell = build_shell(own_model, own_groups, thickness_mm=own_thickness.dominant, mesh_size=4.0 if FAST else None)
-    own_report = shell_report(own_model, own_shell, own_groups, own_pairing)
+    own_size = 4.0 if FAST else None
+    if PAIRING in BEST_CHOICES:
+        own_groups, own_shell, own_report = best_shell(own_model, own_features, BEST_CHOICES[PAIRING],
+                                                       thickness_mm=own_thickness.dominant, mesh_size=own_size)
+    else:
+        own_groups, own_pairing = groups_for(own_model, PAIRING, features=own_features)
+        own_shell = build_shell(own_model, own_groups, thickness_mm=own_thickness.dominant, mesh_size=own_size)
+        own_report = shell_report(own_model, own_shell, own_groups, own_pairing)
     print(format_report(own_report))
     own_modal = modal_check(MY_PART, own_model, own_shell, thickness_mm=own_thickness.dominant, n_modes=6, shell_only=FAST)
     display(Markdown(modal_markdown(own_modal)))
