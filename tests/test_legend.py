@@ -45,7 +45,7 @@ def test_keys_use_the_colours_the_pictures_use():
 def test_figure_legend_lists_the_key_in_order(n_panels, ncol):
     import matplotlib.pyplot as plt
 
-    fig, _ = plt.subplots(1, n_panels, squeeze=False)
+    fig, _ = plt.subplots(1, n_panels, squeeze=False, figsize=(3.0 * n_panels + 3, 3))
     try:
         assert with_colour_key(fig) is fig
         (leg,) = fig.legends
@@ -55,6 +55,15 @@ def test_figure_legend_lists_the_key_in_order(n_panels, ncol):
         assert all(not ax.patches for ax in fig.axes)  # the key draws nothing into the panels
     finally:
         plt.close(fig)
+
+
+def test_figure_legend_fits_a_narrow_figure():
+    from midsurf_lib.viz.figures import grouping_panel
+
+    fig = with_colour_key(grouping_panel({"one view": np.zeros((24, 32, 3), np.uint8)}, title="narrow"))
+    (leg,) = fig.legends
+    assert leg._ncols < 2 and leg.get_window_extent().width <= fig.bbox.width
+    assert [t.get_text() for t in leg.get_texts()] == list(GROUP_KEY)
 
 
 def test_figure_legend_takes_a_custom_key():

@@ -74,7 +74,10 @@ def with_colour_key(fig, key: dict[str, RGB] | None = None, *, fontsize: float =
     """Add ``key`` (default :data:`GROUP_KEY`) as a legend along the bottom of ``fig``.
 
     One swatch per entry, in the key's order: on one row when the figure has more than
-    two panels, else two per row. Returns ``fig``, so it wraps a figure function::
+    two panels, else two per row, and fewer per row where the row would be wider than
+    the figure. The legend sits below the panels (``"outside lower center"``: the
+    constrained layout of the kit's figures makes room for it). Returns ``fig``, so it
+    wraps a figure function::
 
         figure_png(with_colour_key(grouping_panel(views)))
     """
@@ -82,9 +85,13 @@ def with_colour_key(fig, key: dict[str, RGB] | None = None, *, fontsize: float =
 
     key = GROUP_KEY if key is None else key
     handles = [Patch(color=rgb, label=label) for label, rgb in key.items()]
-    ncol = len(key) if len(fig.axes) > 2 else 2
-    fig.legend(handles=handles, loc="lower center", ncol=ncol, fontsize=fontsize, frameon=False)
-    return fig
+    ncol = len(key) if len(fig.axes) > 2 else min(2, len(key))
+    while True:
+        legend = fig.legend(handles=handles, loc="outside lower center", ncol=ncol, fontsize=fontsize, frameon=False)
+        if ncol <= 1 or legend.get_window_extent().width <= fig.bbox.width:
+            return fig
+        legend.remove()
+        ncol -= 1
 
 
 _SWATCH = ("<span style='display:inline-block;width:1em;height:1em;background:rgb({});"
