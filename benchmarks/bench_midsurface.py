@@ -141,7 +141,7 @@ def fea_check():
     """Built shells of the FEA fixtures' solids against the fixtures' hand-built
     mid-surfaces (same element size): ratio of the first five flexible frequencies."""
     from midsurf_lib.fea import fixtures as fx
-    from midsurf_lib.fea.shell import shell_modes
+    from midsurf_lib.fea.shell import ShellMesh, shell_modes
 
     cases = [
         ("plate 100x60x2", fx.plate_solid(100, 60, 2), fx.plate_shell(100, 60, 2, 2.0)),
@@ -153,7 +153,7 @@ def fea_check():
     for name, solid, ref in cases:
         model = model_from_shape(solid, name=name)
         shell = build_midsurface(model, planar_groups(model, 2.1))
-        mine = np.asarray(shell_modes(shell.to_shell_mesh()).frequencies)[:5]
+        mine = np.asarray(shell_modes(ShellMesh.from_midsurface(shell)).frequencies)[:5]
         theirs = np.asarray(shell_modes(ref).frequencies)[:5]
         rel = 100 * (mine / theirs - 1)
         txt = ", ".join(f"{r:+.3f}" for r in rel)

@@ -662,12 +662,12 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
         matching, ``freq_rel`` over the compared modes) and ``mac`` (matrix). The
         modal results themselves are under ``_results`` (not JSON).
     """
-    from midsurf_lib.fea import FEAConfig, compare_modes, mac_matrix, shell_modes, solid_modes
+    from midsurf_lib.fea import FEAConfig, ShellMesh, compare_modes, mac_matrix, shell_modes, solid_modes
 
     cfg = FEAConfig(n_modes=int(n_modes) + 2, strict_rigid=False, eig_tol=eig_tol)
     out: dict = {"model": model.name, "n_modes": int(n_modes)}
     t0 = time.perf_counter()
-    sres = shell_modes(shell.to_shell_mesh(), config=cfg)
+    sres = shell_modes(ShellMesh.from_midsurface(shell), config=cfg)
     out["shell"] = {"frequencies_hz": sres.frequencies.tolist(), "n_dof": int(sres.n_dof),
                     "seconds": time.perf_counter() - t0, "mass_kg": float(sres.mesh_info["mass_kg"]), **_rigid_summary(sres)}  # fmt: skip
     results = {"shell": sres}
@@ -722,9 +722,9 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
                 "time_ratio": out["solid"]["seconds"] / max(out["shell"]["seconds"], 1e-9),
             }
             try:
-                from midsurf_lib.fea.modal import _shell_solid_translations
+                from midsurf_lib.fea.compare import shell_solid_translations
 
-                ts, tv = _shell_solid_translations(sres, vres)
+                ts, tv = shell_solid_translations(sres, vres)
                 out["mac"] = mac_matrix(ts[:, :n], tv[:, : max(n, min(tv.shape[1], n + 2))]).tolist()
             except MidSurfError:
                 out["mac"] = None

@@ -108,9 +108,9 @@ print(vtu_path, f"{vtu_path.stat().st_size / 1024:.0f} KiB")
 # per-triangle thickness of the mid-surface.
 
 # %%
-from midsurf_lib.fea import shell_modes
+from midsurf_lib.fea import ShellMesh, shell_modes
 
-shell_result = shell_modes(shell.to_shell_mesh(), config=FEA)
+shell_result = shell_modes(ShellMesh.from_midsurface(shell), config=FEA)
 print(f"shell: {shell_result.n_dof} dofs, {shell_result.n_rigid} rigid modes (ok: {shell_result.rigid_ok}), "
       f"flexible {np.round(shell_result.frequencies[:N_COMPARE], 1)} Hz, {shell_result.solve_time:.1f} s")
 

@@ -300,7 +300,7 @@ def test_open_box_kit_shell_matches_solid_within_3_percent(tmp_path):
     assert len(comp.groups) == 5 and comp.is_valid
     built = build_midsurface(model, comp, config=MidSurfaceConfig(element_size=BOX["t"] / 2))
     assert built.n_components == 1 and built.gaps == ()
-    shell = shell_modes(built.to_shell_mesh(), config=FAST)
+    shell = shell_modes(ShellMesh.from_midsurface(built), config=FAST)
     assert shell.rigid_ok
     cmp = compare_modes(shell, solid, n=5)
     assert cmp.matching == "mac", cmp.reason

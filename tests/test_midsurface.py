@@ -147,7 +147,10 @@ def test_l_bracket_is_joined_on_the_mid_plane_intersection(l_bracket, l_shells):
     assert np.ptp(line[:, 1]) == pytest.approx(30.0)
     # extended to the intersection line: mid-surface areas 30 x (50 - 1) + 30 x (40 - 1)
     assert joined.area() == pytest.approx(30 * (49 + 39), rel=1e-9)
-    assert joined.to_shell_mesh().n_triangles == joined.n_triangles if _has_fea() else True
+    if _has_fea():
+        from midsurf_lib.fea.shell import ShellMesh
+
+        assert ShellMesh.from_midsurface(joined).n_triangles == joined.n_triangles
 
 
 def test_l_bracket_without_joining_reports_the_gap(l_shells):
@@ -290,8 +293,10 @@ def _has_fea() -> bool:
 def test_to_shell_mesh(open_box):
     if not _has_fea():
         pytest.skip("midsurf_lib.fea.shell not importable")
+    from midsurf_lib.fea.shell import ShellMesh
+
     _, _, s = open_box
-    mesh = s.to_shell_mesh()
+    mesh = ShellMesh.from_midsurface(s)
     assert mesh.n_triangles == s.n_triangles
     assert mesh.volume_mm3() == pytest.approx(s.volume())
 
@@ -377,17 +382,17 @@ def test_l_bracket_shell_modes_match_the_hand_built_mid_surface():
     if not _has_fea():
         pytest.skip("midsurf_lib.fea.shell not importable")
     from midsurf_lib.fea import fixtures
-    from midsurf_lib.fea.shell import shell_modes
+    from midsurf_lib.fea.shell import ShellMesh, shell_modes
 
     m = model_from_shape(fixtures.l_bracket_solid(100, 60, 60, T), name="fea_l_bracket")
     comp = planar_groups(m, T + 0.1)
     cfg = MidSurfaceConfig(element_size=5.0)
-    built = shell_modes(build_midsurface(m, comp, config=cfg).to_shell_mesh())
+    built = shell_modes(ShellMesh.from_midsurface(build_midsurface(m, comp, config=cfg)))
     ref = shell_modes(fixtures.l_bracket_shell(100, 60, 60, T, 5.0))
     rel = np.asarray(built.frequencies)[:5] / np.asarray(ref.frequencies)[:5] - 1
     assert np.all(np.abs(rel) < 0.01)  # two different triangulations of the same surface
     with pytest.raises(MidSurfError, match="rigid-body"):
-        shell_modes(build_midsurface(m, comp, join=False, config=cfg).to_shell_mesh())
+        shell_modes(ShellMesh.from_midsurface(build_midsurface(m, comp, join=False, config=cfg)))
 
 
 def test_export_decks(plate, tmp_path):

@@ -12,21 +12,11 @@ Units: lengths in millimetres in, SI inside (:func:`mm_to_m` is the one conversi
 frequencies in hertz out.
 """
 
+from midsurf_lib.fea.compare import ModeComparison, compare_modes, freq_rel, mac_matrix, modal_strain_energy
 from midsurf_lib.fea.config import EIGENSOLVERS, MM_TO_M, STEEL, FEAConfig, Material, mm_to_m
 from midsurf_lib.fea.linalg import Eigenpairs, factorize, pardiso_available, resolve_solver, shift_invert_eigsh
-from midsurf_lib.fea.modal import (
-    N_RIGID,
-    ModalResult,
-    ModeComparison,
-    check_rigid_body,
-    count_components,
-    compare_modes,
-    freq_rel,
-    mac_matrix,
-    modal_result,
-    modal_strain_energy,
-)
-from midsurf_lib.fea.shell import ShellMesh, ShellModel, assemble_shell, shell_element_energy, shell_modes
+from midsurf_lib.fea.modal import N_RIGID, ModalResult, check_rigid_body, count_components, modal_result
+from midsurf_lib.fea.shell import AssembledShell, ShellMesh, assemble_shell, shell_element_energy, shell_modes
 from midsurf_lib.fea.solid import (
     SolidModel,
     TetMesh,
@@ -38,6 +28,7 @@ from midsurf_lib.fea.solid import (
 )
 
 __all__ = [
+    "AssembledShell",
     "EIGENSOLVERS",
     "MM_TO_M",
     "N_RIGID",
@@ -48,7 +39,6 @@ __all__ = [
     "ModalResult",
     "ModeComparison",
     "ShellMesh",
-    "ShellModel",
     "SolidModel",
     "TetMesh",
     "assemble_shell",

@@ -64,8 +64,8 @@ def run_case(step_path, model, compositions: dict, thickness_mm: float, config=N
     leaves more than six rigid modes) gives a row with ``error`` set, not an exception.
     """
     from midsurf_lib.fea.config import FEAConfig
-    from midsurf_lib.fea.modal import compare_modes, modal_strain_energy
-    from midsurf_lib.fea.shell import shell_modes
+    from midsurf_lib.fea.compare import compare_modes, modal_strain_energy
+    from midsurf_lib.fea.shell import ShellMesh, shell_modes
     from midsurf_lib.fea.solid import solid_modes
     from midsurf_lib.midsurface import build_midsurface
 
@@ -79,7 +79,7 @@ def run_case(step_path, model, compositions: dict, thickness_mm: float, config=N
         try:
             t0 = time.perf_counter()
             shell_model = build_midsurface(model, comp, config=midsurface_config)
-            shell = shell_modes(shell_model.to_shell_mesh(), config=config)
+            shell = shell_modes(ShellMesh.from_midsurface(shell_model), config=config)
             shell_s = time.perf_counter() - t0
             cmp = compare_modes(shell, solid, n=5)
             energy = modal_strain_energy(shell)[:, 0]
@@ -184,14 +184,15 @@ def commands_phrase(command: str | list) -> str:
 def regenerate(out_dir, figures_dir) -> None:
     """Redraw ``figures/fea_case.png`` and ``figures/tables/fea_case.md`` from ``rows.json``."""
     from midsurf_lib.dataset import atomic_write_text
-    from midsurf_lib.viz.figures import save_figure
+    from midsurf_lib.io import write_with  # atomic, as viz.figures.save_figure (fea sits below viz)
 
     src = Path(out_dir) / "rows.json"
     if not src.exists():
         return
     data = json.loads(src.read_text())
     rows = {m: [CaseRow(**r) for r in rs] for m, rs in data["rows"].items()}
-    save_figure(case_figure(rows), Path(figures_dir) / "fea_case.png")
+    fig = case_figure(rows)
+    write_with(Path(figures_dir) / "fea_case.png", lambda tmp: fig.savefig(tmp, format="png", dpi=150))
     caption = (
         "FEA case study (measured here): free-free modes of the shell model built from each composition "
         "against one P2 solid reference per part (two tetrahedra through the thinnest wall). 'rule-based A' and "

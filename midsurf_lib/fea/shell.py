@@ -55,6 +55,16 @@ class ShellMesh:
     triangles: np.ndarray
     thickness: np.ndarray
 
+    @classmethod
+    def from_midsurface(cls, shell) -> "ShellMesh":
+        """The mesh of a built mid-surface (:class:`midsurf_lib.midsurface.ShellModel`, or
+        anything with ``nodes``, ``triangles`` and per-element ``thickness``), unused
+        nodes dropped. (The conversion lives here so that the mid-surface package does
+        not import the FEA one.)"""
+        used, inv = np.unique(np.asarray(shell.triangles), return_inverse=True)
+        return cls(nodes=np.asarray(np.asarray(shell.nodes)[used], dtype=float), triangles=inv.reshape(-1, 3).astype(np.int64),
+                   thickness=np.asarray(shell.thickness, dtype=float))  # fmt: skip
+
     def __post_init__(self) -> None:
         nodes = np.asarray(self.nodes, dtype=float)
         tris = np.asarray(self.triangles)
@@ -115,7 +125,7 @@ class ShellMesh:
 
 
 @dataclass(frozen=True)
-class ShellModel:
+class AssembledShell:
     """Assembled shell: global matrices in SI and the element stiffness blocks.
 
     Args:
@@ -144,7 +154,7 @@ class ShellModel:
         return self.K.shape[0]
 
 
-def assemble_shell(mesh: ShellMesh, material: Material = STEEL) -> ShellModel:
+def assemble_shell(mesh: ShellMesh, material: Material = STEEL) -> AssembledShell:
     """Assemble stiffness and consistent mass of a Tria3DSG shell model.
 
     Lengths are converted with :func:`~midsurf_lib.fea.config.mm_to_m`; each distinct
@@ -196,7 +206,7 @@ def assemble_shell(mesh: ShellMesh, material: Material = STEEL) -> ShellModel:
     ndof = SHELL_DOF * n
     K = sp.coo_matrix((Kv, (Kr, Kc)), shape=(ndof, ndof)).tocsc()
     M = sp.coo_matrix((Mv, (Mr, Mc)), shape=(ndof, ndof)).tocsc()
-    return ShellModel(
+    return AssembledShell(
         mesh=mesh,
         material=material,
         K=K,
@@ -224,7 +234,7 @@ def shell_translations(mode_shapes: np.ndarray, n_nodes: int) -> np.ndarray:
     return mode_shapes.reshape(n_nodes, SHELL_DOF, k)[:, :3, :]
 
 
-def shell_element_energy(model: ShellModel, mode_shapes: np.ndarray) -> np.ndarray:
+def shell_element_energy(model: AssembledShell, mode_shapes: np.ndarray) -> np.ndarray:
     """Modal strain energy of each triangle, ``0.5 phi_e^T K_e phi_e``.
 
     Args:
@@ -263,7 +273,7 @@ def shell_modes(
 
     Returns:
         The flexible modes and the rigid-body frequencies; ``result.model`` holds
-        the :class:`ShellModel`.
+        the :class:`AssembledShell`.
 
     Raises:
         MidSurfError: when ``config.strict_rigid`` and the model does not have

@@ -178,13 +178,6 @@ class ShellModel:
 
     # ---------------------------------------------------------------- conversions
 
-    def to_shell_mesh(self):
-        """The :class:`midsurf_lib.fea.shell.ShellMesh` of this model (unused nodes dropped)."""
-        from midsurf_lib.fea.shell import ShellMesh
-
-        nodes, tris = _compact(self.nodes, self.triangles)
-        return ShellMesh(nodes=nodes, triangles=tris, thickness=np.asarray(self.thickness, dtype=float))
-
     def to_meshio(self):
         """A ``meshio.Mesh`` with cell data ``thickness`` and ``group_id``."""
         import meshio
