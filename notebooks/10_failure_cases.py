@@ -37,8 +37,8 @@
 # %% tags=["parameters"]
 # needs: samples
 from midsurf_lib.viz import configure_backend, fast_mode
-from midsurf_lib.viz.examples import samples_dir
-from midsurf_lib.viz.lessons import scratch_dir
+from midsurf_lib.teaching.examples import samples_dir
+from midsurf_lib.teaching.lessons import scratch_dir
 
 FAST = fast_mode()
 BACKEND = configure_backend()
@@ -53,7 +53,7 @@ N_WORST = 5
 
 # %%
 from midsurf_lib.evaluation import load_items
-from midsurf_lib.viz.lessons import sample_scorer, scorer_records, worst_records
+from midsurf_lib.teaching.lessons import sample_scorer, scorer_records, worst_records
 
 items = {s: load_items(ROOT, s, CACHE) for s in ("train", "val", "test")}
 pairs = {s: [(it.features, it.relations) for it in its] for s, its in items.items()}
@@ -110,7 +110,7 @@ Image(figure_png(score_heatmap(scores, labels=case.relations, theta=scorer.theta
 # skins of different walls, or a skin and a rib face.
 
 # %%
-from midsurf_lib.viz.lessons import pair_evidence, route_composition
+from midsurf_lib.teaching.lessons import pair_evidence, route_composition
 
 mistakes = sorted(false_pos, key=lambda p: -scores[p]) or sorted(false_neg, key=lambda p: scores[p])
 focus = mistakes[0] if mistakes else tuple(map(int, case.relations[0]))
@@ -149,7 +149,7 @@ display(viewer)
 
 # %%
 from midsurf_lib.compose import groups_equal
-from midsurf_lib.viz.lessons import write_edited_copy
+from midsurf_lib.teaching.lessons import write_edited_copy
 
 edited_root = write_edited_copy(WORK / "edited", sample, sorted(state.annotations))
 reread = Dataset(edited_root).sample(case.name)
@@ -166,6 +166,11 @@ print(f"re-read {len(reread.relations)} relations; equals the labels: {groups_eq
 # below was made by the command in its caption (`figures/tables/real_test.md`); we read
 # it, list the test parts where the scorer trained on synthetic parts only failed, and
 # look at one of them with both scorers.
+#
+# Most of the shipped scorer's extra pairs on these parts are faces that face each other
+# across material but are thicker than they are wide (ledges around cut-outs, rib tops
+# against the plate below, blocks): nothing in its inputs compares a pair's distance
+# with the size of its faces (`benchmarks/real_false_pairs.py` counts them).
 
 # %%
 from midsurf_lib.metrics import markdown_table
@@ -191,7 +196,7 @@ for a, b in real_cases[:N_WORST]:
 from midsurf_lib.dataset import Dataset
 from midsurf_lib.pipeline import load_scorer, pair_model
 from midsurf_lib.realbench.lesson import real_benchmark_dir
-from midsurf_lib.viz.examples import real_parts
+from midsurf_lib.teaching.examples import real_parts
 
 real_case = min(real_cases[:N_WORST], key=lambda ab: ab[0]["n_faces"])[0]["name"] if real_cases else None
 real_views = {}

@@ -1,0 +1,118 @@
+"""Does a thickness-over-extent pair feature carry the signal the scorer misses on real parts?
+
+Most of the shipped scorer's false pairs on the real test split are pairs the labeller
+rejects as *not thin*: a ledge strip 1 mm wide against a face 1.5 mm away, a rib top
+against the plate below, a block 15 mm through (see benchmarks/RESULTS.md, issue 15).
+The scorer's inputs normalise distances by the part's diagonal ``L`` and never compare a
+pair's distance with the width of its faces, so they cannot express "thicker than wide".
+
+This probe trains the XGBoost pair classifier on the real train split twice, on the
+handcrafted evidence ``[c, x, eta]`` and on ``[c, x, eta]`` plus two aspect columns
+(``d / w_min`` and ``d / w_max``, ``d`` the pair distance, ``w = 2A/P`` the face widths
+from the B-Rep), picks each threshold on the real val split, and prints pair P / R / F1
+and group-exact completion on val and test. Same data, same trees, one change.
+
+Usage::
+
+    python benchmarks/aspect_feature_probe.py [--data data/realbench] [--threads 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+
+def _widths(model) -> np.ndarray:
+    perim = np.asarray(model.outer_length, float) + np.asarray(model.inner_length, float)
+    return 2.0 * np.asarray(model.area, float) / np.maximum(perim, 1e-12)
+
+
+def aspect_columns(features, widths) -> np.ndarray:
+    """``[P, 2]``: pair distance over the smaller and over the larger face width."""
+    from midsurf_lib.features.bundle import CRIT_DIST
+
+    i, j = features.pair_index.T
+    d = features.criteria[:, CRIT_DIST].astype(np.float64) * float(features.diag)
+    wa, wb = widths[i], widths[j]
+    lo, hi = np.minimum(wa, wb), np.maximum(wa, wb)
+    return np.stack([d / np.maximum(lo, 1e-9), d / np.maximum(hi, 1e-9)], axis=1).astype(np.float32)
+
+
+def main(argv=None) -> int:
+    import xgboost as xgb
+
+    from midsurf_lib.baselines.learned import XGBoostConfig, _balanced_weights, handcrafted, selection_metrics
+    from midsurf_lib.dataset import Dataset
+    from midsurf_lib.evaluation import evaluate_scores, load_items, summary_row
+    from midsurf_lib.metrics import pair_labels
+    from midsurf_lib.paths import DEFAULT_CACHE
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", default="data/realbench")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--widths", default="runs/face_widths.npz", help="cache of the B-Rep face widths (derived data)")
+    a = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    ds = Dataset(a.data)
+    items = {s: load_items(a.data, s, DEFAULT_CACHE) for s in ("train", "val", "test")}
+    from pathlib import Path
+
+    cache = Path(a.widths)
+    widths = dict(np.load(cache)) if cache.exists() else {}
+    missing = [it.name for s in items.values() for it in s if it.name not in widths]
+    if missing:
+        widths.update({name: _widths(ds.sample(name).load_model()) for name in missing})
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(cache.with_suffix(".tmp.npz"), **widths)
+        cache.with_suffix(".tmp.npz").replace(cache)
+    print(f"loaded {sum(map(len, items.values()))} parts in {time.perf_counter() - t0:.0f} s", flush=True)
+    cfg = XGBoostConfig()
+    params = {"objective": "binary:logistic", "eval_metric": "logloss", "tree_method": "hist",
+              "max_depth": cfg.max_depth, "eta": cfg.learning_rate, "subsample": cfg.subsample,
+              "colsample_bytree": cfg.colsample_bytree, "nthread": a.threads, "seed": cfg.seed}  # fmt: skip
+    rows = []
+    for variant in ("[c, x, eta]", "[c, x, eta] + aspect"):
+
+        def design(it, variant=variant):
+            x = handcrafted(it.features)
+            return np.concatenate([x, aspect_columns(it.features, widths[it.name])], 1) if "aspect" in variant else x
+
+        tr = items["train"]
+        labels = [pair_labels(it.relations, it.features.n_faces).astype(np.float32) for it in tr]
+        X = np.concatenate([design(it) for it in tr])
+        w = np.concatenate([_balanced_weights(y) for y in labels])
+        booster = xgb.train(params, xgb.DMatrix(X, label=np.concatenate(labels), weight=w * len(tr)),
+                            num_boost_round=cfg.n_estimators)  # fmt: skip
+
+        def score(features, _cache={}, design=design, booster=booster):
+            it = _cache[id(features)]
+            p = booster.predict(xgb.DMatrix(design(it))).astype(np.float64)
+            n = features.n_faces
+            mat = np.zeros((n, n))
+            iu = np.triu_indices(n, 1)
+            mat[iu] = p
+            mat.T[iu] = p
+            return mat
+
+        for s in items.values():
+            for it in s:
+                score.__defaults__[0][id(it.features)] = it
+        va = items["val"]
+        sel = selection_metrics(
+            [score(it.features)[np.triu_indices(it.features.n_faces, 1)] for it in va],
+            [pair_labels(it.relations, it.features.n_faces) for it in va],
+        )
+        for split in ("val", "test"):
+            row = summary_row(f"XGBoost {variant}, real train only ({split})", evaluate_scores(items[split], score, sel["theta"]))
+            rows.append(row)
+            print(f"{row['method']}: theta {sel['theta']:.3f}  P {row['precision']:.3f}  R {row['recall']:.3f}  "
+                  f"F1 {row['f1']:.3f}  completion {row['completion_all']:.3f}", flush=True)  # fmt: skip
+    print(f"total {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
