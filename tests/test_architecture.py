@@ -31,7 +31,7 @@ LAYERS = (
     ("scorer",),  # MidSurfNet
     ("checkpoint",),
     ("evaluation",),
-    ("train",),
+    ("train", "training_data"),
     ("baselines",),  # rule pipelines and learned scorers
     ("pipeline",),  # pair_step / pair_model: the main job
     ("midsurface",),  # groups -> shell mesh
@@ -59,7 +59,6 @@ KNOWN_CYCLES = {
 MAX_LINES = 600
 #: Modules over MAX_LINES that are still to be split, owned by other engineers this round.
 KNOWN_LONG = {
-    "midsurf_lib.train": "train.py internals are owned by the training work (issue 18 split pending)",
     "midsurf_lib.shellcheck": "owned by the mid-surface work (issue 18 split pending)",
 }
 

@@ -45,7 +45,8 @@ def _init_state(path, scfg):
 def cmd_train(args) -> int:
     from midsurf_lib.io import check_output_dir, check_output_file
     from midsurf_lib.scorer import ABLATIONS, ScorerConfig
-    from midsurf_lib.train import TrainConfig, fit, load_mixture
+    from midsurf_lib.train import TrainConfig, fit
+    from midsurf_lib.training_data import load_mixture
 
     check_output_dir(args.out)
     if args.ship:

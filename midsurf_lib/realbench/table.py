@@ -78,7 +78,7 @@ def method_records(args, items, ds):
                             "wall_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
     if args.learned:
         from midsurf_lib.baselines.learned import LearnedConfig, MLPBaseline, XGBoostBaseline, XGBoostConfig
-        from midsurf_lib.train import load_mixture
+        from midsurf_lib.training_data import load_mixture
 
         train, _ = load_mixture(args.learned, "train", args.cache)
         val, _ = load_mixture(args.learned, "val", args.cache)
