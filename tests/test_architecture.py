@@ -48,12 +48,9 @@ LAYERS = (
 #: it. The test fails on any upward import not listed here; an entry that no longer
 #: exists is harmless (delete it when you see it gone).
 KNOWN_UPWARD = {
-    ("midsurf_lib.midsurface.result", "midsurf_lib.fea.shell"): "fea/midsurface owners (issue 18: fea/compare.py)",
-    ("midsurf_lib.fea.case_study", "midsurf_lib.viz.figures"): "fea owner (issue 18: drawing moves out of fea)",
 }
 #: Cycles that exist today in modules other engineers own (same rule as above).
 KNOWN_CYCLES = {
-    frozenset({"midsurf_lib.fea.modal", "midsurf_lib.fea.shell", "midsurf_lib.fea.solid"}): "fea owner (issue 18)",
 }
 
 MAX_LINES = 600
