@@ -1,7 +1,7 @@
 """From a STEP file to a checked shell model: groups, mid-surface, quality report, modal check.
 
 This module is the library behind ``midsurf midsurface`` and ``midsurf modal``
-(:mod:`midsurf_lib.shell_cli`); every step is a plain function so a notebook can run
+(:mod:`midsurf_lib.cli.shell`); every step is a plain function so a notebook can run
 the same chain and look at the intermediate results.
 
 Chain

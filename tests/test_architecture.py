@@ -41,7 +41,7 @@ LAYERS = (
     ("viz",),
     ("experiments",),
     ("realbench",),  # the real-part benchmark and its tables
-    ("cli", "shell_cli"),  # the `midsurf` command
+    ("cli",),  # the `midsurf` command
 )
 
 #: Upward imports that exist today in modules other engineers own, each with who removes

@@ -1,4 +1,4 @@
-"""`midsurf midsurface`, `midsurf modal`, `midsurf info` thickness, lazy start-up (midsurf_lib.shell_cli)."""
+"""`midsurf midsurface`, `midsurf modal`, `midsurf info` thickness, lazy start-up (midsurf_lib.cli.shell)."""
 
 from __future__ import annotations
 
@@ -163,7 +163,7 @@ def test_midsurface_batch_over_a_folder(tmp_path, capsys):
 
 def test_modal_refuses_a_loose_shell_and_names_the_junction(l_bracket, tmp_path, capsys, monkeypatch):
     import midsurf_lib.shellcheck as sc
-    from midsurf_lib.shell_cli import EXIT_NOT_CONNECTED
+    from midsurf_lib.cli.shell import EXIT_NOT_CONNECTED
 
     real = sc.build_shell
 
@@ -352,7 +352,7 @@ def test_groups_only_picture(l_bracket, tmp_path):
 
 def test_modal_refuses_two_wall_sets_and_says_walls_are_missing(l_bracket, tmp_path, capsys, monkeypatch):
     import midsurf_lib.shellcheck as sc
-    from midsurf_lib.shell_cli import EXIT_NOT_CONNECTED
+    from midsurf_lib.cli.shell import EXIT_NOT_CONNECTED
 
     real = sc.shell_report
 

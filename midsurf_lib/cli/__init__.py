@@ -7,7 +7,7 @@
     midsurf pair / evaluate / demo      the learned scorer on parts and splits (cli/pairing.py)
     midsurf train                       train MidSurfNet                       (cli/training.py)
     midsurf experiments run / figures   the paper's comparison suite           (cli/experiments.py)
-    midsurf midsurface / modal          shell meshes and their modal check     (midsurf_lib/shell_cli.py)
+    midsurf midsurface / modal          shell meshes and their modal check     (cli/shell.py)
 
 Every command module imports only the standard library and light kit modules at the
 top; the heavy libraries (OpenCASCADE, cadquery, torch, pyvista, gmsh) are imported

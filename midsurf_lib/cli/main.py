@@ -22,8 +22,7 @@ import os
 import sys
 
 import midsurf_lib
-from midsurf_lib import shell_cli
-from midsurf_lib.cli import data, experiments, features, pairing, training
+from midsurf_lib.cli import data, experiments, features, pairing, shell, training
 from midsurf_lib.errors import MidSurfError, one_line_warnings
 
 __all__ = ["build_parser", "configure_logging", "main"]
@@ -73,7 +72,7 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
     training.register(sub)
     pairing.register_evaluate(sub)
     experiments.register(sub)
-    shell_cli.register(sub)  # midsurface, modal (moves to cli/shell.py when its owner is done with it)
+    shell.register(sub)
     return parser
 
 

@@ -17,7 +17,7 @@ def cmd_pair(args) -> int:
 
     steps = args.step if isinstance(args.step, list) else [args.step]
     if len(steps) > 1 or Path(steps[0]).is_dir():  # several parts: one JSON each, a summary table
-        from midsurf_lib.shell_cli import pair_many
+        from midsurf_lib.cli.shell import pair_many
 
         return pair_many(args, steps)
     args.step = steps[0]
