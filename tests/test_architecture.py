@@ -56,7 +56,6 @@ KNOWN_CYCLES = {
 MAX_LINES = 600
 #: Modules over MAX_LINES that are still to be split, owned by other engineers this round.
 KNOWN_LONG = {
-    "midsurf_lib.shellcheck": "owned by the mid-surface work (issue 18 split pending)",
 }
 
 

@@ -58,10 +58,14 @@ def _run(capsys, *argv):
 
 def test_doctests():
     import doctest
+    import importlib
+    import pkgutil
 
     import midsurf_lib.shellcheck as sc
 
-    assert doctest.testmod(sc).failed == 0
+    mods = [sc] + [importlib.import_module(f"{sc.__name__}.{m.name}") for m in pkgutil.iter_modules(sc.__path__)]
+    results = [doctest.testmod(m) for m in mods]
+    assert sum(r.failed for r in results) == 0 and sum(r.attempted for r in results) >= 4
 
 
 def test_read_groups_file_txt_and_json_agree(l_bracket, tmp_path):
@@ -316,7 +320,7 @@ def test_best_pairing_ranks_the_model_with_the_rules(l_bracket, tmp_path, capsys
         calls.append(source)
         return (full if source == good else one_flange), {"source": f"fake:{source}", "seconds": 0.0}
 
-    monkeypatch.setattr(sc, "groups_for", fake)
+    monkeypatch.setattr(sc.best, "groups_for", fake)  # where best_shell looks it up
     pairing = ["--pairing", "best"] if good == "model" else []  # best is the default
     rc, text, _ = _run(capsys, "midsurface", step, *pairing, "--out", tmp_path / "b.vtu")
     rep = json.loads((tmp_path / "b.json").read_text())

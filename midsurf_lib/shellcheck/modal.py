@@ -1,0 +1,203 @@
+"""Free-free modal check of a shell against its solid reference, and its table and figure.
+
+The shell (pyfe3d Tria3DSG) and, when its estimated size fits the budget
+(:func:`estimate_solid_dof`), the solid (P2 tetrahedra) are solved free-free, their
+modes matched by MAC; rigid-body modes are counted on both.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from midsurf_lib.errors import MidSurfError
+
+__all__ = ["SOLID_DOF_PER_VOLUME", "estimate_solid_dof", "modal_check", "modal_markdown", "modal_figure"]
+
+#: P2 solid degrees of freedom per ``V / h^3`` (measured on gmsh meshes of real parts:
+#: 48-49 at one element through the thickness, 31 at two); used to skip solids that do
+#: not fit the budget before meshing them.
+SOLID_DOF_PER_VOLUME = 50.0
+
+
+def estimate_solid_dof(volume_mm3: float, h_mm: float) -> int:
+    """Rough P2 solid DOF count of a gmsh mesh at size ``h``: ``50 V / h^3``."""
+    return int(SOLID_DOF_PER_VOLUME * float(volume_mm3) / float(h_mm) ** 3)
+
+
+def _rigid_summary(res) -> dict:
+    return {"n_rigid": int(res.n_rigid), "max_rigid_hz": float(res.max_rigid_hz), "rigid_ok": bool(res.rigid_ok),
+            "n_components": int(res.mesh_info.get("n_components", 1))}  # fmt: skip
+
+
+def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, shell_only: bool = False,
+                max_solid_dof: int = 500_000, solid_h_factors=(0.5, 1.0, 1.5), eig_tol: float = 1e-8) -> dict:
+    """Free-free modes of a shell model and (budget permitting) of its solid reference.
+
+    Parameters
+    ----------
+    step_path : path
+        The STEP file (the solid reference is meshed from it).
+    model : Model
+    shell : midsurf_lib.midsurface.ShellModel
+    thickness_mm : float
+        Thinnest relevant wall; the solid mesh size is ``f * thickness_mm`` for the
+        first factor ``f`` in ``solid_h_factors`` whose estimated DOF count
+        (:func:`estimate_solid_dof`) fits ``max_solid_dof`` (P2 tetrahedra are within
+        about 0.5 % in bending at one element through the thickness, see
+        ``../shared/notes/fea-probe.md``); when none fits, the solid is skipped.
+    n_modes : int
+        Elastic modes compared.
+    shell_only : bool
+        Skip the solid reference.
+
+    Returns
+    -------
+    dict
+        ``shell`` and ``solid`` (frequencies, rigid-body count, DOF, seconds) and, with
+        both, ``comparison`` (per-mode shell/solid frequency, relative error, MAC,
+        matching, ``freq_rel`` over the compared modes) and ``mac`` (matrix). The
+        modal results themselves are under ``_results`` (not JSON).
+    """
+    from midsurf_lib.fea import FEAConfig, ShellMesh, compare_modes, mac_matrix, shell_modes, solid_modes
+
+    cfg = FEAConfig(n_modes=int(n_modes) + 2, strict_rigid=False, eig_tol=eig_tol)
+    out: dict = {"model": model.name, "n_modes": int(n_modes)}
+    t0 = time.perf_counter()
+    sres = shell_modes(ShellMesh.from_midsurface(shell), config=cfg)
+    out["shell"] = {"frequencies_hz": sres.frequencies.tolist(), "n_dof": int(sres.n_dof),
+                    "seconds": time.perf_counter() - t0, "mass_kg": float(sres.mesh_info["mass_kg"]), **_rigid_summary(sres)}  # fmt: skip
+    results = {"shell": sres}
+    if shell_only:
+        out["solid"] = {"skipped": "--shell-only"}
+    else:
+        vol = float(model.volume)
+        fits = [f * thickness_mm for f in solid_h_factors if estimate_solid_dof(vol, f * thickness_mm) <= max_solid_dof]
+        if not fits:
+            est = estimate_solid_dof(vol, solid_h_factors[-1] * thickness_mm)
+            out["solid"] = {"skipped": f"estimated {est} DOF at h = {solid_h_factors[-1] * thickness_mm:.3g} mm "
+                                       f"exceeds the budget of {max_solid_dof} DOF"}  # fmt: skip
+        else:
+            t0 = time.perf_counter()
+            vres, errors = None, []
+            # gmsh sometimes fails on a real part's surface mesh at one size (overlapping
+            # facets) and not at a slightly smaller one: try 0.85 h, then the next size
+            tries = [x for h0 in fits[:2] for x in (h0, 0.85 * h0)]
+            for h in tries:
+                try:
+                    # solid_modes meshes at thickness_mm / 2: pass 2 h to get elements of size h
+                    vres = solid_modes(step_path, thickness_mm=2.0 * h, config=cfg)
+                    break
+                except MidSurfError as exc:
+                    errors.append(f"h {h:.3g} mm: {exc}")
+                    if "gmsh failed" not in str(exc):
+                        break
+            if vres is None:
+                out["solid"] = {"skipped": "solid reference failed: " + "; ".join(errors)}
+            else:
+                if errors:
+                    out["solid_retries"] = errors
+                out["solid"] = {"frequencies_hz": vres.frequencies.tolist(), "n_dof": int(vres.n_dof),
+                                "seconds": time.perf_counter() - t0, "mesh_size_mm": h,
+                                "n_tets": int(vres.mesh_info["n_elements"]), "mass_kg": float(vres.mesh_info["mass_kg"]),
+                                **_rigid_summary(vres)}  # fmt: skip
+                results["solid"] = vres
+    if "solid" in results:
+        vres = results["solid"]
+        n = min(int(n_modes), len(sres.frequencies), len(vres.frequencies))
+        if n >= 1:
+            cmp = compare_modes(sres, vres, n=n)
+            out["comparison"] = {
+                "modes": [{"mode": k + 1, "shell_hz": float(cmp.shell_hz[k]), "solid_hz": float(cmp.solid_hz[k]),
+                           "solid_mode": int(cmp.solid_index[k]) + 1, "rel_error": float(cmp.rel_errors[k]),
+                           "mac": float(cmp.mac[k])} for k in range(n)],  # fmt: skip
+                "freq_rel": cmp.freq_rel,
+                "max_rel_error": float(np.max(cmp.rel_errors)),
+                "matching": cmp.matching,
+                "reason": cmp.reason,
+                "dof_ratio": out["solid"]["n_dof"] / out["shell"]["n_dof"],
+                "time_ratio": out["solid"]["seconds"] / max(out["shell"]["seconds"], 1e-9),
+            }
+            try:
+                from midsurf_lib.fea.compare import shell_solid_translations
+
+                ts, tv = shell_solid_translations(sres, vres)
+                out["mac"] = mac_matrix(ts[:, :n], tv[:, : max(n, min(tv.shape[1], n + 2))]).tolist()
+            except MidSurfError:
+                out["mac"] = None
+    out["_results"] = results
+    return out
+
+
+def modal_markdown(res: dict) -> str:
+    """Markdown table of :func:`modal_check` (one row per elastic mode)."""
+    sh, so = res["shell"], res.get("solid", {})
+    lines = [f"### Free-free modes: {res['model']}", ""]
+    lines.append(f"- shell: {sh['n_dof']} DOF, {sh['seconds']:.1f} s, {sh['n_rigid']} rigid-body modes "
+                 f"({sh['n_components']} component(s))")
+    if sh["n_rigid"] != 6 * sh["n_components"]:
+        lines.append(f"- WARNING: {sh['n_rigid']} rigid-body modes for {sh['n_components']} component(s), expected "
+                     f"{6 * sh['n_components']}: a mechanism (pieces held together at a few nodes) or a "
+                     "spurious zero-energy mode; the comparison below is not trustworthy")  # fmt: skip
+    if "skipped" in so:
+        lines.append(f"- solid: skipped ({so['skipped']})")
+    else:
+        lines.append(f"- solid: {so['n_dof']} DOF (P2 tets, h {so['mesh_size_mm']:.3g} mm), {so['seconds']:.1f} s, "
+                     f"{so['n_rigid']} rigid-body modes")
+    lines.append("")
+    cmp = res.get("comparison")
+    if cmp:
+        lines += ["| mode | shell [Hz] | solid [Hz] | solid mode | rel. error | MAC |", "|---:|---:|---:|---:|---:|---:|"]
+        for m in cmp["modes"]:
+            lines.append(f"| {m['mode']} | {m['shell_hz']:.2f} | {m['solid_hz']:.2f} | {m['solid_mode']} | "
+                         f"{100 * m['rel_error']:.2f} % | {m['mac']:.3f} |")
+        lines += ["", f"freq-rel (mean of {len(cmp['modes'])} modes) = {100 * cmp['freq_rel']:.2f} %, "
+                      f"max {100 * cmp['max_rel_error']:.2f} %; matching by {cmp['matching']}"
+                      f"{' (' + cmp['reason'] + ')' if cmp['reason'] else ''}; DOF ratio solid/shell "
+                      f"{cmp['dof_ratio']:.1f}, time ratio {cmp['time_ratio']:.1f}"]
+    else:
+        lines += ["| mode | shell [Hz] |", "|---:|---:|"]
+        lines += [f"| {k + 1} | {f:.2f} |" for k, f in enumerate(sh["frequencies_hz"][: res["n_modes"]])]
+    return "\n".join(lines) + "\n"
+
+
+def modal_figure(res: dict):
+    """Frequency bars (shell vs solid) and the MAC matrix, as a matplotlib Figure."""
+    from matplotlib.figure import Figure
+
+    cmp = res.get("comparison")
+    mac = res.get("mac")
+    fig = Figure(figsize=(9.5 if mac else 5.5, 3.6), constrained_layout=True)
+    axes = fig.subplots(1, 2 if mac else 1, squeeze=False)[0]
+    ax = axes[0]
+    n = res["n_modes"]
+    fs = np.asarray(res["shell"]["frequencies_hz"][:n])
+    x = np.arange(1, len(fs) + 1)
+    if cmp:
+        fv = np.array([m["solid_hz"] for m in cmp["modes"]])
+        fs = np.array([m["shell_hz"] for m in cmp["modes"]])
+        x = np.arange(1, len(fs) + 1)
+        ax.bar(x - 0.2, fv, 0.4, label="solid (P2 tets)", color="0.55")
+        ax.bar(x + 0.2, fs, 0.4, label="shell (mid-surface)", color="#3060c0")
+        for xi, m in zip(x, cmp["modes"]):
+            ax.annotate(f"{100 * m['rel_error']:.1f}%", (xi + 0.2, m["shell_hz"]), ha="center", va="bottom", fontsize=7)
+        ax.set_title(f"{res['model']}: freq-rel {100 * cmp['freq_rel']:.2f} %", fontsize=9)
+    else:
+        ax.bar(x, fs, 0.6, label="shell (mid-surface)", color="#3060c0")
+        ax.set_title(f"{res['model']}: shell modes (no solid reference)", fontsize=9)
+    ax.set_xlabel("elastic mode")
+    ax.set_ylabel("frequency [Hz]")
+    ax.set_xticks(x)
+    ax.legend(fontsize=7, loc="upper left")
+    if mac:
+        ax2 = axes[1]
+        m = np.asarray(mac)
+        im = ax2.imshow(m, vmin=0, vmax=1, cmap="viridis", origin="upper")
+        ax2.set_xticks(range(m.shape[1]), [str(k + 1) for k in range(m.shape[1])])
+        ax2.set_yticks(range(m.shape[0]), [str(k + 1) for k in range(m.shape[0])])
+        ax2.set_xlabel("solid mode")
+        ax2.set_ylabel("shell mode")
+        ax2.set_title("MAC (translations at shell nodes)", fontsize=9)
+        fig.colorbar(im, ax=ax2, label="MAC")
+    return fig
