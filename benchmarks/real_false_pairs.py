@@ -30,23 +30,9 @@ import numpy as np
 
 def excluded_by(model, pairs, config) -> dict:
     """``{pair: stage}`` for pairs the labeller did not propose (see the module docstring)."""
-    from midsurf_lib.features.raycast import first_hits, stratified_ray_origins, triangle_normals
-    from midsurf_lib.realbench.labeller import propose_relations
+    from midsurf_lib.realbench.labeller import opposing_hits, propose_relations
 
-    n = model.n_faces
-    verts, tris, owner_t = model.tri_vertices, model.tri_faces, model.tri_face_id
-    pts, nrm, w, owner = stratified_ray_origins(verts, tris, owner_t, n, config.rays_per_face)
-    eps = config.offset * float(model.diag)
-    prim, _ = first_hits(verts, tris, pts - eps * nrm, -nrm)
-    hit = prim >= 0
-    tri_n, _ = triangle_normals(verts, tris)
-    area = np.bincount(owner, weights=w, minlength=n)
-    safe = np.where(hit, prim, 0)
-    j = np.where(hit, owner_t[safe], -1)
-    opp = hit & (j != owner) & (np.einsum("ij,ij->i", tri_n[safe], -nrm) >= np.cos(np.radians(config.max_angle_deg)))
-    frac = collections.defaultdict(float)
-    for a, b, ww in zip(owner[opp], j[opp], w[opp]):
-        frac[(int(a), int(b))] += ww / area[a]
+    *_, frac = opposing_hits(model, config)
     prop = propose_relations(model, config)
     proposed = {tuple(map(int, e)) for e in prop.relations}
     dropped = {tuple(sorted(e)) for e in prop.dropped}

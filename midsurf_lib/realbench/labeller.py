@@ -64,7 +64,7 @@ import numpy as np
 from midsurf_lib.compose import compose
 from midsurf_lib.features.raycast import first_hits, stratified_ray_origins, triangle_normals
 
-__all__ = ["LabellerConfig", "Proposal", "propose_relations", "LABELLER_VERSION"]
+__all__ = ["LabellerConfig", "Proposal", "opposing_hits", "propose_relations", "LABELLER_VERSION"]
 
 #: Bump when the procedure changes; label files record it.
 LABELLER_VERSION = "ray-gauge-2"
@@ -201,8 +201,13 @@ def _make_bipartite(rel: list, cov: dict) -> tuple[list, list]:
         dropped.append(worst)
 
 
-def propose_relations(model, config: LabellerConfig = LabellerConfig()) -> Proposal:
-    """Propose support relations for a loaded :class:`~midsurf_lib.brep.Model`."""
+def opposing_hits(model, config: LabellerConfig = LabellerConfig()) -> tuple:
+    """Steps 1-3: the opposing through-ray hits of a model and the coverage they give.
+
+    Returns ``(i, j, w, d, frac)``: per opposing hit the ray's face ``i``, the exit face
+    ``j``, the ray's area weight ``w`` and the exit distance ``d``; and ``frac``, a dict
+    ``{(i, j): f_ij}`` of the area fraction of face ``i`` whose rays exit through ``j``.
+    """
     n = model.n_faces
     verts, tris, owner_t = model.tri_vertices, model.tri_faces, model.tri_face_id
     pts, nrm, w, owner = stratified_ray_origins(verts, tris, owner_t, n, config.rays_per_face)
@@ -222,6 +227,12 @@ def propose_relations(model, config: LabellerConfig = LabellerConfig()) -> Propo
     frac = {}
     for k, s in zip(uniq, wsum):
         frac[(int(k // n), int(k % n))] = s / max(face_area[int(k // n)], 1e-300)
+    return i_o, j_o, w_o, d_o, frac
+
+
+def propose_relations(model, config: LabellerConfig = LabellerConfig()) -> Proposal:
+    """Propose support relations for a loaded :class:`~midsurf_lib.brep.Model`."""
+    i_o, j_o, w_o, d_o, frac = opposing_hits(model, config)
     cand, cand_thick = [], {}
     for a, b in sorted({(min(a, b), max(a, b)) for a, b in frac}):
         fab, fba = frac.get((a, b), 0.0), frac.get((b, a), 0.0)
