@@ -3,8 +3,8 @@
 Methods
     * the three rule-based pipelines (default configs, no training);
     * MidSurfNet checkpoints given with ``--scorer LABEL=PATH`` (each at its own theta);
-    * with ``--learned SPEC ...``: the XGBoost and MLP baselines trained on that
-      training mixture (``DIR[:limit=N][:repeat=K]``, as ``midsurf train --data``), each
+    * with ``--learned SPEC ...``: the XGBoost and MLP baselines (``--baselines``) trained
+      on that training mixture (``DIR[:limit=N][:repeat=K]``, as ``midsurf train --data``), each
       with its validation threshold.
 
 Each method's per-model records are saved under ``--records`` (``METHOD.json``), and a
@@ -82,10 +82,12 @@ def method_records(args, items, ds):
 
         train, _ = load_mixture(args.learned, "train", args.cache)
         val, _ = load_mixture(args.learned, "val", args.cache)
-        for label, make in (
-            ("XGBoost on [c, x, eta]", lambda: XGBoostBaseline(XGBoostConfig())),
-            ("MLP on [c, x, eta]", lambda: MLPBaseline(LearnedConfig(epochs=args.baseline_epochs))),
+        for key, label, make in (
+            ("xgboost", "XGBoost on [c, x, eta]", lambda: XGBoostBaseline(XGBoostConfig())),
+            ("mlp", "MLP on [c, x, eta]", lambda: MLPBaseline(LearnedConfig(epochs=args.baseline_epochs))),
         ):
+            if key not in args.baselines:
+                continue
             t0 = time.perf_counter()
             b = make().fit(train, val)
             recs = evaluate_scores(items, b.score, b.theta)
@@ -106,6 +108,8 @@ def main(argv=None) -> int:
     ap.add_argument("--scorer", action="append", default=[], metavar="LABEL=PATH")
     ap.add_argument("--learned", nargs="+", default=None, metavar="SPEC")
     ap.add_argument("--baseline-epochs", type=int, default=12)
+    ap.add_argument("--baselines", default="xgboost,mlp", type=lambda v: v.split(","),
+                    help="which learned baselines --learned trains (comma list of xgboost, mlp)")
     ap.add_argument("--no-rules", action="store_true")
     ap.add_argument("--records", default="runs/realbench")
     ap.add_argument("--reuse", action="store_true", help="load saved records of methods not recomputed in this call")
