@@ -21,13 +21,10 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
-
-
-def _widths(model) -> np.ndarray:
-    perim = np.asarray(model.outer_length, float) + np.asarray(model.inner_length, float)
-    return 2.0 * np.asarray(model.area, float) / np.maximum(perim, 1e-12)
 
 
 def aspect_columns(features, widths) -> np.ndarray:
@@ -44,11 +41,12 @@ def aspect_columns(features, widths) -> np.ndarray:
 def main(argv=None) -> int:
     import xgboost as xgb
 
-    from midsurf_lib.baselines.learned import XGBoostConfig, _balanced_weights, handcrafted, selection_metrics
+    from midsurf_lib.baselines.learned import XGBoostConfig, _balanced_weights, _to_matrix, handcrafted, selection_metrics
     from midsurf_lib.dataset import Dataset
     from midsurf_lib.evaluation import evaluate_scores, load_items, summary_row
     from midsurf_lib.metrics import pair_labels
     from midsurf_lib.paths import DEFAULT_CACHE
+    from midsurf_lib.realbench.labeller import face_widths
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default="data/realbench")
@@ -58,22 +56,17 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     ds = Dataset(a.data)
     items = {s: load_items(a.data, s, DEFAULT_CACHE) for s in ("train", "val", "test")}
-    from pathlib import Path
-
     cache = Path(a.widths)
     widths = dict(np.load(cache)) if cache.exists() else {}
     missing = [it.name for s in items.values() for it in s if it.name not in widths]
     if missing:
-        widths.update({name: _widths(ds.sample(name).load_model()) for name in missing})
+        widths.update({name: face_widths(ds.sample(name).load_model()) for name in missing})
         cache.parent.mkdir(parents=True, exist_ok=True)
         np.savez(cache.with_suffix(".tmp.npz"), **widths)
         cache.with_suffix(".tmp.npz").replace(cache)
     print(f"loaded {sum(map(len, items.values()))} parts in {time.perf_counter() - t0:.0f} s", flush=True)
-    cfg = XGBoostConfig()
-    params = {"objective": "binary:logistic", "eval_metric": "logloss", "tree_method": "hist",
-              "max_depth": cfg.max_depth, "eta": cfg.learning_rate, "subsample": cfg.subsample,
-              "colsample_bytree": cfg.colsample_bytree, "nthread": a.threads, "seed": cfg.seed}  # fmt: skip
-    rows = []
+    cfg = replace(XGBoostConfig(), n_jobs=a.threads)
+    by_features = {id(it.features): it for its in items.values() for it in its}
     for variant in ("[c, x, eta]", "[c, x, eta] + aspect"):
 
         def design(it, variant=variant):
@@ -84,22 +77,13 @@ def main(argv=None) -> int:
         labels = [pair_labels(it.relations, it.features.n_faces).astype(np.float32) for it in tr]
         X = np.concatenate([design(it) for it in tr])
         w = np.concatenate([_balanced_weights(y) for y in labels])
-        booster = xgb.train(params, xgb.DMatrix(X, label=np.concatenate(labels), weight=w * len(tr)),
+        booster = xgb.train(cfg.booster_params(), xgb.DMatrix(X, label=np.concatenate(labels), weight=w * len(tr)),
                             num_boost_round=cfg.n_estimators)  # fmt: skip
 
-        def score(features, _cache={}, design=design, booster=booster):
-            it = _cache[id(features)]
-            p = booster.predict(xgb.DMatrix(design(it))).astype(np.float64)
-            n = features.n_faces
-            mat = np.zeros((n, n))
-            iu = np.triu_indices(n, 1)
-            mat[iu] = p
-            mat.T[iu] = p
-            return mat
+        def score(features, design=design, booster=booster):
+            p = booster.predict(xgb.DMatrix(design(by_features[id(features)])))
+            return _to_matrix(features.n_faces, p.astype(np.float64))
 
-        for s in items.values():
-            for it in s:
-                score.__defaults__[0][id(it.features)] = it
         va = items["val"]
         sel = selection_metrics(
             [score(it.features)[np.triu_indices(it.features.n_faces, 1)] for it in va],
@@ -107,7 +91,6 @@ def main(argv=None) -> int:
         )
         for split in ("val", "test"):
             row = summary_row(f"XGBoost {variant}, real train only ({split})", evaluate_scores(items[split], score, sel["theta"]))
-            rows.append(row)
             print(f"{row['method']}: theta {sel['theta']:.3f}  P {row['precision']:.3f}  R {row['recall']:.3f}  "
                   f"F1 {row['f1']:.3f}  completion {row['completion_all']:.3f}", flush=True)  # fmt: skip
     print(f"total {time.perf_counter() - t0:.0f} s")

@@ -32,8 +32,9 @@ def excluded_by(model, pairs, config) -> dict:
     """``{pair: stage}`` for pairs the labeller did not propose (see the module docstring)."""
     from midsurf_lib.realbench.labeller import opposing_hits, propose_relations
 
-    *_, frac = opposing_hits(model, config)
-    prop = propose_relations(model, config)
+    hits = opposing_hits(model, config)
+    frac = hits[-1]
+    prop = propose_relations(model, config, hits=hits)
     proposed = {tuple(map(int, e)) for e in prop.relations}
     dropped = {tuple(sorted(e)) for e in prop.dropped}
     out = {}

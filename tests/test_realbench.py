@@ -158,9 +158,9 @@ def test_every_label_file_records_its_provenance():
         assert d["labels"]["labeller"] and d["labels"]["procedure"]
         status = d["audit"]["status"]
         assert status in ("unaudited", "accepted", "corrected", "flagged") or status.startswith("stale (audited at ")
-        if status not in ("unaudited", "stale"):
+        if status in ("accepted", "corrected", "flagged"):
             # an audit that vouches for these labels looked at this labeller's proposal
-            assert status.startswith("stale") or d["audit"]["labeller"] == d["labels"]["labeller"], m.name
+            assert d["audit"]["labeller"] == d["labels"]["labeller"], m.name
         rel = (m.with_suffix(".txt")).read_text().split("\n")
         assert len([r for r in rel if r.strip()]) == len(d["labels"]["relation_thickness"])
 

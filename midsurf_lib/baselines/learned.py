@@ -122,6 +122,20 @@ class XGBoostConfig:
     n_jobs: int = 2
     seed: int = 1003
 
+    def booster_params(self) -> dict:
+        """The ``xgboost.train`` parameters of this config (binary logistic, ``hist``)."""
+        return {
+            "objective": "binary:logistic",
+            "eval_metric": "logloss",
+            "tree_method": "hist",
+            "max_depth": self.max_depth,
+            "eta": self.learning_rate,
+            "subsample": self.subsample,
+            "colsample_bytree": self.colsample_bytree,
+            "nthread": self.n_jobs,
+            "seed": self.seed,
+        }
+
 
 @dataclass
 class XGBoostBaseline:
@@ -144,18 +158,7 @@ class XGBoostBaseline:
         w = np.concatenate([_balanced_weights(lab) for _, lab in tr])
         c = self.config
         dtrain = xgb.DMatrix(X, label=y, weight=w * len(tr), feature_names=list(HANDCRAFTED_NAMES))
-        params = {
-            "objective": "binary:logistic",
-            "eval_metric": "logloss",
-            "tree_method": "hist",
-            "max_depth": c.max_depth,
-            "eta": c.learning_rate,
-            "subsample": c.subsample,
-            "colsample_bytree": c.colsample_bytree,
-            "nthread": c.n_jobs,
-            "seed": c.seed,
-        }
-        self.booster = xgb.train(params, dtrain, num_boost_round=c.n_estimators)
+        self.booster = xgb.train(c.booster_params(), dtrain, num_boost_round=c.n_estimators)
         va = _check_items(val, "val")
         probs = [self._probs(f) for f, _ in va]
         self.val_metrics = selection_metrics(probs, [lab for _, lab in va])

@@ -141,9 +141,10 @@ def build_benchmark(root, out=None, config: LabellerConfig = LabellerConfig(), n
             continue
         prop = propose_relations(model, config)
         a = audit.get(name, {})
-        if a and a.get("labeller", "ray-gauge-1") != LABELLER_VERSION:
+        seen = a.get("labeller", "ray-gauge-1")  # audits older than the field looked at ray-gauge-1
+        if a and seen != LABELLER_VERSION:
             # An audit looked at another labeller's proposal: it no longer vouches for these labels.
-            a = {**a, "status": f"stale (audited at {a.get('labeller', 'ray-gauge-1')})"}
+            a = {**a, "status": f"stale (audited at {seen})"}
         removed, added = set(_pairs(a.get("removed", []))), set(_pairs(a.get("added", [])))
         rel = sorted((set(map(tuple, prop.relations.tolist())) - removed) | added)
         for i, j in rel:

@@ -64,7 +64,7 @@ import numpy as np
 from midsurf_lib.compose import compose
 from midsurf_lib.features.raycast import first_hits, stratified_ray_origins, triangle_normals
 
-__all__ = ["LabellerConfig", "Proposal", "opposing_hits", "propose_relations", "LABELLER_VERSION"]
+__all__ = ["LabellerConfig", "Proposal", "face_widths", "opposing_hits", "propose_relations", "LABELLER_VERSION"]
 
 #: Bump when the procedure changes; label files record it.
 LABELLER_VERSION = "ray-gauge-2"
@@ -132,38 +132,36 @@ class Proposal:
         return "variable", len(self.gauges) > 1
 
 
-def _widths(model) -> np.ndarray:
-    perim = np.asarray(model.outer_length, float) + np.asarray(model.inner_length, float)
-    return 2.0 * np.asarray(model.area, float) / np.maximum(perim, 1e-12)
+def _perimeters(model) -> np.ndarray:
+    return np.asarray(model.outer_length, float) + np.asarray(model.inner_length, float)
+
+
+def face_widths(model) -> np.ndarray:
+    """Width ``w = 2 A / P`` of every face (area over half its boundary length; step 4)."""
+    return 2.0 * np.asarray(model.area, float) / np.maximum(_perimeters(model), 1e-12)
 
 
 def _patch_widths(model, cand_thick: dict, tol: float) -> np.ndarray:
     """Width ``2 A / P`` of each face's smooth patch of equal-thickness candidates (step 4)."""
+    from scipy.sparse.csgraph import connected_components
+
     from midsurf_lib.brep import CONVEXITY
+    from midsurf_lib.features.topology import adjacency_matrix
 
-    n = model.n_faces
-    parent = np.arange(n)
-
-    def find(x):
-        while parent[x] != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
-
-    joined = []
-    for (i, j), conv, length in zip(model.adj_edges, model.adj_convexity, model.adj_length):
+    def joins(i, j, conv):
         ti, tj = cand_thick.get(int(i)), cand_thick.get(int(j))
         if conv != CONVEXITY["smooth"] or not ti or not tj:
-            continue
-        if any(abs(a - b) <= tol * max(a, b) for a in ti for b in tj):
-            parent[find(int(i))] = find(int(j))
-            joined.append((int(i), float(length)))
-    root = np.array([find(k) for k in range(n)])
-    perim = np.asarray(model.outer_length, float) + np.asarray(model.inner_length, float)
+            return False
+        return any(abs(a - b) <= tol * max(a, b) for a in ti for b in tj)
+
+    edges = np.asarray(model.adj_edges, np.int64).reshape(-1, 2)
+    keep = np.array([joins(i, j, c) for (i, j), c in zip(edges, model.adj_convexity)], bool).reshape(-1)
+    n = model.n_faces
+    _, root = connected_components(adjacency_matrix(n, edges[keep]), directed=False)
     area = np.bincount(root, weights=np.asarray(model.area, float), minlength=n)
-    p = np.bincount(root, weights=perim, minlength=n)
-    for i, length in joined:
-        p[root[i]] -= 2.0 * length
+    # shared edges are inside the patch: they leave its boundary (both faces counted them)
+    inner = np.bincount(root[edges[keep, 0]], weights=np.asarray(model.adj_length, float)[keep], minlength=n)
+    p = np.bincount(root, weights=_perimeters(model), minlength=n) - 2.0 * inner
     return 2.0 * area[root] / np.maximum(p[root], 1e-12)
 
 
@@ -230,9 +228,13 @@ def opposing_hits(model, config: LabellerConfig = LabellerConfig()) -> tuple:
     return i_o, j_o, w_o, d_o, frac
 
 
-def propose_relations(model, config: LabellerConfig = LabellerConfig()) -> Proposal:
-    """Propose support relations for a loaded :class:`~midsurf_lib.brep.Model`."""
-    i_o, j_o, w_o, d_o, frac = opposing_hits(model, config)
+def propose_relations(model, config: LabellerConfig = LabellerConfig(), hits: tuple | None = None) -> Proposal:
+    """Propose support relations for a loaded :class:`~midsurf_lib.brep.Model`.
+
+    ``hits`` takes the result of :func:`opposing_hits` for this model and config when the
+    caller already cast the rays.
+    """
+    i_o, j_o, w_o, d_o, frac = hits if hits is not None else opposing_hits(model, config)
     cand, cand_thick = [], {}
     for a, b in sorted({(min(a, b), max(a, b)) for a, b in frac}):
         fab, fba = frac.get((a, b), 0.0), frac.get((b, a), 0.0)
@@ -243,7 +245,7 @@ def propose_relations(model, config: LabellerConfig = LabellerConfig()) -> Propo
         cand.append((a, b, fab, fba, d))
         for f in (a, b):
             cand_thick.setdefault(f, []).append(d)
-    face_w, patch_w = _widths(model), _patch_widths(model, cand_thick, config.gauge_tol)
+    face_w, patch_w = face_widths(model), _patch_widths(model, cand_thick, config.gauge_tol)
     rel, thick, cov, rejected = [], [], {}, 0
     for a, b, fab, fba, d in cand:
         covering = [f for f, c in ((a, fab), (b, fba)) if c >= config.min_coverage]
