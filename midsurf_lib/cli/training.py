@@ -36,10 +36,15 @@ def _init_state(path, scfg):
         return None
     from midsurf_lib.checkpoint import load_checkpoint
 
+    from midsurf_lib.scorer import MidSurfNet, widen_state
+
     ck = load_checkpoint(path)
-    if ck.config.to_dict() != scfg.to_dict():
+    if ck.config.to_dict() == scfg.to_dict():
+        return ck.model.state_dict()
+    if ck.config.use_aspect or dataclasses.replace(ck.config, use_aspect=scfg.use_aspect).to_dict() != scfg.to_dict():
         raise MidSurfError(f"{path}: --init checkpoint has another scorer config than this run")
-    return ck.model.state_dict()
+    # --aspect from a checkpoint without it: the new input columns start at zero
+    return widen_state(ck.model.state_dict(), MidSurfNet(scfg))
 
 
 def cmd_train(args) -> int:
@@ -67,6 +72,8 @@ def cmd_train(args) -> int:
         scfg = dataclasses.replace(ABLATIONS[args.ablation], node_attr_dim=n_attr)
     else:
         scfg = ScorerConfig(node_attr_dim=n_attr)
+    if args.aspect:
+        scfg = dataclasses.replace(scfg, use_aspect=True)
     cfg = TrainConfig(epochs=args.epochs, num_threads=args.threads)
     command = "midsurf train " + " ".join(shlex.quote(a) for a in sys.argv[2:])
     res = fit(train, val, scfg, cfg, out_dir=args.out, resume=not args.restart, max_epochs=args.max_epochs,
@@ -91,6 +98,10 @@ def register(sub) -> None:
     p.add_argument("--epochs", type=positive_int, default=100)
     p.add_argument("--max-epochs", type=positive_int, default=None, help="stop after this many epochs in this call")
     p.add_argument("--ablation", default=None, help="train an ablation variant (see scorer.ABLATIONS)")
+    p.add_argument("--aspect", action="store_true",
+                   help="also feed pair distance over face width to the geometry stream and the gate "
+                   "(ScorerConfig.use_aspect; not in the paper); with --init from a checkpoint without it, "
+                   "the new inputs start at zero")  # fmt: skip
     p.add_argument("--threads", type=positive_int, default=None)
     p.add_argument("--ship", default=None, help="also write the selected checkpoint here")
     p.add_argument("--skip-broken", action="store_true", help="leave out (and list) models that fail to load")

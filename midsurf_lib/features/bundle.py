@@ -158,6 +158,11 @@ class PairFeatures:
         Symmetric minimum face distance in model units (mm), for the baselines.
     config_key : str
         Hash of the feature configuration that produced the bundle.
+    face_width : float32 [N] or None
+        Face widths ``w = 2 A / P`` in model units
+        (:func:`~midsurf_lib.features.shape.face_widths`); bundles of feature version 1
+        lack them (``None``). Scorers that compare a pair's distance with its faces'
+        extent (``ScorerConfig.use_aspect``) need them.
     """
 
     name: str
@@ -174,6 +179,7 @@ class PairFeatures:
     overlap: np.ndarray
     min_dist: np.ndarray
     config_key: str = ""
+    face_width: np.ndarray | None = None
 
     def __post_init__(self):
         self.validate()
@@ -211,8 +217,15 @@ class PairFeatures:
             raise MidSurfError(f"{self.name}: edge_attr has shape {self.edge_attr.shape}")
         if self.edge_index.size and (self.edge_index.min() < 0 or self.edge_index.max() >= n):
             raise MidSurfError(f"{self.name}: edge_index holds a face id out of range 0..{n - 1}")
-        for key in ("criteria", "shape", "eta", "node_attr", "edge_attr", "overlap", "min_dist"):
+        if self.face_width is not None:
+            if self.face_width.shape != (n,):
+                raise MidSurfError(f"{self.name}: features 'face_width' has shape {self.face_width.shape}, expected ({n},)")
+            if self.face_width.size and float(np.nanmin(self.face_width)) < 0:
+                raise MidSurfError(f"{self.name}: features 'face_width' holds a negative width")
+        for key in ("criteria", "shape", "eta", "node_attr", "edge_attr", "overlap", "min_dist", "face_width"):
             arr = getattr(self, key)
+            if arr is None:
+                continue
             if not np.all(np.isfinite(arr)):
                 bad = int((~np.isfinite(arr)).sum())
                 raise MidSurfError(f"{self.name}: features '{key}' contain {bad} NaN/inf value(s)")

@@ -19,7 +19,8 @@ from midsurf_lib.brep import SampleConfig
 __all__ = ["FEATURE_VERSION", "FeatureConfig", "config_key"]
 
 #: Version of the feature definitions; part of every cache key.
-FEATURE_VERSION = 1
+#: 2: bundles carry the face widths ``2 A / P`` (``PairFeatures.face_width``).
+FEATURE_VERSION = 2
 
 
 def config_key(config, sample_config=None) -> str:

@@ -49,7 +49,26 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["face_shape_descriptors", "shape_vectors"]
+__all__ = ["face_perimeters", "face_shape_descriptors", "face_widths", "shape_vectors"]
+
+
+def face_perimeters(model) -> np.ndarray:
+    """Boundary length of every face: outer wire plus inner loops, model units [N]."""
+    return np.asarray(model.outer_length, float) + np.asarray(model.inner_length, float)
+
+
+def face_widths(model) -> np.ndarray:
+    """Width ``w = 2 A / P`` of every face, model units [N].
+
+    Area over half the boundary length: a ``a x b`` rectangle with ``b << a`` gives about
+    ``b``, a disc of radius ``r`` gives ``r``. Used to compare a pair's distance with the
+    extent of its faces (a wall is thinner than it is wide).
+
+    >>> class M: area = np.array([200.0]); outer_length = np.array([60.0]); inner_length = np.array([0.0])
+    >>> round(float(face_widths(M)[0]), 3)
+    6.667
+    """
+    return 2.0 * np.asarray(model.area, float) / np.maximum(face_perimeters(model), 1e-12)
 
 
 def face_shape_descriptors(model, curvature_tol: float = 1e-6, min_valid_uv: int = 1) -> dict:

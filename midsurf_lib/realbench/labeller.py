@@ -63,6 +63,7 @@ import numpy as np
 
 from midsurf_lib.compose import compose
 from midsurf_lib.features.raycast import first_hits, stratified_ray_origins, triangle_normals
+from midsurf_lib.features.shape import face_perimeters, face_widths
 
 __all__ = ["LabellerConfig", "Proposal", "face_widths", "opposing_hits", "propose_relations", "LABELLER_VERSION"]
 
@@ -132,15 +133,6 @@ class Proposal:
         return "variable", len(self.gauges) > 1
 
 
-def _perimeters(model) -> np.ndarray:
-    return np.asarray(model.outer_length, float) + np.asarray(model.inner_length, float)
-
-
-def face_widths(model) -> np.ndarray:
-    """Width ``w = 2 A / P`` of every face (area over half its boundary length; step 4)."""
-    return 2.0 * np.asarray(model.area, float) / np.maximum(_perimeters(model), 1e-12)
-
-
 def _patch_widths(model, cand_thick: dict, tol: float) -> np.ndarray:
     """Width ``2 A / P`` of each face's smooth patch of equal-thickness candidates (step 4)."""
     from scipy.sparse.csgraph import connected_components
@@ -161,7 +153,7 @@ def _patch_widths(model, cand_thick: dict, tol: float) -> np.ndarray:
     area = np.bincount(root, weights=np.asarray(model.area, float), minlength=n)
     # shared edges are inside the patch: they leave its boundary (both faces counted them)
     inner = np.bincount(root[edges[keep, 0]], weights=np.asarray(model.adj_length, float)[keep], minlength=n)
-    p = np.bincount(root, weights=_perimeters(model), minlength=n) - 2.0 * inner
+    p = np.bincount(root, weights=face_perimeters(model), minlength=n) - 2.0 * inner
     return 2.0 * area[root] / np.maximum(p[root], 1e-12)
 
 

@@ -94,9 +94,9 @@ Modules
 
 from midsurf_lib.scorer.config import ABLATIONS, ScorerConfig
 from midsurf_lib.scorer.inference import predict, score_pairs, sigmoid64
-from midsurf_lib.scorer.inputs import ScorerInput, ScorerOutput, as_input
+from midsurf_lib.scorer.inputs import ScorerInput, ScorerOutput, as_input, pair_aspect
 from midsurf_lib.scorer.layers import FaceConv
-from midsurf_lib.scorer.model import MidSurfNet
+from midsurf_lib.scorer.model import MidSurfNet, widen_state
 from midsurf_lib.scorer.routes import route_max_index
 
 __all__ = [
@@ -107,8 +107,10 @@ __all__ = [
     "ScorerInput",
     "ScorerOutput",
     "as_input",
+    "pair_aspect",
     "predict",
     "route_max_index",
     "score_pairs",
     "sigmoid64",
+    "widen_state",
 ]

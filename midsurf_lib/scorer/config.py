@@ -52,6 +52,14 @@ class ScorerConfig:
         Feed :math:`\\rho_{ij}` to the gate (*W/O R_topo* sets False).
     fusion : str
         ``pair`` (pair-conditioned gate) or ``global`` (one learned :math:`\\omega`).
+    use_aspect : bool
+        Not in the paper (off by default): append the pair's aspect ``[d / (d + w_min),
+        d / (d + w_max)]`` (``d`` the pair distance, ``w`` the face widths ``2A/P``) to the
+        criterion MLP, the conditional shape weights and the gate, so a pair thicker than
+        its faces are wide can be told from a wall. The paper's inputs normalise ``d`` by
+        the part's diagonal only; on real parts that cannot separate a 1 mm ledge strip
+        1.5 mm from the opposite skin from a wall (issue 15, ``benchmarks/RESULTS.md``).
+        Needs bundles with ``face_width`` (feature version 2).
     pair_chunk : int
         Most pairs decoded per block.
     route_rows_budget : int
@@ -82,6 +90,7 @@ class ScorerConfig:
     use_eta: bool = True
     use_rho: bool = True
     fusion: str = "pair"
+    use_aspect: bool = False
     pair_chunk: int = 8192
     route_rows_budget: int = 1 << 18
 
@@ -119,8 +128,13 @@ class ScorerConfig:
         return 3 * d * self.use_endpoint + 2 * d * self.use_route + 4 * self.use_eta
 
     @property
+    def aspect_dim(self) -> int:
+        """Aspect columns appended to the geometry and gate inputs (0 or 2)."""
+        return 2 * self.use_aspect
+
+    @property
     def gate_in_dim(self) -> int:
-        return 6 if self.use_rho else 5
+        return (6 if self.use_rho else 5) + self.aspect_dim
 
     def to_dict(self) -> dict:
         """Plain-JSON form (tuples become lists)."""

@@ -12,7 +12,33 @@ from midsurf_lib.errors import MidSurfError
 from midsurf_lib.features.bundle import PairFeatures
 from midsurf_lib.scorer.config import ScorerConfig
 
-__all__ = ["ScorerInput", "ScorerOutput", "as_input"]
+__all__ = ["ScorerInput", "ScorerOutput", "as_input", "pair_aspect"]
+
+
+def pair_aspect(f: PairFeatures) -> np.ndarray:
+    """``[P, 2]`` aspect of every pair: ``d / (d + w_min)`` and ``d / (d + w_max)``.
+
+    ``d`` is the pair distance (``criteria[:, CRIT_DIST] * diag``), ``w_min`` / ``w_max``
+    the smaller / larger face width ``2A/P`` (``PairFeatures.face_width``). Both lie in
+    ``[0, 1)``: near 0 for a wall (thin against its faces), 0.5 where the pair is as thick
+    as its narrower face is wide (a ledge strip, a rib top against the plate below).
+
+    >>> import numpy as np
+    >>> from types import SimpleNamespace as NS
+    >>> f = NS(criteria=np.array([[0.02, -1, 1, 1]]), diag=100.0, face_width=np.array([2.0, 50.0]),
+    ...        pair_index=np.array([[0, 1]]))
+    >>> pair_aspect(f).round(3).tolist()
+    [[0.5, 0.038]]
+    """
+    from midsurf_lib.features.bundle import CRIT_DIST
+
+    if f.face_width is None:
+        raise MidSurfError(f"{getattr(f, 'name', 'features')}: no face widths (feature version 1)")
+    i, j = np.asarray(f.pair_index).T
+    d = np.asarray(f.criteria, np.float64)[:, CRIT_DIST] * float(f.diag)
+    w = np.asarray(f.face_width, np.float64)
+    lo, hi = np.minimum(w[i], w[j]), np.maximum(w[i], w[j])
+    return np.stack([d / np.maximum(d + lo, 1e-12), d / np.maximum(d + hi, 1e-12)], axis=1)
 
 
 def _check_finite(name: str, key: str, t: Tensor) -> None:
@@ -38,6 +64,9 @@ class ScorerInput:
     edge_index: Tensor
     edge_attr: Tensor
     dist: Tensor
+    #: ``[P, 2]`` pair aspect ``d / (d + w_min), d / (d + w_max)`` (:func:`pair_aspect`),
+    #: ``None`` when the bundle has no face widths (feature version 1).
+    aspect: Tensor | None = None
     #: Per-input structures that depend only on the graph and the block plan (index
     #: tensors, route-set structure, finiteness check), filled lazily by the scorer. Not
     #: an init field, so ``replace`` / :meth:`to` start with an empty cache.
@@ -64,12 +93,13 @@ class ScorerInput:
             edge_index=torch.as_tensor(np.asarray(f.edge_index, dtype=np.int64)).reshape(2, -1),
             edge_attr=flt(f.edge_attr).reshape(-1, f.edge_attr.shape[-1] if f.edge_attr.ndim == 2 else 4),
             dist=torch.as_tensor(np.asarray(f.dist, dtype=np.int32)),
+            aspect=None if f.face_width is None else flt(pair_aspect(f)),
         )
 
     def to(self, device) -> ScorerInput:
         """The same input on another torch device."""
-        keys = ("criteria", "shape", "eta", "node_attr", "edge_index", "edge_attr", "dist")
-        return replace(self, **{k: getattr(self, k).to(device) for k in keys})
+        keys = ("criteria", "shape", "eta", "node_attr", "edge_index", "edge_attr", "dist", "aspect")
+        return replace(self, **{k: getattr(self, k).to(device) for k in keys if getattr(self, k) is not None})
 
     def validate(self, cfg: ScorerConfig) -> None:
         """Finite values and shapes matching ``cfg``; raise :class:`MidSurfError`."""
@@ -83,17 +113,23 @@ class ScorerInput:
                 f"{self.name}: node_attr has shape {tuple(self.node_attr.shape)}, "
                 f"the scorer expects ({n}, {cfg.node_attr_dim})"
             )
+        if cfg.use_aspect:
+            if self.aspect is None:
+                raise MidSurfError(
+                    f"{self.name}: the scorer compares pair distance with face width (use_aspect), but the "
+                    "features have no face widths (feature version 1); recompute them (clear the feature cache)"
+                )
+            if tuple(self.aspect.shape) != (p, 2):
+                raise MidSurfError(f"{self.name}: scorer input 'aspect' has shape {tuple(self.aspect.shape)}, expected {(p, 2)}")
         if self.edge_attr.shape[0] != self.edge_index.shape[1] or self.edge_attr.shape[-1] != cfg.edge_attr_dim:
             raise MidSurfError(f"{self.name}: edge_attr has shape {tuple(self.edge_attr.shape)}")
         # finiteness is checked once per tensor state: the stamp holds each tensor's
         # identity, storage and in-place version counter, so a modified tensor is rechecked
-        stamp = tuple(
-            (id(t), t.data_ptr(), t._version)
-            for t in (getattr(self, k) for k in ("criteria", "shape", "eta", "node_attr", "edge_attr"))
-        )
+        keys = ("criteria", "shape", "eta", "node_attr", "edge_attr") + (("aspect",) if self.aspect is not None else ())
+        stamp = tuple((id(t), t.data_ptr(), t._version) for t in (getattr(self, k) for k in keys))
         if self.cache.get("finite") == stamp:
             return
-        for key in ("criteria", "shape", "eta", "node_attr", "edge_attr"):
+        for key in keys:
             _check_finite(self.name, key, getattr(self, key))
         self.cache["finite"] = stamp
 

@@ -22,7 +22,40 @@ from midsurf_lib.scorer.routes import (
     _token_ranks,
 )
 
-__all__ = ["MidSurfNet"]
+__all__ = ["MidSurfNet", "widen_state"]
+
+
+def widen_state(state: dict, model: nn.Module) -> dict:
+    """Fit a ``state_dict`` into ``model`` whose first layers take extra trailing inputs.
+
+    Every tensor must match the model's shape, except 2-D weights that have the same
+    rows and fewer columns: those are copied into the first columns and the new
+    columns start at zero, so the widened model computes exactly what the old one did
+    (used to fine-tune the shipped weights with ``use_aspect``).
+
+    Raises
+    ------
+    MidSurfError
+        A missing or unexpected key, or a shape that cannot be widened.
+    """
+    from midsurf_lib.errors import MidSurfError
+
+    target = model.state_dict()
+    if set(state) != set(target):
+        diff = sorted(set(state) ^ set(target))
+        raise MidSurfError(f"widen_state: the weights and the model have different tensors ({diff[:4]})")
+    out = {}
+    for key, ref in target.items():
+        src = state[key]
+        if tuple(src.shape) == tuple(ref.shape):
+            out[key] = src
+        elif src.ndim == 2 and ref.ndim == 2 and src.shape[0] == ref.shape[0] and src.shape[1] < ref.shape[1]:
+            wide = torch.zeros_like(ref)
+            wide[:, : src.shape[1]] = src
+            out[key] = wide
+        else:
+            raise MidSurfError(f"widen_state: {key} has shape {tuple(src.shape)}, the model needs {tuple(ref.shape)}")
+    return out
 
 
 class MidSurfNet(nn.Module):
@@ -49,12 +82,12 @@ class MidSurfNet(nn.Module):
         d = cfg.token_dim
         if cfg.geometry_stream:
             if cfg.use_criterion:
-                self.crit_mlp = _mlp(4, cfg.crit_hidden, 1, act)
+                self.crit_mlp = _mlp(4 + cfg.aspect_dim, cfg.crit_hidden, 1, act)
             else:
                 self.crit_const = nn.Parameter(torch.zeros(()))
             if cfg.use_shape:
                 self.shape_mlp = _mlp(10, cfg.shape_hidden, 1, act)
-                self.cond_mlp = _mlp(4 * cfg.use_criterion + 12, cfg.cond_hidden, 2, act)
+                self.cond_mlp = _mlp(4 * cfg.use_criterion + 12 + cfg.aspect_dim, cfg.cond_hidden, 2, act)
         if cfg.topology_stream:
             self.node_encoder = nn.Sequential(nn.Linear(cfg.node_attr_dim, d), nn.LayerNorm(d), _ACTIVATIONS[act]())
             if cfg.topology_encoder == "gnn":
@@ -100,10 +133,11 @@ class MidSurfNet(nn.Module):
         return t
 
     # ------------------------------------------------------------------ decode
-    def _geometry(self, c: Tensor, x: Tensor):
+    def _geometry(self, c: Tensor, x: Tensor, asp: Tensor | None = None):
         cfg = self.config
+        tail = [asp] if cfg.use_aspect else []  # aspect columns go last, so widening pads the end
         if cfg.use_criterion:
-            b = self.crit_mlp(c).squeeze(-1)
+            b = self.crit_mlp(torch.cat([c] + tail, dim=-1) if tail else c).squeeze(-1)
         else:
             b = self.crit_const.expand(c.shape[0])
         v = x[:, SHAPE_AVAIL].amax(dim=-1) if x.shape[0] else x.new_zeros(0)
@@ -111,7 +145,7 @@ class MidSurfNet(nn.Module):
             return b, b, None, v, torch.zeros_like(b)
         a = self.shape_mlp(x).squeeze(-1)
         q = torch.tanh(0.5 * a)
-        parts = ([c] if cfg.use_criterion else []) + [torch.sigmoid(b)[:, None], q.abs()[:, None], x]
+        parts = ([c] if cfg.use_criterion else []) + [torch.sigmoid(b)[:, None], q.abs()[:, None], x] + tail
         w = torch.sigmoid(self.cond_mlp(torch.cat(parts, dim=-1)))
         r = v * torch.where(q >= 0, w[:, 0] * q, w[:, 1] * q)
         return b + r, b, a, v, r
@@ -195,7 +229,8 @@ class MidSurfNet(nn.Module):
             sl = plan.sl
             out = {}
             if cfg.geometry_stream:
-                out["g"], out["b"], out["a"], out["v"], out["r"] = self._geometry(inp.criteria[sl], inp.shape[sl])
+                asp = inp.aspect[sl] if cfg.use_aspect else None
+                out["g"], out["b"], out["a"], out["v"], out["r"] = self._geometry(inp.criteria[sl], inp.shape[sl], asp)
             else:
                 x = inp.shape[sl]
                 out["v"] = x[:, SHAPE_AVAIL].amax(dim=-1)
@@ -211,7 +246,10 @@ class MidSurfNet(nn.Module):
                     m = [g, u, (g - u).abs(), torch.sigmoid(g), torch.sigmoid(u)]
                     if cfg.use_rho:
                         m.append(out["rho"])
-                    omega = torch.sigmoid(self.gate_mlp(torch.stack(m, dim=-1)).squeeze(-1))
+                    gin = torch.stack(m, dim=-1)
+                    if cfg.use_aspect:
+                        gin = torch.cat([gin, inp.aspect[sl]], dim=-1)
+                    omega = torch.sigmoid(self.gate_mlp(gin).squeeze(-1))
                 else:
                     omega = torch.sigmoid(self.gate_logit).expand_as(g)
                 out["omega"] = omega
