@@ -34,8 +34,12 @@ class SplitItem:
     kind: str
 
 
-def load_items(dataset_root, split: str, cache_dir, feature_config=None, skip_errors: bool = False, one_based: bool = False):
+def load_items(dataset_root, split: str, cache_dir, feature_config=None, skip_errors: bool = False, one_based: bool = False,
+               limit: int | None = None):  # fmt: skip
     """Features (cached), relations and kinds of every model of one split.
+
+    ``limit`` keeps the first ``limit`` models of the split (``split.json`` order); the
+    others are not loaded, so their features are never computed.
 
     Returns ``list[SplitItem]``; with ``skip_errors`` a model whose STEP or labels cannot
     be processed is left out instead of raising, and ``(items, skipped)`` is returned
@@ -47,7 +51,7 @@ def load_items(dataset_root, split: str, cache_dir, feature_config=None, skip_er
 
     ds = Dataset(dataset_root, one_based=one_based)
     items, skipped = [], []
-    for name in ds.split()[split]:
+    for name in ds.split()[split][:limit]:
         try:
             s = ds.sample(name)
             f = load_or_compute(s.step_path, cache_dir, feature_config or FeatureConfig())

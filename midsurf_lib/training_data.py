@@ -73,10 +73,9 @@ def load_mixture(specs: Sequence[str], split: str, cache_dir, skip_errors: bool 
     items, skipped = [], []
     for spec in specs:
         root, limit, repeat, max_faces = parse_data_spec(spec)
-        got = load_items(root, split, cache_dir, skip_errors=skip_errors)
+        got = load_items(root, split, cache_dir, skip_errors=skip_errors, limit=limit)
         got, why = got if skip_errors else (got, [])
         skipped += [(f"{root}/{n}", w) for n, w in why]
-        got = got[:limit] if limit else got
         if max_faces and split == "train":
             got = [it for it in got if it.features.n_faces <= max_faces]
         pairs = [(it.features, it.relations) for it in got]

@@ -309,6 +309,12 @@ def test_load_split_uses_the_feature_cache(tmp_path, monkeypatch):
     assert items[1][1].shape[1] == 2
     load_split(root, "val", tmp_path / "cache", feature_config="cfg")
     assert calls[-1] == ("b", tmp_path / "cache", "cfg")
+    # ':limit=N' loads (and so computes) only the first N models of the split
+    from midsurf_lib.training_data import load_mixture
+
+    calls.clear()
+    got, _ = load_mixture([f"{root}:limit=1:repeat=2"], "train", tmp_path / "cache")
+    assert [c[0] for c in calls] == ["a"] and [f.name for f, _ in got] == ["a", "a"]
 
 
 def test_run_ablations_keeps_the_protocol(data, tmp_path):
