@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from midsurf_lib.errors import MidSurfError, positive_int
+from midsurf_lib.errors import MidSurfError, positive_float, positive_int
 from midsurf_lib.paths import DEFAULT_CACHE
 
 __all__ = ["cmd_train", "register"]
@@ -41,9 +41,10 @@ def _init_state(path, scfg):
     ck = load_checkpoint(path)
     if ck.config.to_dict() == scfg.to_dict():
         return ck.model.state_dict()
-    if ck.config.use_aspect or dataclasses.replace(ck.config, use_aspect=scfg.use_aspect).to_dict() != scfg.to_dict():
+    variants = {"use_aspect": scfg.use_aspect, "use_hops": scfg.use_hops}
+    if ck.config.use_aspect or ck.config.use_hops or dataclasses.replace(ck.config, **variants).to_dict() != scfg.to_dict():
         raise MidSurfError(f"{path}: --init checkpoint has another scorer config than this run")
-    # --aspect from a checkpoint without it: the new input columns start at zero
+    # --aspect / --hops from a checkpoint without them: the new input columns start at zero
     return widen_state(ck.model.state_dict(), MidSurfNet(scfg))
 
 
@@ -72,9 +73,8 @@ def cmd_train(args) -> int:
         scfg = dataclasses.replace(ABLATIONS[args.ablation], node_attr_dim=n_attr)
     else:
         scfg = ScorerConfig(node_attr_dim=n_attr)
-    if args.aspect:
-        scfg = dataclasses.replace(scfg, use_aspect=True)
-    cfg = TrainConfig(epochs=args.epochs, num_threads=args.threads)
+    scfg = dataclasses.replace(scfg, use_aspect=args.aspect, use_hops=args.hops)
+    cfg = TrainConfig(epochs=args.epochs, num_threads=args.threads, **({"lr": args.lr} if args.lr else {}))
     command = "midsurf train " + " ".join(shlex.quote(a) for a in sys.argv[2:])
     res = fit(train, val, scfg, cfg, out_dir=args.out, resume=not args.restart, max_epochs=args.max_epochs,
               command=command, init_state=_init_state(args.init, scfg))  # fmt: skip
@@ -102,6 +102,10 @@ def register(sub) -> None:
                    help="also feed pair distance over face width to the geometry stream and the gate "
                    "(ScorerConfig.use_aspect; not in the paper); with --init from a checkpoint without it, "
                    "the new inputs start at zero")  # fmt: skip
+    p.add_argument("--hops", action="store_true",
+                   help="also feed the pair's hop distance D_ij/N to the geometry stream and the gate "
+                   "(ScorerConfig.use_hops; not in the paper)")  # fmt: skip
+    p.add_argument("--lr", type=positive_float, default=None, help="peak learning rate (default TrainConfig.lr, 3e-4)")
     p.add_argument("--threads", type=positive_int, default=None)
     p.add_argument("--ship", default=None, help="also write the selected checkpoint here")
     p.add_argument("--skip-broken", action="store_true", help="leave out (and list) models that fail to load")

@@ -61,6 +61,7 @@ __all__ = [
     "AVAIL_OUTER",
     "AVAIL_INNER",
     "ETA_NAMES",
+    "ETA_GRAPH_DISTANCE",
     "EDGE_ATTR_NAMES",
 ]
 
@@ -84,6 +85,7 @@ SHAPE_AVAIL = slice(7, 10)
 AVAIL_SURFACE, AVAIL_OUTER, AVAIL_INNER = 7, 8, 9
 
 ETA_NAMES = ("graph_distance", "neighbour_overlap", "route_coverage", "degree_balance")
+ETA_GRAPH_DISTANCE = 0
 EDGE_ATTR_NAMES = ("concave", "smooth", "convex", "dihedral_over_pi")
 
 

@@ -60,6 +60,13 @@ class ScorerConfig:
         the part's diagonal only; on real parts that cannot separate a 1 mm ledge strip
         1.5 mm from the opposite skin from a wall (issue 15, ``benchmarks/RESULTS.md``).
         Needs bundles with ``face_width`` (feature version 2).
+    use_hops : bool
+        Not in the paper (off by default): append the pair's hop distance
+        ``eta[:, graph_distance]`` (``D_ij / N``) to the same three inputs. On real
+        parts a small MLP on ``[c, aspect]`` reaches pooled pair AP 0.48 on the real val
+        split, and 0.76 with the hop distance added (faces next to each other in the
+        face graph are seldom the two skins of one wall); the paper keeps that
+        statistic in the topology stream only, whose pair logit transfers poorly.
     pair_chunk : int
         Most pairs decoded per block.
     route_rows_budget : int
@@ -91,6 +98,7 @@ class ScorerConfig:
     use_rho: bool = True
     fusion: str = "pair"
     use_aspect: bool = False
+    use_hops: bool = False
     pair_chunk: int = 8192
     route_rows_budget: int = 1 << 18
 
@@ -129,8 +137,8 @@ class ScorerConfig:
 
     @property
     def aspect_dim(self) -> int:
-        """Aspect columns appended to the geometry and gate inputs (0 or 2)."""
-        return 2 * self.use_aspect
+        """Columns appended to the geometry and gate inputs: aspect (2), hop distance (1)."""
+        return 2 * self.use_aspect + self.use_hops
 
     @property
     def gate_in_dim(self) -> int:

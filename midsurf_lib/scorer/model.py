@@ -7,7 +7,7 @@ import math
 import torch
 from torch import Tensor, nn
 
-from midsurf_lib.features.bundle import SHAPE_AVAIL
+from midsurf_lib.features.bundle import ETA_GRAPH_DISTANCE, SHAPE_AVAIL
 from midsurf_lib.scorer.config import _ACTIVATIONS, ScorerConfig
 from midsurf_lib.scorer.inputs import ScorerInput, ScorerOutput, as_input
 from midsurf_lib.scorer.layers import _TokenBlock, FaceConv, _mlp, _reset_all
@@ -133,11 +133,19 @@ class MidSurfNet(nn.Module):
         return t
 
     # ------------------------------------------------------------------ decode
-    def _geometry(self, c: Tensor, x: Tensor, asp: Tensor | None = None):
+    def _tail(self, inp: ScorerInput, sl: slice) -> list:
+        """Extra pair inputs of the variants (``use_aspect``, ``use_hops``), in that order."""
         cfg = self.config
-        tail = [asp] if cfg.use_aspect else []  # aspect columns go last, so widening pads the end
+        tail = [inp.aspect[sl]] if cfg.use_aspect else []
+        if cfg.use_hops:
+            tail.append(inp.eta[sl][:, ETA_GRAPH_DISTANCE : ETA_GRAPH_DISTANCE + 1])
+        return tail
+
+    def _geometry(self, c: Tensor, x: Tensor, tail: list = ()):
+        cfg = self.config
+        # the variants' columns go last, so widening a paper checkpoint pads the end
         if cfg.use_criterion:
-            b = self.crit_mlp(torch.cat([c] + tail, dim=-1) if tail else c).squeeze(-1)
+            b = self.crit_mlp(torch.cat([c, *tail], dim=-1) if tail else c).squeeze(-1)
         else:
             b = self.crit_const.expand(c.shape[0])
         v = x[:, SHAPE_AVAIL].amax(dim=-1) if x.shape[0] else x.new_zeros(0)
@@ -145,7 +153,7 @@ class MidSurfNet(nn.Module):
             return b, b, None, v, torch.zeros_like(b)
         a = self.shape_mlp(x).squeeze(-1)
         q = torch.tanh(0.5 * a)
-        parts = ([c] if cfg.use_criterion else []) + [torch.sigmoid(b)[:, None], q.abs()[:, None], x] + tail
+        parts = ([c] if cfg.use_criterion else []) + [torch.sigmoid(b)[:, None], q.abs()[:, None], x, *tail]
         w = torch.sigmoid(self.cond_mlp(torch.cat(parts, dim=-1)))
         r = v * torch.where(q >= 0, w[:, 0] * q, w[:, 1] * q)
         return b + r, b, a, v, r
@@ -229,8 +237,8 @@ class MidSurfNet(nn.Module):
             sl = plan.sl
             out = {}
             if cfg.geometry_stream:
-                asp = inp.aspect[sl] if cfg.use_aspect else None
-                out["g"], out["b"], out["a"], out["v"], out["r"] = self._geometry(inp.criteria[sl], inp.shape[sl], asp)
+                tail = self._tail(inp, sl)
+                out["g"], out["b"], out["a"], out["v"], out["r"] = self._geometry(inp.criteria[sl], inp.shape[sl], tail)
             else:
                 x = inp.shape[sl]
                 out["v"] = x[:, SHAPE_AVAIL].amax(dim=-1)
@@ -246,9 +254,7 @@ class MidSurfNet(nn.Module):
                     m = [g, u, (g - u).abs(), torch.sigmoid(g), torch.sigmoid(u)]
                     if cfg.use_rho:
                         m.append(out["rho"])
-                    gin = torch.stack(m, dim=-1)
-                    if cfg.use_aspect:
-                        gin = torch.cat([gin, inp.aspect[sl]], dim=-1)
+                    gin = torch.cat([torch.stack(m, dim=-1)] + self._tail(inp, sl), dim=-1)
                     omega = torch.sigmoid(self.gate_mlp(gin).squeeze(-1))
                 else:
                     omega = torch.sigmoid(self.gate_logit).expand_as(g)

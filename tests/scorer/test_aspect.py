@@ -113,3 +113,20 @@ def test_train_init_widens_a_checkpoint_without_aspect(tmp_path):
     assert not state["crit_mlp.0.weight"][:, 4:].any()
     with pytest.raises(MidSurfError, match="another scorer config"):
         _init_state(path, replace(ASPECT, token_dim=32))
+
+
+def test_hop_distance_variant_widens_and_reads_eta():
+    f = _features(10, seed=3)
+    cfg = replace(ASPECT, use_hops=True)
+    torch.manual_seed(0)
+    old = MidSurfNet(CFG)
+    new = MidSurfNet(cfg)
+    new.load_state_dict(widen_state(old.state_dict(), new))
+    assert new.crit_mlp[0].weight.shape[1] == 7 and cfg.gate_in_dim == CFG.gate_in_dim + 3
+    with torch.no_grad():
+        assert torch.equal(old(f).s, new(f).s)
+        new.crit_mlp[0].weight[:, -1:].fill_(1.0)  # the hop-distance column
+        base = new(f).b
+        g = replace(f, eta=f.eta.copy())
+        g.eta[:, 0] = 1.0 - g.eta[:, 0]  # other hop distances, same everything else
+        assert not torch.allclose(new(g).b, base)
