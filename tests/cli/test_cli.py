@@ -96,3 +96,15 @@ def test_parsing_imports_no_heavy_library(argv):
 def test_python_m_runs_the_command():
     out = subprocess.run([sys.executable, "-m", "midsurf_lib.cli", "--version"], cwd=REPO, capture_output=True, text=True)
     assert out.returncode == 0 and out.stdout.strip() == f"midsurf {midsurf_lib.__version__}"
+
+
+@pytest.mark.parametrize("bad", ["0", "-1e-3", "nan", "inf", "fast"])
+def test_train_rejects_a_bad_learning_rate(bad, capsys):
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["train", "--data", "d", "--out", "o", "--lr", bad])
+    assert "--lr" in capsys.readouterr().err
+
+
+def test_train_variant_flags_parse():
+    args = build_parser().parse_args(["train", "--data", "d", "--out", "o", "--aspect", "--hops", "--lr", "1e-3"])
+    assert args.aspect and args.hops and args.lr == 1e-3
