@@ -2,7 +2,7 @@
 
 * :func:`load_split` and :func:`load_mixture` read the ``(PairFeatures, relations)``
   items of one split of one or several MidSurf folders (``DIR[:limit=N][:repeat=K]
-  [:max_faces=F]``, as ``midsurf train --data`` takes them; :func:`parse_data_spec`);
+  [:max_faces=F][:val=0]``, as ``midsurf train --data`` takes them; :func:`parse_data_spec`);
 * :func:`synthetic_model` and :func:`synthetic_dataset` make random but learnable
   bundles without any geometry, for tests and benchmarks.
 
@@ -34,20 +34,24 @@ def load_split(dataset_root, split: str, cache_dir, feature_config=None, one_bas
     return [(it.features, it.relations) for it in items]
 
 
-def parse_data_spec(spec: str) -> tuple[str, int | None, int, int | None]:
-    """``DIR[:limit=N][:repeat=K][:max_faces=F]`` -> ``(DIR, N or None, K, F or None)``
-    (see :func:`load_mixture`)."""
+def parse_data_spec(spec: str) -> tuple[str, int | None, int, int | None, bool]:
+    """``DIR[:limit=N][:repeat=K][:max_faces=F][:val=0]`` -> ``(DIR, N or None, K, F or None,
+    in_val)`` (see :func:`load_mixture`)."""
     parts = str(spec).split(":")
-    root, limit, repeat, max_faces = parts[0], None, 1, None
+    root, limit, repeat, max_faces, in_val = parts[0], None, 1, None, True
     for opt in parts[1:]:
         key, _, val = opt.partition("=")
         try:
             num = int(val)
         except ValueError:
             num = -1
+        if key == "val" and num in (0, 1):
+            in_val = bool(num)
+            continue
         if key not in ("limit", "repeat", "max_faces") or num < 1:
             raise MidSurfError(
-                f"--data {spec}: options are ':limit=N', ':repeat=K' and ':max_faces=F', each >= 1, got {opt!r}"
+                f"--data {spec}: options are ':limit=N', ':repeat=K' and ':max_faces=F', each >= 1, "
+                f"and ':val=0' (train only), got {opt!r}"
             )
         if key == "limit":
             limit = num
@@ -55,7 +59,7 @@ def parse_data_spec(spec: str) -> tuple[str, int | None, int, int | None]:
             repeat = num
         else:
             max_faces = num
-    return root, limit, repeat, max_faces
+    return root, limit, repeat, max_faces, in_val
 
 
 def load_mixture(specs: Sequence[str], split: str, cache_dir, skip_errors: bool = False) -> tuple[list, list]:
@@ -66,13 +70,17 @@ def load_mixture(specs: Sequence[str], split: str, cache_dir, skip_errors: bool 
     times per epoch, to weight a small set; validation ignores it) and
     ``:max_faces=F`` (training models with more than ``F`` faces left out, to bound the
     cost of an epoch: a 500-face part costs about 50 times a 60-face one; validation
-    keeps them). Items are ``(PairFeatures, relations)`` as :func:`fit` takes them.
+    keeps them) and ``:val=0`` (the folder's val split is left out of validation, so
+    checkpoint and threshold selection run on the other folders, e.g. the real val split
+    only). Items are ``(PairFeatures, relations)`` as :func:`fit` takes them.
     """
     from midsurf_lib.evaluation import load_items  # lazy: heavy geometry imports
 
     items, skipped = [], []
     for spec in specs:
-        root, limit, repeat, max_faces = parse_data_spec(spec)
+        root, limit, repeat, max_faces, in_val = parse_data_spec(spec)
+        if split != "train" and not in_val:
+            continue
         got = load_items(root, split, cache_dir, skip_errors=skip_errors, limit=limit)
         got, why = got if skip_errors else (got, [])
         skipped += [(f"{root}/{n}", w) for n, w in why]

@@ -315,6 +315,13 @@ def test_load_split_uses_the_feature_cache(tmp_path, monkeypatch):
     calls.clear()
     got, _ = load_mixture([f"{root}:limit=1:repeat=2"], "train", tmp_path / "cache")
     assert [c[0] for c in calls] == ["a"] and [f.name for f, _ in got] == ["a", "a"]
+    # ':val=0' trains on the folder but keeps it out of validation (selection)
+    assert [f.name for f, _ in load_mixture([f"{root}:val=0"], "train", tmp_path / "cache")[0]] == ["a", "c"]
+    calls.clear()
+    assert load_mixture([f"{root}:val=0"], "val", tmp_path / "cache")[0] == [] and calls == []
+    for bad in (":val=2", ":limit=0", ":val=yes", ":size=3"):
+        with pytest.raises(MidSurfError, match="options are"):
+            load_mixture([f"{root}{bad}"], "train", tmp_path / "cache")
 
 
 def test_run_ablations_keeps_the_protocol(data, tmp_path):

@@ -90,7 +90,7 @@ def register(sub) -> None:
     """Add ``train`` to the top-level subparsers."""
     p = sub.add_parser("train", help="train MidSurfNet on a MidSurf-format dataset (resumable)")
     p.add_argument("--data", required=True, nargs="+", metavar="DIR[:limit=N][:repeat=K]",
-                   help="one or more MidSurf folders; ':limit=N' keeps the first N models of each split, "
+                   help="one or more MidSurf folders; ':limit=N' keeps the first N models of each split, ':val=0' leaves the folder out of validation, "
                    "':repeat=K' lists each training model K times per epoch")  # fmt: skip
     p.add_argument("--init", default=None, help="start from this checkpoint's weights (fine-tuning)")
     p.add_argument("--out", required=True, help="run folder (resume.pt, log.csv, best.pt)")
