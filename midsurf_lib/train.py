@@ -77,6 +77,7 @@ from midsurf_lib.training_data import (  # noqa: F401 (re-exported: the data sid
 )
 
 __all__ = [
+    "TOPOLOGY_PARAMS",
     "LOG_COLUMNS",
     "TrainConfig",
     "TrainResult",
@@ -117,6 +118,10 @@ class TrainConfig:
         ``torch.set_num_threads`` during fit (None: leave as is).
     progress : bool
         Show a tqdm progress bar.
+    freeze : tuple of str
+        Parameter-name prefixes kept fixed (not optimised, no weight decay), e.g.
+        :data:`TOPOLOGY_PARAMS` to fine-tune the geometry stream and the gate only. Every
+        prefix must name at least one parameter.
     device : str
         Torch device of the model and inputs (``cpu``; ``cuda`` where available). Not part
         of the run identity: a run resumed on another device continues, but is bitwise
@@ -136,10 +141,12 @@ class TrainConfig:
     deterministic: bool = True
     num_threads: int | None = None
     progress: bool = True
+    freeze: tuple = ()
     device: str = "cpu"
 
     def __post_init__(self):
         object.__setattr__(self, "betas", tuple(self.betas))
+        object.__setattr__(self, "freeze", tuple(self.freeze))
         object.__setattr__(self, "loss_weights", tuple(self.loss_weights))
         if self.epochs < 1 or self.eval_every < 1:
             raise MidSurfError("TrainConfig: epochs and eval_every must be >= 1")
@@ -316,6 +323,20 @@ class TrainResult:
     epochs_run: int = 0  # epochs trained in this call
 
 
+#: Parameter prefixes of MidSurfNet's topology stream (``TrainConfig.freeze``).
+TOPOLOGY_PARAMS = ("node_encoder.", "layers.", "topo_mlp.")
+
+
+def _freeze(model: torch.nn.Module, prefixes: tuple) -> None:
+    names = [n for n, _ in model.named_parameters()]
+    for pre in prefixes:
+        if not any(n.startswith(pre) for n in names):
+            raise MidSurfError(f"TrainConfig.freeze: no parameter starts with {pre!r}")
+    for name, p in model.named_parameters():
+        if any(name.startswith(pre) for pre in prefixes):
+            p.requires_grad_(False)
+
+
 def _fingerprint(cfg: TrainConfig, scfg: ScorerConfig, train: Sequence[_Item], val: Sequence[_Item]) -> str:
     return json.dumps(
         {
@@ -416,11 +437,12 @@ def fit(
                 model.load_state_dict(init_state)
             except RuntimeError as exc:
                 raise MidSurfError(f"fit: init_state does not match the scorer config ({exc})".splitlines()[0]) from None
+        _freeze(model, config.freeze)
         model = model.to(config.device)
         for it in tr + va:
             it.inp, it.labels = it.inp.to(config.device), it.labels.to(config.device)
         opt = torch.optim.AdamW(
-            model.parameters(), lr=config.lr, betas=config.betas, eps=config.eps, weight_decay=config.weight_decay
+            [p for p in model.parameters() if p.requires_grad], lr=config.lr, betas=config.betas, eps=config.eps, weight_decay=config.weight_decay
         )
         total_steps = config.epochs * len(tr)
         sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=total_steps, eta_min=config.lr_min)

@@ -352,3 +352,20 @@ def test_model_records_feed_the_metrics(data):
     assert s["f1"] == pytest.approx(r.best["f1"])  # same pooled pairs, same threshold
     with pytest.raises(MidSurfError):
         model_records(r.model, val, r.theta, kinds=["constant"])
+
+
+def test_freeze_keeps_the_topology_stream_fixed(data):
+    from midsurf_lib.train import TOPOLOGY_PARAMS
+
+    train, val = data
+    torch.manual_seed(0)
+    init = MidSurfNet(ScorerConfig(node_attr_dim=int(train[0][0].node_attr.shape[1]))).state_dict()
+    res = fit(train, val, config=replace(FAST, epochs=2, freeze=TOPOLOGY_PARAMS), init_state=init)
+    after = res.model.state_dict()
+    topo = [k for k in init if k.startswith(TOPOLOGY_PARAMS)]
+    geo = [k for k in init if k.startswith(("crit_mlp.", "gate_mlp."))]
+    assert topo and geo
+    assert all(torch.equal(after[k], init[k]) for k in topo)
+    assert any(not torch.equal(after[k], init[k]) for k in geo)
+    with pytest.raises(MidSurfError, match="no parameter starts with"):
+        fit(train, val, config=replace(FAST, epochs=1, freeze=("nonexistent.",)))

@@ -51,7 +51,7 @@ def _init_state(path, scfg):
 def cmd_train(args) -> int:
     from midsurf_lib.io import check_output_dir, check_output_file
     from midsurf_lib.scorer import ABLATIONS, ScorerConfig
-    from midsurf_lib.train import TrainConfig, fit
+    from midsurf_lib.train import TOPOLOGY_PARAMS, TrainConfig, fit
     from midsurf_lib.training_data import load_mixture
 
     check_output_dir(args.out)
@@ -74,7 +74,8 @@ def cmd_train(args) -> int:
     else:
         scfg = ScorerConfig(node_attr_dim=n_attr)
     scfg = dataclasses.replace(scfg, use_aspect=args.aspect, use_hops=args.hops)
-    cfg = TrainConfig(epochs=args.epochs, num_threads=args.threads, **({"lr": args.lr} if args.lr else {}))
+    freeze = TOPOLOGY_PARAMS if args.freeze_topology else ()
+    cfg = TrainConfig(epochs=args.epochs, num_threads=args.threads, freeze=freeze, **({"lr": args.lr} if args.lr else {}))
     command = "midsurf train " + " ".join(shlex.quote(a) for a in sys.argv[2:])
     res = fit(train, val, scfg, cfg, out_dir=args.out, resume=not args.restart, max_epochs=args.max_epochs,
               command=command, init_state=_init_state(args.init, scfg))  # fmt: skip
@@ -105,6 +106,8 @@ def register(sub) -> None:
     p.add_argument("--hops", action="store_true",
                    help="also feed the pair's hop distance D_ij/N to the geometry stream and the gate "
                    "(ScorerConfig.use_hops; not in the paper)")  # fmt: skip
+    p.add_argument("--freeze-topology", action="store_true",
+                   help="keep the topology stream's weights fixed (fine-tune the geometry stream and the gate)")  # fmt: skip
     p.add_argument("--lr", type=positive_float, default=None, help="peak learning rate (default TrainConfig.lr, 3e-4)")
     p.add_argument("--threads", type=positive_int, default=None)
     p.add_argument("--ship", default=None, help="also write the selected checkpoint here")
