@@ -28,6 +28,7 @@ __all__ = [
     "PairingResult",
     "Scorer",
     "DEFAULT_CHECKPOINT",
+    "REAL_CHECKPOINT",
     "load_scorer",
     "pair_model",
     "pair_step",
@@ -38,6 +39,10 @@ log = logging.getLogger(__name__)
 
 #: The shipped checkpoint (state dict + JSON side file), installed with the package.
 DEFAULT_CHECKPOINT = WEIGHTS_DIR / "midsurfnet.pt"
+#: The real-part variant (geometry stream only, with pair aspect and hop distance; not the
+#: paper's architecture): better on the real test split, worse on synthetic parts
+#: (``benchmarks/RESULTS.md``, issue 15). Pass it as ``--checkpoint``.
+REAL_CHECKPOINT = WEIGHTS_DIR / "midsurfnet_real.pt"
 
 
 def decide(scores: np.ndarray, theta: float) -> np.ndarray:

@@ -40,11 +40,13 @@ def sanity_models(tmp_path_factory):
     return out
 
 
-@pytest.fixture(scope="module")
-def shipped():
+@pytest.fixture(scope="module", params=["midsurfnet.pt", "midsurfnet_real.pt"])
+def shipped(request):
+    """Both shipped checkpoints: the default (paper inputs) and the real-part variant."""
+    from midsurf_lib.paths import WEIGHTS_DIR
     from midsurf_lib.pipeline import load_scorer
 
-    return load_scorer()
+    return load_scorer(WEIGHTS_DIR / request.param)
 
 
 def test_sanity_set_covers_the_issue_list():
