@@ -60,21 +60,9 @@ from midsurf_lib.dataset import atomic_write_bytes, atomic_write_text
 from midsurf_lib.errors import MidSurfError
 from midsurf_lib.features.bundle import PairFeatures
 from midsurf_lib.metrics import average_precision, best_threshold, pair_labels
-from midsurf_lib.scorer import (
-    MidSurfNet,
-    ScorerConfig,
-    ScorerInput,
-    ScorerOutput,
-    as_input,
-    sigmoid64,
-)
-from midsurf_lib.training_data import (  # noqa: F401 (re-exported: the data side of training)
-    load_mixture,
-    load_split,
-    parse_data_spec,
-    synthetic_dataset,
-    synthetic_model,
-)
+from midsurf_lib.scorer import TOPOLOGY_PARAMS, MidSurfNet, ScorerConfig, ScorerInput, ScorerOutput, as_input, sigmoid64
+from midsurf_lib.scorer import freeze_parameters
+from midsurf_lib.training_data import load_mixture, load_split, parse_data_spec, synthetic_dataset, synthetic_model  # noqa: F401 (re-exported: the data side of training)
 
 __all__ = [
     "TOPOLOGY_PARAMS",
@@ -323,20 +311,6 @@ class TrainResult:
     epochs_run: int = 0  # epochs trained in this call
 
 
-#: Parameter prefixes of MidSurfNet's topology stream (``TrainConfig.freeze``).
-TOPOLOGY_PARAMS = ("node_encoder.", "layers.", "topo_mlp.")
-
-
-def _freeze(model: torch.nn.Module, prefixes: tuple) -> None:
-    names = [n for n, _ in model.named_parameters()]
-    for pre in prefixes:
-        if not any(n.startswith(pre) for n in names):
-            raise MidSurfError(f"TrainConfig.freeze: no parameter starts with {pre!r}")
-    for name, p in model.named_parameters():
-        if any(name.startswith(pre) for pre in prefixes):
-            p.requires_grad_(False)
-
-
 def _fingerprint(cfg: TrainConfig, scfg: ScorerConfig, train: Sequence[_Item], val: Sequence[_Item]) -> str:
     return json.dumps(
         {
@@ -437,7 +411,7 @@ def fit(
                 model.load_state_dict(init_state)
             except RuntimeError as exc:
                 raise MidSurfError(f"fit: init_state does not match the scorer config ({exc})".splitlines()[0]) from None
-        _freeze(model, config.freeze)
+        freeze_parameters(model, config.freeze)
         model = model.to(config.device)
         for it in tr + va:
             it.inp, it.labels = it.inp.to(config.device), it.labels.to(config.device)

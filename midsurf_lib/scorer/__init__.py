@@ -96,17 +96,19 @@ from midsurf_lib.scorer.config import ABLATIONS, ScorerConfig
 from midsurf_lib.scorer.inference import predict, score_pairs, sigmoid64
 from midsurf_lib.scorer.inputs import ScorerInput, ScorerOutput, as_input, pair_aspect
 from midsurf_lib.scorer.layers import FaceConv
-from midsurf_lib.scorer.model import MidSurfNet, widen_state
+from midsurf_lib.scorer.model import TOPOLOGY_PARAMS, MidSurfNet, freeze_parameters, widen_state
 from midsurf_lib.scorer.routes import route_max_index
 
 __all__ = [
     "ABLATIONS",
     "FaceConv",
+    "TOPOLOGY_PARAMS",
     "MidSurfNet",
     "ScorerConfig",
     "ScorerInput",
     "ScorerOutput",
     "as_input",
+    "freeze_parameters",
     "pair_aspect",
     "predict",
     "route_max_index",

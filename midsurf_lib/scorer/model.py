@@ -22,7 +22,29 @@ from midsurf_lib.scorer.routes import (
     _token_ranks,
 )
 
-__all__ = ["MidSurfNet", "widen_state"]
+__all__ = ["MidSurfNet", "TOPOLOGY_PARAMS", "freeze_parameters", "widen_state"]
+
+#: Parameter-name prefixes of the topology stream (``TrainConfig.freeze``, ``--freeze-topology``).
+TOPOLOGY_PARAMS = ("node_encoder.", "layers.", "topo_mlp.")
+
+
+def freeze_parameters(model: nn.Module, prefixes) -> None:
+    """Turn off ``requires_grad`` of every parameter whose name starts with a prefix.
+
+    Raises
+    ------
+    MidSurfError
+        A prefix that names no parameter (a typo would otherwise freeze nothing).
+    """
+    from midsurf_lib.errors import MidSurfError
+
+    names = [n for n, _ in model.named_parameters()]
+    for pre in prefixes:
+        if not any(n.startswith(pre) for n in names):
+            raise MidSurfError(f"TrainConfig.freeze: no parameter starts with {pre!r}")
+    for name, p in model.named_parameters():
+        if any(name.startswith(pre) for pre in prefixes):
+            p.requires_grad_(False)
 
 
 def widen_state(state: dict, model: nn.Module) -> dict:
