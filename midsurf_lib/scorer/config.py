@@ -62,11 +62,11 @@ class ScorerConfig:
         Needs bundles with ``face_width`` (feature version 2).
     use_hops : bool
         Not in the paper (off by default): append the pair's hop distance
-        ``eta[:, graph_distance]`` (``D_ij / N``) to the same three inputs. On real
-        parts a small MLP on ``[c, aspect]`` reaches pooled pair AP 0.48 on the real val
-        split, and 0.76 with the hop distance added (faces next to each other in the
-        face graph are seldom the two skins of one wall); the paper keeps that
-        statistic in the topology stream only, whose pair logit transfers poorly.
+        ``eta[:, graph_distance]`` (``D_ij / N``) to the same three inputs (faces next to
+        each other in the face graph are seldom the two skins of one wall); the paper keeps
+        that statistic in the topology stream only, whose pair logit transfers poorly to
+        real parts. Its effect on its own is not settled
+        (``benchmarks/geometry_input_probe.py``, ``benchmarks/RESULTS.md``).
     pair_chunk : int
         Most pairs decoded per block.
     route_rows_budget : int
