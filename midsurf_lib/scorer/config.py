@@ -65,8 +65,8 @@ class ScorerConfig:
         ``eta[:, graph_distance]`` (``D_ij / N``) to the same three inputs (faces next to
         each other in the face graph are seldom the two skins of one wall); the paper keeps
         that statistic in the topology stream only, whose pair logit transfers poorly to
-        real parts. Its effect on its own is not settled
-        (``benchmarks/geometry_input_probe.py``, ``benchmarks/RESULTS.md``).
+        real parts. On its own it changes little (real val macro AP 0.738 with it,
+        0.722 without, one run each; ``benchmarks/RESULTS.md``, issue 15 third pass).
     pair_chunk : int
         Most pairs decoded per block.
     route_rows_budget : int
