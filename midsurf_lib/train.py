@@ -60,8 +60,8 @@ from midsurf_lib.dataset import atomic_write_bytes, atomic_write_text
 from midsurf_lib.errors import MidSurfError
 from midsurf_lib.features.bundle import PairFeatures
 from midsurf_lib.metrics import average_precision, best_threshold, pair_labels
-from midsurf_lib.scorer import TOPOLOGY_PARAMS, MidSurfNet, ScorerConfig, ScorerInput, ScorerOutput, as_input, sigmoid64
-from midsurf_lib.scorer import freeze_parameters
+from midsurf_lib.scorer import (TOPOLOGY_PARAMS, MidSurfNet, ScorerConfig, ScorerInput, ScorerOutput, as_input,
+                                freeze_parameters, sigmoid64)  # fmt: skip
 from midsurf_lib.training_data import load_mixture, load_split, parse_data_spec, synthetic_dataset, synthetic_model  # noqa: F401 (re-exported: the data side of training)
 
 __all__ = [

@@ -35,7 +35,6 @@ def _init_state(path, scfg):
     if not path:
         return None
     from midsurf_lib.checkpoint import load_checkpoint
-
     from midsurf_lib.scorer import MidSurfNet, widen_state
 
     ck = load_checkpoint(path)

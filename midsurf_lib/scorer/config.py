@@ -136,13 +136,13 @@ class ScorerConfig:
         return 3 * d * self.use_endpoint + 2 * d * self.use_route + 4 * self.use_eta
 
     @property
-    def aspect_dim(self) -> int:
+    def extra_pair_dim(self) -> int:
         """Columns appended to the geometry and gate inputs: aspect (2), hop distance (1)."""
         return 2 * self.use_aspect + self.use_hops
 
     @property
     def gate_in_dim(self) -> int:
-        return (6 if self.use_rho else 5) + self.aspect_dim
+        return (6 if self.use_rho else 5) + self.extra_pair_dim
 
     def to_dict(self) -> dict:
         """Plain-JSON form (tuples become lists)."""

@@ -104,12 +104,12 @@ class MidSurfNet(nn.Module):
         d = cfg.token_dim
         if cfg.geometry_stream:
             if cfg.use_criterion:
-                self.crit_mlp = _mlp(4 + cfg.aspect_dim, cfg.crit_hidden, 1, act)
+                self.crit_mlp = _mlp(4 + cfg.extra_pair_dim, cfg.crit_hidden, 1, act)
             else:
                 self.crit_const = nn.Parameter(torch.zeros(()))
             if cfg.use_shape:
                 self.shape_mlp = _mlp(10, cfg.shape_hidden, 1, act)
-                self.cond_mlp = _mlp(4 * cfg.use_criterion + 12 + cfg.aspect_dim, cfg.cond_hidden, 2, act)
+                self.cond_mlp = _mlp(4 * cfg.use_criterion + 12 + cfg.extra_pair_dim, cfg.cond_hidden, 2, act)
         if cfg.topology_stream:
             self.node_encoder = nn.Sequential(nn.Linear(cfg.node_attr_dim, d), nn.LayerNorm(d), _ACTIVATIONS[act]())
             if cfg.topology_encoder == "gnn":
@@ -258,8 +258,8 @@ class MidSurfNet(nn.Module):
         for plan in _block_plans(inp, cfg):
             sl = plan.sl
             out = {}
+            tail = self._tail(inp, sl)  # the variants' extra pair inputs, shared by geometry and gate
             if cfg.geometry_stream:
-                tail = self._tail(inp, sl)
                 out["g"], out["b"], out["a"], out["v"], out["r"] = self._geometry(inp.criteria[sl], inp.shape[sl], tail)
             else:
                 x = inp.shape[sl]
@@ -276,7 +276,7 @@ class MidSurfNet(nn.Module):
                     m = [g, u, (g - u).abs(), torch.sigmoid(g), torch.sigmoid(u)]
                     if cfg.use_rho:
                         m.append(out["rho"])
-                    gin = torch.cat([torch.stack(m, dim=-1)] + self._tail(inp, sl), dim=-1)
+                    gin = torch.cat([torch.stack(m, dim=-1), *tail], dim=-1)
                     omega = torch.sigmoid(self.gate_mlp(gin).squeeze(-1))
                 else:
                     omega = torch.sigmoid(self.gate_logit).expand_as(g)
