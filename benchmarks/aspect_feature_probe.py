@@ -9,7 +9,7 @@ pair's distance with the width of its faces, so they cannot express "thicker tha
 This probe trains the XGBoost pair classifier on the real train split twice, on the
 handcrafted evidence ``[c, x, eta]`` and on ``[c, x, eta]`` plus two aspect columns
 (``d / w_min`` and ``d / w_max``, ``d`` the pair distance, ``w = 2A/P`` the face widths
-from the B-Rep), picks each threshold on the real val split, and prints pair P / R / F1
+stored in the feature bundles, ``PairFeatures.face_width``), picks each threshold on the real val split, and prints pair P / R / F1
 and group-exact completion on val and test. Same data, same trees, one change.
 
 Usage::
@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import time
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
@@ -42,28 +41,16 @@ def main(argv=None) -> int:
     import xgboost as xgb
 
     from midsurf_lib.baselines.learned import XGBoostConfig, _balanced_weights, _to_matrix, handcrafted, selection_metrics
-    from midsurf_lib.dataset import Dataset
     from midsurf_lib.evaluation import evaluate_scores, load_items, summary_row
     from midsurf_lib.metrics import pair_labels
     from midsurf_lib.paths import DEFAULT_CACHE
-    from midsurf_lib.realbench.labeller import face_widths
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default="data/realbench")
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--widths", default="runs/face_widths.npz", help="cache of the B-Rep face widths (derived data)")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
-    ds = Dataset(a.data)
     items = {s: load_items(a.data, s, DEFAULT_CACHE) for s in ("train", "val", "test")}
-    cache = Path(a.widths)
-    widths = dict(np.load(cache)) if cache.exists() else {}
-    missing = [it.name for s in items.values() for it in s if it.name not in widths]
-    if missing:
-        widths.update({name: face_widths(ds.sample(name).load_model()) for name in missing})
-        cache.parent.mkdir(parents=True, exist_ok=True)
-        np.savez(cache.with_suffix(".tmp.npz"), **widths)
-        cache.with_suffix(".tmp.npz").replace(cache)
     print(f"loaded {sum(map(len, items.values()))} parts in {time.perf_counter() - t0:.0f} s", flush=True)
     cfg = replace(XGBoostConfig(), n_jobs=a.threads)
     by_features = {id(it.features): it for its in items.values() for it in its}
@@ -71,7 +58,7 @@ def main(argv=None) -> int:
 
         def design(it, variant=variant):
             x = handcrafted(it.features)
-            return np.concatenate([x, aspect_columns(it.features, widths[it.name])], 1) if "aspect" in variant else x
+            return np.concatenate([x, aspect_columns(it.features, it.features.face_width.astype(np.float64))], 1) if "aspect" in variant else x
 
         tr = items["train"]
         labels = [pair_labels(it.relations, it.features.n_faces).astype(np.float32) for it in tr]
