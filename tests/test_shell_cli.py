@@ -332,6 +332,19 @@ def test_best_pairing_ranks_the_model_with_the_rules(l_bracket, tmp_path, capsys
     assert all(r < 0.7 for s, r in ratios.items() if s != label)
 
 
+def test_model_real_source_loads_the_real_part_variant(l_bracket, tmp_path, capsys):
+    """``--pairing model-real`` pairs with ``midsurfnet_real.pt`` (its own threshold), and
+    ``--checkpoint`` does not redirect it."""
+    from midsurf_lib.pipeline import DEFAULT_CHECKPOINT, REAL_CHECKPOINT
+
+    step, _, _ = l_bracket
+    rc, _, _ = _run(capsys, "midsurface", step, "--pairing", "model-real", "--checkpoint", DEFAULT_CHECKPOINT,
+                    "--out", tmp_path / "r.vtu")  # fmt: skip
+    rep = json.loads((tmp_path / "r.json").read_text())
+    assert rc == 0 and rep["pairing"]["source"] == f"MidSurfNet ({REAL_CHECKPOINT})"
+    assert rep["n_groups"] == 2 and rep["connected_as_walls"]
+
+
 def test_no_groups_says_which_source_and_what_to_try(l_bracket, tmp_path, capsys, monkeypatch):
     import midsurf_lib.shellcheck as sc
     from midsurf_lib.compose import Composition

@@ -333,7 +333,8 @@ def _common(p) -> None:
                         "shipped MidSurfNet model and every rule pipeline, keeping the shell that is connected "
                         "per wall set, accounts best for the solid volume, holds no group by one or two nodes "
                         "and has fewest open junctions), best-rule (the same over the rule pipelines only), "
-                        "or one source: the model or a rule-based pipeline")  # fmt: skip
+                        "or one source: the model, model-real (the real-part variant midsurfnet_real.pt) or a "
+                        "rule-based pipeline")  # fmt: skip
     p.add_argument("--groups", default=None, help="face groups from a file: a MidSurf label file NAME.txt "
                    "(support relations, one 'i j' per line) or the JSON of `midsurf pair --json`; "
                    "with several parts, a folder holding one such file per part")  # fmt: skip

@@ -22,6 +22,9 @@ __all__ = ["BEST_RULE_CANDIDATES", "BEST_CANDIDATES", "BEST_CHOICES", "shell_qua
 #: Rule pipelines ``--pairing best-rule`` tries; the shell that checks out best is kept.
 BEST_RULE_CANDIDATES = ("midsurfer", "classical", "woo")
 #: Sources ``--pairing best`` tries: the shipped model first, then every rule pipeline.
+#: (The real-part variant, ``model-real``, is not among them: on the five parts of
+#: ``../shared/realdata`` whose frequencies miss 5 % it fixed none and won on the camera
+#: body with a shell 13 % off instead of 3.8 %; benchmarks/RESULTS.md, issue 17.)
 BEST_CANDIDATES = ("model",) + BEST_RULE_CANDIDATES
 #: ``--pairing`` choices that build several shells and keep the best (:func:`best_shell`).
 BEST_CHOICES = {"best": BEST_CANDIDATES, "best-rule": BEST_RULE_CANDIDATES}
@@ -47,7 +50,8 @@ def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, the
 
     The candidates are pairing sources (:data:`PAIRING_SOURCES`); all are judged by the
     same label-free checks of their shells, so the model's grouping competes with the
-    rule pipelines on equal terms (``checkpoint`` and ``theta`` are for ``"model"``;
+    rule pipelines on equal terms (``checkpoint`` and ``theta`` are for ``"model"`` only,
+    ``"model-real"`` keeps the real-part variant and its threshold;
     ``complete`` as in :func:`groups_for`, for every candidate). Ties keep the earlier
     candidate.
 
@@ -60,9 +64,11 @@ def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, the
     tried, best = [], None
     t0 = time.perf_counter()
     for name in candidates:
-        label = "model" if name == "model" else f"rules:{name}"
+        label = name if name.startswith("model") else f"rules:{name}"
         try:
-            comp, info = groups_for(model, name, checkpoint=checkpoint, theta=theta, features=features, complete=complete)
+            own = name == "model"  # checkpoint and theta are the user's, for the "model" candidate only
+            comp, info = groups_for(model, name, checkpoint=checkpoint if own else None, theta=theta if own else None,
+                                    features=features, complete=complete)  # fmt: skip
             shell = build_shell(model, comp, **build_kw)
         except MidSurfError as exc:
             tried.append({"source": label, "error": str(exc)[:200]})

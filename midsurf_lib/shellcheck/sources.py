@@ -17,8 +17,9 @@ from midsurf_lib.errors import MidSurfError
 
 __all__ = ["PAIRING_SOURCES", "read_groups_file", "groups_for"]
 
-#: Where groups can come from: the shipped scorer or a rule-based pipeline.
-PAIRING_SOURCES = ("model", "midsurfer", "classical", "woo")
+#: Where groups can come from: the shipped scorer (``model``), the real-part variant
+#: (``model-real``, :data:`midsurf_lib.pipeline.REAL_CHECKPOINT`) or a rule-based pipeline.
+PAIRING_SOURCES = ("model", "model-real", "midsurfer", "classical", "woo")
 
 
 def read_groups_file(path: str | Path, n_faces: int):
@@ -85,7 +86,8 @@ def groups_for(model, source: str = "model", groups_file=None, checkpoint=None, 
         See :func:`read_groups_file`.
     checkpoint, theta
         For ``source="model"``: the checkpoint (default: the shipped one) and an
-        optional threshold.
+        optional threshold. ``source="model-real"`` always loads the real-part variant
+        (its own threshold unless ``theta`` is given).
     features : PairFeatures, optional
         Reused when given (the rule pipelines and the scorer need them).
     complete : bool
@@ -110,10 +112,10 @@ def groups_for(model, source: str = "model", groups_file=None, checkpoint=None, 
         from midsurf_lib.features import FeatureConfig, compute_features
 
         features = compute_features(model, FeatureConfig())
-    if source == "model":
-        from midsurf_lib.pipeline import load_scorer, pair_model
+    if source in ("model", "model-real"):
+        from midsurf_lib.pipeline import REAL_CHECKPOINT, load_scorer, pair_model
 
-        scorer = load_scorer(checkpoint)
+        scorer = load_scorer(REAL_CHECKPOINT if source == "model-real" else checkpoint)
         res = pair_model(model, scorer, theta=theta, features=features)
         info = {"source": f"MidSurfNet ({scorer.info.get('checkpoint')})", "theta": res.theta}
         comp = res.composition
