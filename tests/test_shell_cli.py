@@ -109,6 +109,25 @@ def test_report_of_an_open_l_bracket_names_the_junction(l_bracket):
     assert "OPEN JUNCTIONS: 1" in format_report(rep)
 
 
+def test_report_does_not_call_a_joined_junction_open(l_bracket):
+    """A builder gap between two pieces of groups that share nodes elsewhere is not an open
+    junction (it used to be listed at 0 mm); between groups that share no node it is."""
+    import dataclasses
+
+    from midsurf_lib.midsurface import build_midsurface
+    from midsurf_lib.midsurface.result import Gap
+    from midsurf_lib.shellcheck import read_groups_file, shell_report
+
+    _, labels, model = l_bracket
+    comp = read_groups_file(labels, model.n_faces)
+    far = (Gap(0, 1, 7.5, T, False),)
+    joined = build_midsurface(model, comp)
+    assert shell_report(model, dataclasses.replace(joined, gaps=far), comp)["open_junctions"] == []
+    loose = build_midsurface(model, comp, join=False)
+    (j,) = shell_report(model, dataclasses.replace(loose, gaps=far), comp)["open_junctions"]
+    assert sorted(j["groups"]) == [0, 1] and j["size_mm"] > 0
+
+
 def test_default_element_size_is_bounded_by_the_thickness():
     from midsurf_lib.shellcheck import default_element_size
 

@@ -112,9 +112,15 @@ def shell_report(model, shell, comp=None, pairing: dict | None = None) -> dict:
             continue  # the two groups share a component: connected (possibly through others)
         d, loc = _nearest(nodes[bnodes(gid == a)], nodes[bnodes(gid == b)])
         opened[(a, b)] = (d, loc)
+    gnodes = {g: np.unique(tris[gid == g]) for g in built}
     for g in shell.gaps:
         key = (min(g.group_a, g.group_b), max(g.group_a, g.group_b))
         if key in opened or g.group_a not in group_comps or g.group_b not in group_comps:
+            continue
+        if g.group_a != g.group_b and np.intersect1d(gnodes[g.group_a], gnodes[g.group_b]).size:
+            # the builder's gap is between two pieces of these groups that do not meet, but
+            # other pieces of the same two groups share nodes: the junction is joined (a
+            # hold by one or two nodes only is reported under weak_groups)
             continue
         if g.group_a == g.group_b:
             cs = sorted(group_comps[g.group_a])
@@ -127,7 +133,6 @@ def shell_report(model, shell, comp=None, pairing: dict | None = None) -> dict:
         d, loc = _nearest(nodes[bnodes(m0)], nodes[bnodes(m1)])
         opened[key] = (float(g.size) if g.connected else d, loc)
     # groups held to the rest by one or two nodes only: a point or a hinge, a mechanism
-    gnodes = {g: np.unique(tris[gid == g]) for g in built}
     weak = []
     if len(built) > 1:
         node_groups = np.zeros(n, dtype=np.int64)
