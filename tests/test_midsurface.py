@@ -510,3 +510,26 @@ def test_complete_groups_adds_a_recess_floor_and_nothing_else(cq):
     assert holed.volume() < 0.95 * skins
     assert full.volume() == pytest.approx(skins, rel=0.02)
     assert full.n_components == 1
+
+
+def test_zipper_bridges_a_chain_that_doubles_back():
+    """A boundary walk that doubles back over a node (x = 4, 6, 3 below) used to leave the
+    whole junction open; now each forward run is zipped and only the zigzag stays open."""
+    from midsurf_lib.midsurface.join import _zip_chains
+
+    xi = np.arange(0.0, 11.0)
+    xj = np.array([0.0, 2.0, 4.0, 6.0, 3.0, 5.0, 7.0, 8.0, 10.0])
+    nodes = np.concatenate([np.c_[xi, 0 * xi, 0 * xi], np.c_[xj, 0 * xj, 0 * xj + 1.0]])
+    ci, cj = list(range(len(xi))), list(range(len(xi), len(xi) + len(xj)))
+    strip = _zip_chains(nodes, ci, cj)
+    assert strip, "no strip"
+    tri = np.array(strip)
+    assert set(tri.ravel()) >= set(ci[:4]) | set(ci[7:]) and {cj[0], cj[-1]} <= set(tri.ravel())
+    # every triangle has nodes on both chains and positive area
+    on_i = np.isin(tri, ci).sum(axis=1)
+    assert np.all((on_i == 1) | (on_i == 2))
+    a = np.linalg.norm(np.cross(nodes[tri[:, 1]] - nodes[tri[:, 0]], nodes[tri[:, 2]] - nodes[tri[:, 0]]), axis=1)
+    assert np.all(a > 1e-9)
+    # a chain that runs forward is zipped in one piece: len(ci) + len(cj) - 2 triangles
+    fwd = _zip_chains(nodes, ci, [cj[k] for k in (0, 1, 2, 3, 6, 7, 8)])
+    assert len(fwd) == len(ci) + 7 - 2

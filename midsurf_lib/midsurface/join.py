@@ -353,9 +353,9 @@ def _bridge(nodes, tris, tri_piece, thick, pieces, piece_t, pairs, config):
         new_t += strip
         new_p += [i] * len(strip)
         new_th += [t] * len(strip)
-        used = {v for tri in strip for v in tri}
-        piece_nodes[i] |= used
-        piece_nodes[j] |= used
+        # piece_nodes keeps the nodes each piece had before bridging: a strip from i to a
+        # third piece that already shares a corner node with j must not count as joining
+        # i and j (it used to, and left long junctions open, e.g. a floor and its flange)
     if not new_t:
         return tris, tri_piece, thick
     tris = np.concatenate([tris, np.array(new_t, dtype=np.int64)])
@@ -405,7 +405,13 @@ def _facing_chain(nodes, e1, e2, lim):
 
 
 def _zip_chains(nodes, ci, cj):
-    """Triangles of a ruled strip between two polylines (advancing-front zipper)."""
+    """Triangles of a ruled strip between two polylines (advancing-front zipper).
+
+    Chain ``j`` is projected onto chain ``i`` (arc length); where the projection runs
+    backwards (a boundary walk that doubles back over a few edges) chain ``j`` is cut
+    there, and each forward run is zipped to the part of chain ``i`` it projects onto,
+    so a local zigzag leaves a short opening instead of the whole junction open.
+    """
     pi, pj = nodes[ci], nodes[cj]
     # arc-length parameter of chain i; chain j projected onto it
     seg = np.linalg.norm(np.diff(pi, axis=0), axis=1)
@@ -418,19 +424,38 @@ def _zip_chains(nodes, ci, cj):
         dist = np.linalg.norm(a + u[:, None] * ab - x, axis=1)
         m = int(np.argmin(dist))
         sj[k] = si[m] + u[m] * seg[m]
+    cj = np.asarray(cj)
     if sj[0] > sj[-1]:
         cj, sj = cj[::-1], sj[::-1]
-    if np.any(np.diff(sj) < -1e-9):
-        return []
+    cuts = np.flatnonzero(np.diff(sj) < -1e-9) + 1
+    if len(cuts) == 0:
+        return _zip_run(ci, si, cj, sj)
+    out = []
+    ci = np.asarray(ci)
+    for run in np.split(np.arange(len(cj)), cuts):
+        if len(run) < 2 or sj[run[-1]] - sj[run[0]] <= 1e-9:
+            continue
+        lo, hi = sj[run[0]], sj[run[-1]]
+        # the nodes of chain i under this run, and one more on either side
+        k0 = max(int(np.searchsorted(si, lo, side="right")) - 1, 0)
+        k1 = min(int(np.searchsorted(si, hi, side="left")), len(ci) - 1)
+        if k1 <= k0:
+            continue
+        out += _zip_run(ci[k0 : k1 + 1], si[k0 : k1 + 1], cj[run], sj[run])
+    return out
+
+
+def _zip_run(ci, si, cj, sj):
+    """The zipper over one pair of chains whose arc-length parameters both increase."""
     out = []
     a, b = 0, 0
     while a < len(ci) - 1 or b < len(cj) - 1:
         adv_i = b == len(cj) - 1 or (a < len(ci) - 1 and si[a + 1] <= sj[b + 1])
         if adv_i:
-            out.append((ci[a], ci[a + 1], cj[b]))
+            out.append((int(ci[a]), int(ci[a + 1]), int(cj[b])))
             a += 1
         else:
-            out.append((ci[a], cj[b + 1], cj[b]))
+            out.append((int(ci[a]), int(cj[b + 1]), int(cj[b])))
             b += 1
     return out
 
