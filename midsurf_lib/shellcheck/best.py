@@ -24,7 +24,8 @@ BEST_RULE_CANDIDATES = ("midsurfer", "classical", "woo")
 #: Sources ``--pairing best`` tries: the shipped model first, then every rule pipeline.
 #: (The real-part variant, ``model-real``, is not among them: on the five parts of
 #: ``../shared/realdata`` whose frequencies miss 5 % it fixed none and won on the camera
-#: body with a shell 13 % off instead of 3.8 %; benchmarks/RESULTS.md, issue 17.)
+#: body with a shell 13 % off (8.7 % after the junction fixes) instead of 3.8 %;
+#: benchmarks/RESULTS.md, issue 17.)
 BEST_CANDIDATES = ("model",) + BEST_RULE_CANDIDATES
 #: ``--pairing`` choices that build several shells and keep the best (:func:`best_shell`).
 BEST_CHOICES = {"best": BEST_CANDIDATES, "best-rule": BEST_RULE_CANDIDATES}
