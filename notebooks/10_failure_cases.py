@@ -213,6 +213,25 @@ else:
     print("../shared/realdata is absent: the real parts cannot be drawn here (the table above still holds).")
 
 # %% [markdown]
+# ## 7 · Two label conventions
+# A score is agreement with a label set, and the two benchmarks here were labelled two
+# ways: synthetic parts from the generator's construction tags (only the walls it built
+# count), real parts by the ray labeller (any face pair that is thin against its width).
+# Run on the same 236 synthetic test parts, the two agree only to pair F1 0.907
+# (`benchmarks/label_convention_probe.py`). The renders below, made by
+# `benchmarks/render_label_sets.py --diff`, show per part the relations both give, those
+# only the labeller gives and those only the generator gives. Which reading would a shell
+# model need: the slats between vent slots paired across (labeller), or left to the wall?
+# An egg-crate panel's cell walls (generator), or its top and bottom (labeller)?
+
+# %%
+from midsurf_lib.paths import REPO
+
+convention_figures = sorted((REPO / "figures" / "label_convention").glob("*.png"))
+for fig_path in convention_figures:
+    display(Image(filename=str(fig_path), width=720))
+
+# %% [markdown]
 # ## Results
 
 # %%
@@ -225,6 +244,7 @@ assert {tuple(map(int, r)) for r in reread.relations} == labelled
 assert groups_equal(reread.reference(), sample.reference()) and one_based.exists()
 assert real_rows and {BEFORE, AFTER} <= {r["method"] for r in real_rows} and real_cases
 assert not real_parts() or len(real_views) == 3
+assert len(convention_figures) >= 2
 print("all results present")
 
 # %% [markdown]
@@ -236,3 +256,6 @@ print("all results present")
 #   closes the odd cycle?
 # * Label a real part from `../shared/realdata` with the viewer and save it next to the
 #   samples with `write_edited_copy`.
+# * Pick one part of section 7 and decide, face by face, which convention you would
+#   teach; then count how many relations of `data/realbench` follow the other one
+#   (`benchmarks/slat_pairs.py` counts the slats).
