@@ -365,3 +365,22 @@ def test_gmsh_can_be_called_repeatedly(plate_step):
     b = mesh_step(plate_step, 4.0)
     assert a.n_tets == b.n_tets > 0
     assert a.volume_mm3() == pytest.approx(40 * 24 * 4)
+
+
+@pytest.mark.realdata
+def test_delaunay_refusal_is_meshed_with_netgen():
+    """framework_l13_hinge_part0: gmsh's Delaunay mesher refuses its surface mesh
+    ("overlapping facets"); mesh_step meshes it again with Netgen, volume preserved."""
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent.parent / "shared" / "realdata" / "framework_l13_hinge_part0.step"
+    if not path.exists():
+        pytest.skip(f"{path} absent")
+    mesh = mesh_step(path, 1.0)
+    assert mesh.mesher == "netgen"
+    assert mesh.n_tets > 1000
+    assert mesh.volume_mm3() == pytest.approx(mesh.step_volume_mm3, rel=0.01)
+
+
+def test_plain_part_keeps_the_delaunay_mesher(plate_step):
+    assert mesh_step(plate_step, 4.0).mesher == "delaunay"

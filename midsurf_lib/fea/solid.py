@@ -60,6 +60,8 @@ class TetMesh:
         mesh_size_mm: the ``Mesh.MeshSizeMax`` it was generated with [mm].
         step_volume_mm3: volume of the STEP solid(s) as OpenCASCADE computes it [mm^3].
         step_bbox_mm: bounding box of the STEP geometry, ``[[xmin, ymin, zmin], [xmax, ...]]``.
+        mesher: gmsh's 3D algorithm that made it (``"delaunay"``, or ``"netgen"`` when the
+            Delaunay mesher refused the surface mesh, see :func:`mesh_step`).
 
     Shapes:
         points: [n, 3]; tets: [m, 4]; step_bbox_mm: [2, 3].
@@ -70,6 +72,7 @@ class TetMesh:
     mesh_size_mm: float
     step_volume_mm3: float
     step_bbox_mm: np.ndarray = field(repr=False)
+    mesher: str = "delaunay"
 
     @property
     def n_points(self) -> int:
@@ -113,29 +116,15 @@ def _gmsh_model() -> Iterator[object]:
             gmsh.finalize()
 
 
-def mesh_step(step_path: str | os.PathLike, mesh_size_mm: float) -> TetMesh:
-    """Tetrahedral mesh of the solid(s) in a STEP file.
+class _RefusedSurfaceMesh(MidSurfError):
+    """gmsh's volume mesher refused the surface mesh (coincident facets of two faces)."""
 
-    gmsh imports the file with ``Geometry.OCCTargetUnit = "MM"`` (the kit's unit,
-    whatever unit the file declares), meshes with ``Mesh.MeshSizeMax = mesh_size_mm``
-    and returns the linear tetrahedra with node tags remapped to ``0..n-1``.
 
-    Args:
-        step_path: path of a STEP file holding at least one solid.
-        mesh_size_mm: largest element size [mm].
+_REFUSED = ("overlapping facets", "PLC Error", "self-intersecting")
 
-    Returns:
-        The mesh and the STEP's volume and bounding box.
 
-    Raises:
-        MidSurfError: file missing or unreadable, no volume in it (e.g. a shell
-            exported as a surface model), or a mesh without tetrahedra.
-    """
-    path = os.fspath(step_path)
-    if not os.path.isfile(path):
-        raise MidSurfError(f"{path}: STEP file not found")
-    if not (np.isfinite(mesh_size_mm) and mesh_size_mm > 0):
-        raise MidSurfError(f"{path}: mesh size must be positive, got {mesh_size_mm}")
+def _mesh_once(path: str, mesh_size_mm: float, algorithm_3d: int | None):
+    """One gmsh session: import, check, mesh; nodes, elements, STEP volume and box."""
     with _gmsh_model() as gmsh:
         gmsh.option.setString("Geometry.OCCTargetUnit", "MM")
         try:
@@ -154,12 +143,66 @@ def mesh_step(step_path: str | os.PathLike, mesh_size_mm: float) -> TetMesh:
         bbox = np.array(gmsh.model.getBoundingBox(-1, -1), dtype=float).reshape(2, 3)
         gmsh.option.setNumber("Mesh.MeshSizeMax", float(mesh_size_mm))
         gmsh.option.setNumber("Mesh.ElementOrder", 1)
+        before = gmsh.option.getNumber("Mesh.Algorithm3D")
         try:
+            if algorithm_3d is not None:
+                gmsh.option.setNumber("Mesh.Algorithm3D", algorithm_3d)
             gmsh.model.mesh.generate(3)
         except Exception as err:
+            if any(k in str(err) for k in _REFUSED):
+                raise _RefusedSurfaceMesh(str(err)) from None
             raise MidSurfError(f"{path}: gmsh failed to mesh the solid ({err})") from err
+        finally:  # gmsh options are global: leave them as found
+            gmsh.option.setNumber("Mesh.Algorithm3D", before)
         tags, coords, _ = gmsh.model.mesh.getNodes()
         types, _, node_tags = gmsh.model.mesh.getElements(3)
+    return tags, coords, types, node_tags, step_volume, bbox
+
+
+def mesh_step(step_path: str | os.PathLike, mesh_size_mm: float) -> TetMesh:
+    """Tetrahedral mesh of the solid(s) in a STEP file.
+
+    gmsh imports the file with ``Geometry.OCCTargetUnit = "MM"`` (the kit's unit,
+    whatever unit the file declares), meshes with ``Mesh.MeshSizeMax = mesh_size_mm``
+    and returns the linear tetrahedra with node tags remapped to ``0..n-1``. When gmsh's
+    Delaunay mesher refuses the surface mesh (two exactly coincident facets of adjacent
+    faces, "overlapping facets" / "PLC Error", seen on real parts), the volume is meshed
+    again with the Netgen algorithm (``Mesh.Algorithm3D = 4``), which accepts it; the
+    caller's mass and bounding-box checks (:func:`solid_modes`) still apply.
+
+    Args:
+        step_path: path of a STEP file holding at least one solid.
+        mesh_size_mm: largest element size [mm].
+
+    Returns:
+        The mesh and the STEP's volume and bounding box.
+
+    Raises:
+        MidSurfError: file missing or unreadable, no volume in it (e.g. a shell
+            exported as a surface model), or a mesh without tetrahedra.
+    """
+    path = os.fspath(step_path)
+    if not os.path.isfile(path):
+        raise MidSurfError(f"{path}: STEP file not found")
+    if not (np.isfinite(mesh_size_mm) and mesh_size_mm > 0):
+        raise MidSurfError(f"{path}: mesh size must be positive, got {mesh_size_mm}")
+    import gmsh as _gmsh
+
+    owned = not _gmsh.isInitialized()
+    mesher = "delaunay"
+    try:
+        tags, coords, types, node_tags, step_volume, bbox = _mesh_once(path, mesh_size_mm, None)
+    except _RefusedSurfaceMesh as err:
+        # a failed Delaunay run leaves gmsh unable to mesh anything in that session (no
+        # tetrahedra from any algorithm), so Netgen needs a session of its own
+        if not owned:
+            raise MidSurfError(f"{path}: gmsh failed to mesh the solid ({err}); a retry with Netgen needs "
+                               "a fresh gmsh session (call mesh_step outside gmsh.initialize())") from None  # fmt: skip
+        mesher = "netgen"
+        try:
+            tags, coords, types, node_tags, step_volume, bbox = _mesh_once(path, mesh_size_mm, 4)
+        except _RefusedSurfaceMesh as err2:
+            raise MidSurfError(f"{path}: gmsh failed to mesh the solid ({err}; Netgen: {err2})") from None
     tet_tags = [nt for ty, nt in zip(types, node_tags, strict=True) if ty == _GMSH_TET4]
     if not tet_tags or sum(len(t) for t in tet_tags) == 0:
         raise MidSurfError(f"{path}: gmsh produced no tetrahedra (is the volume closed?)")
@@ -175,6 +218,7 @@ def mesh_step(step_path: str | os.PathLike, mesh_size_mm: float) -> TetMesh:
         mesh_size_mm=float(mesh_size_mm),
         step_volume_mm3=step_volume,
         step_bbox_mm=bbox,
+        mesher=mesher,
     )
 
 
@@ -375,6 +419,7 @@ def solid_modes(
         "elements_through_thickness": config.elements_through_thickness,
         "n_nodes": mesh.n_points,
         "n_elements": mesh.n_tets,
+        "mesher": mesh.mesher,
         "mass_kg": mass,
         "step_mass_kg": step_mass,
         "bbox_mm": mesh_bbox,

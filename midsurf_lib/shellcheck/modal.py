@@ -100,7 +100,8 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
                     out["solid_retries"] = errors
                 out["solid"] = {"frequencies_hz": vres.frequencies.tolist(), "n_dof": int(vres.n_dof),
                                 "seconds": time.perf_counter() - t0, "mesh_size_mm": h,
-                                "n_tets": int(vres.mesh_info["n_elements"]), "mass_kg": float(vres.mesh_info["mass_kg"]),
+                                "n_tets": int(vres.mesh_info["n_elements"]), "mesher": vres.mesh_info.get("mesher", "delaunay"),
+                                "mass_kg": float(vres.mesh_info["mass_kg"]),
                                 **_rigid_summary(vres)}  # fmt: skip
                 results["solid"] = vres
     if "solid" in results:
@@ -143,7 +144,8 @@ def modal_markdown(res: dict) -> str:
     if "skipped" in so:
         lines.append(f"- solid: skipped ({so['skipped']})")
     else:
-        lines.append(f"- solid: {so['n_dof']} DOF (P2 tets, h {so['mesh_size_mm']:.3g} mm), {so['seconds']:.1f} s, "
+        mesher = "" if so.get("mesher", "delaunay") == "delaunay" else f", {so['mesher']} mesher"
+        lines.append(f"- solid: {so['n_dof']} DOF (P2 tets, h {so['mesh_size_mm']:.3g} mm{mesher}), {so['seconds']:.1f} s, "
                      f"{so['n_rigid']} rigid-body modes")
     lines.append("")
     cmp = res.get("comparison")
