@@ -411,6 +411,8 @@ def fit(
                 model.load_state_dict(init_state)
             except RuntimeError as exc:
                 raise MidSurfError(f"fit: init_state does not match the scorer config ({exc})".splitlines()[0]) from None
+        else:
+            model.fit_encoding([it.inp for it in tr], [it.labels for it in tr])  # crit_bins only
         freeze_parameters(model, config.freeze)
         model = model.to(config.device)
         for it in tr + va:

@@ -72,7 +72,7 @@ def cmd_train(args) -> int:
         scfg = dataclasses.replace(ABLATIONS[args.ablation], node_attr_dim=n_attr)
     else:
         scfg = ScorerConfig(node_attr_dim=n_attr)
-    scfg = dataclasses.replace(scfg, use_aspect=args.aspect, use_hops=args.hops)
+    scfg = dataclasses.replace(scfg, use_aspect=args.aspect, use_hops=args.hops, crit_bins=args.bins)
     freeze = TOPOLOGY_PARAMS if args.freeze_topology else ()
     cfg = TrainConfig(epochs=args.epochs, num_threads=args.threads, freeze=freeze, **({"lr": args.lr} if args.lr else {}))
     command = "midsurf train " + " ".join(shlex.quote(a) for a in sys.argv[2:])
@@ -105,6 +105,9 @@ def register(sub) -> None:
     p.add_argument("--hops", action="store_true",
                    help="also feed the pair's hop distance D_ij/N to the geometry stream and the gate "
                    "(ScorerConfig.use_hops; not in the paper)")  # fmt: skip
+    p.add_argument("--bins", type=int, default=0, metavar="T",
+                   help="encode the criterion MLP's inputs piecewise-linearly over T quantile bins of the training pairs "
+                   "(ScorerConfig.crit_bins; not in the paper; default 0: raw inputs)")  # fmt: skip
     p.add_argument("--freeze-topology", action="store_true",
                    help="keep the topology stream's weights fixed (fine-tune the geometry stream and the gate)")  # fmt: skip
     p.add_argument("--lr", type=positive_float, default=None, help="peak learning rate (default TrainConfig.lr, 3e-4)")

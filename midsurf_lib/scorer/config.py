@@ -67,6 +67,15 @@ class ScorerConfig:
         that statistic in the topology stream only, whose pair logit transfers poorly to
         real parts. On its own it changes little (real val macro AP 0.738 with it,
         0.722 without, one run each; ``benchmarks/RESULTS.md``, issue 15 third pass).
+    crit_bins : int
+        Not in the paper (0, off, by default): encode each input column of the criterion
+        MLP piecewise-linearly over ``crit_bins`` quantile bins of the training pairs
+        (:class:`~midsurf_lib.scorer.layers.PiecewiseLinearEncoding`, bin edges fitted by
+        :func:`~midsurf_lib.train.fit` and stored with the weights). On the real train
+        split a 64-64 MLP over ``[c, aspect]`` reaches pooled real val AP 0.707 on the
+        raw columns and 0.830 on this encoding, against 0.855 for XGBoost on the same
+        columns (``benchmarks/learner_gap_probe.py``): the raw MLP underfits thresholds
+        that trees find at once.
     pair_chunk : int
         Most pairs decoded per block.
     route_rows_budget : int
@@ -99,6 +108,7 @@ class ScorerConfig:
     fusion: str = "pair"
     use_aspect: bool = False
     use_hops: bool = False
+    crit_bins: int = 0
     pair_chunk: int = 8192
     route_rows_budget: int = 1 << 18
 
@@ -121,6 +131,8 @@ class ScorerConfig:
             raise MidSurfError("ScorerConfig: amp_init must lie in (0, 1)")
         if self.node_attr_dim < 1 or self.token_dim < 1 or self.gnn_layers < 0:
             raise MidSurfError("ScorerConfig: node_attr_dim and token_dim must be >= 1, gnn_layers >= 0")
+        if self.crit_bins < 0 or self.crit_bins == 1:
+            raise MidSurfError(f"ScorerConfig: crit_bins must be 0 (raw inputs) or >= 2, got {self.crit_bins}")
         if self.pair_chunk < 1 or self.route_rows_budget < 1:
             raise MidSurfError("ScorerConfig: pair_chunk and route_rows_budget must be >= 1")
 
@@ -139,6 +151,11 @@ class ScorerConfig:
     def extra_pair_dim(self) -> int:
         """Columns appended to the geometry and gate inputs: aspect (2), hop distance (1)."""
         return 2 * self.use_aspect + self.use_hops
+
+    @property
+    def crit_in_dim(self) -> int:
+        """Input width of the criterion MLP (times ``crit_bins`` when encoded)."""
+        return (4 + self.extra_pair_dim) * max(self.crit_bins, 1)
 
     @property
     def gate_in_dim(self) -> int:

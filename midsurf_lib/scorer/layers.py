@@ -10,7 +10,7 @@ from torch_geometric.nn import MessagePassing
 
 from midsurf_lib.scorer.config import _ACTIVATIONS
 
-__all__ = ["FaceConv"]
+__all__ = ["FaceConv", "PiecewiseLinearEncoding"]
 
 
 def _mlp(in_dim: int, hidden: Sequence[int], out_dim: int, act: str, norm: bool = False) -> nn.Sequential:
@@ -30,6 +30,70 @@ def _reset_all(module: nn.Module) -> None:
     for m in module.modules():
         if m is not module and hasattr(m, "reset_parameters"):
             m.reset_parameters()
+
+
+class PiecewiseLinearEncoding(nn.Module):
+    r"""Each input column becomes ``bins`` ramps between consecutive bin edges.
+
+    .. math::
+
+        e_{k,t}(x) = \operatorname{clip}\Big(\frac{x_k - b_{k,t-1}}{b_{k,t} - b_{k,t-1}}, 0, 1\Big),
+        \qquad t = 1 \dots T,
+
+    so an MLP on top can place a sharp threshold at any edge with one weight (Gorishniy
+    et al., 2022, "On embeddings for numerical features in tabular deep learning"). The
+    edges are a buffer (saved with the weights), evenly spaced on ``[0, 1]`` until
+    :meth:`fit` sets them to weighted quantiles of training data. Equal edges give a step.
+
+    Args:
+        n_cols (int): Input columns.
+        bins (int): Ramps per column ``T`` (>= 2).
+
+    Shapes:
+        - **input:** :math:`(P, \text{n\_cols})`
+        - **output:** :math:`(P, \text{n\_cols} \cdot T)`, values in ``[0, 1]``
+
+    Example:
+        >>> enc = PiecewiseLinearEncoding(1, 2)
+        >>> enc(torch.tensor([[0.25], [0.75]])).tolist()
+        [[0.5, 0.0], [1.0, 0.5]]
+    """
+
+    def __init__(self, n_cols: int, bins: int):
+        super().__init__()
+        self.register_buffer("edges", torch.linspace(0.0, 1.0, bins + 1).repeat(n_cols, 1))
+
+    def forward(self, x: Tensor) -> Tensor:
+        lo, hi = self.edges[:, :-1], self.edges[:, 1:]
+        ramps = (x[:, :, None] - lo) / (hi - lo).clamp(min=1e-12)
+        return ramps.clamp(0.0, 1.0).flatten(1)
+
+    @torch.no_grad()
+    def fit(self, x: Tensor, weight: Tensor | None = None) -> None:
+        """Set the edges to the weighted ``0, 1/T, ..., 1`` quantiles of ``x`` per column.
+
+        Raises
+        ------
+        MidSurfError
+            Wrong width, no rows, or non-finite values or weights.
+        """
+        from midsurf_lib.errors import MidSurfError
+
+        n_cols, n_edges = self.edges.shape
+        if x.ndim != 2 or x.shape[1] != n_cols or x.shape[0] == 0:
+            raise MidSurfError(f"PiecewiseLinearEncoding.fit: need [P > 0, {n_cols}] values, got {tuple(x.shape)}")
+        x = x.detach().to(torch.float64).cpu()
+        w = torch.ones(x.shape[0], dtype=torch.float64) if weight is None else weight.detach().to(torch.float64).cpu()
+        if not (torch.isfinite(x).all() and torch.isfinite(w).all()) or float(w.sum()) <= 0:
+            raise MidSurfError("PiecewiseLinearEncoding.fit: non-finite values or weights, or zero total weight")
+        levels = torch.linspace(0.0, 1.0, n_edges, dtype=torch.float64)
+        for k in range(n_cols):
+            col, order = torch.sort(x[:, k])
+            cdf = torch.cumsum(w[order], 0) / w.sum()
+            idx = torch.searchsorted(cdf, levels).clamp(max=len(col) - 1)
+            q = col[idx]
+            q[0], q[-1] = col[0], col[-1]
+            self.edges[k] = q.to(self.edges)
 
 
 class FaceConv(MessagePassing):

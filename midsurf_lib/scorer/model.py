@@ -10,7 +10,7 @@ from torch import Tensor, nn
 from midsurf_lib.features.bundle import ETA_GRAPH_DISTANCE, SHAPE_AVAIL
 from midsurf_lib.scorer.config import _ACTIVATIONS, ScorerConfig
 from midsurf_lib.scorer.inputs import ScorerInput, ScorerOutput, as_input
-from midsurf_lib.scorer.layers import _TokenBlock, FaceConv, _mlp, _reset_all
+from midsurf_lib.scorer.layers import _TokenBlock, FaceConv, PiecewiseLinearEncoding, _mlp, _reset_all
 from midsurf_lib.scorer.routes import (
     _BagSum,
     _BlockPlan,
@@ -104,7 +104,9 @@ class MidSurfNet(nn.Module):
         d = cfg.token_dim
         if cfg.geometry_stream:
             if cfg.use_criterion:
-                self.crit_mlp = _mlp(4 + cfg.extra_pair_dim, cfg.crit_hidden, 1, act)
+                if cfg.crit_bins:
+                    self.crit_encoder = PiecewiseLinearEncoding(4 + cfg.extra_pair_dim, cfg.crit_bins)
+                self.crit_mlp = _mlp(cfg.crit_in_dim, cfg.crit_hidden, 1, act)
             else:
                 self.crit_const = nn.Parameter(torch.zeros(()))
             if cfg.use_shape:
@@ -163,11 +165,48 @@ class MidSurfNet(nn.Module):
             tail.append(inp.eta[sl][:, ETA_GRAPH_DISTANCE : ETA_GRAPH_DISTANCE + 1])
         return tail
 
+    @torch.no_grad()
+    def fit_encoding(self, inputs, labels) -> None:
+        """Fit the criterion inputs' bin edges (``crit_bins``) to training models.
+
+        Each model's pairs are weighted as in the balanced loss (half the weight of a
+        model on its wall pairs, half on the rest), so every model counts the same and
+        the edges are dense where the walls are. Without ``crit_bins`` this does nothing.
+
+        Parameters
+        ----------
+        inputs : sequence of ScorerInput or PairFeatures
+        labels : sequence of bool tensors [P], one per model
+        """
+        if not getattr(self.config, "crit_bins", 0) or not hasattr(self, "crit_encoder"):
+            return
+        cols, weights = [], []
+        for data, y in zip(inputs, labels):
+            inp = as_input(data)
+            if inp.n_pairs == 0:
+                continue
+            sl = slice(0, inp.n_pairs)
+            tail = self._tail(inp, sl)
+            cols.append(torch.cat([inp.criteria, *tail], dim=-1).cpu() if tail else inp.criteria.cpu())
+            y = torch.as_tensor(y, dtype=torch.bool).cpu()
+            n_pos = int(y.sum())
+            n_neg = len(y) - n_pos
+            w = torch.full((len(y),), 1.0 / len(y), dtype=torch.float64)
+            if n_pos and n_neg:
+                w[y], w[~y] = 0.5 / n_pos, 0.5 / n_neg
+            weights.append(w)
+        if not cols:
+            from midsurf_lib.errors import MidSurfError
+
+            raise MidSurfError("fit_encoding: no model with at least two faces")
+        self.crit_encoder.fit(torch.cat(cols), torch.cat(weights))
+
     def _geometry(self, c: Tensor, x: Tensor, tail: list = ()):
         cfg = self.config
         # the variants' columns go last, so widening a paper checkpoint pads the end
         if cfg.use_criterion:
-            b = self.crit_mlp(torch.cat([c, *tail], dim=-1) if tail else c).squeeze(-1)
+            z = torch.cat([c, *tail], dim=-1) if tail else c
+            b = self.crit_mlp(self.crit_encoder(z) if cfg.crit_bins else z).squeeze(-1)
         else:
             b = self.crit_const.expand(c.shape[0])
         v = x[:, SHAPE_AVAIL].amax(dim=-1) if x.shape[0] else x.new_zeros(0)
