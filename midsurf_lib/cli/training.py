@@ -73,6 +73,8 @@ def cmd_train(args) -> int:
     else:
         scfg = ScorerConfig(node_attr_dim=n_attr)
     scfg = dataclasses.replace(scfg, use_aspect=args.aspect, use_hops=args.hops, crit_bins=args.bins)
+    if args.no_shape:
+        scfg = dataclasses.replace(scfg, use_shape=False)
     freeze = TOPOLOGY_PARAMS if args.freeze_topology else ()
     cfg = TrainConfig(epochs=args.epochs, num_threads=args.threads, freeze=freeze, **({"lr": args.lr} if args.lr else {}))
     command = "midsurf train " + " ".join(shlex.quote(a) for a in sys.argv[2:])
@@ -108,6 +110,8 @@ def register(sub) -> None:
     p.add_argument("--bins", type=int, default=0, metavar="T",
                    help="encode the criterion MLP's inputs piecewise-linearly over T quantile bins of the training pairs "
                    "(ScorerConfig.crit_bins; not in the paper; default 0: raw inputs)")  # fmt: skip
+    p.add_argument("--no-shape", action="store_true",
+                   help="drop the geometry stream's shape head (ScorerConfig.use_shape=False, as the 'W/O Shape' ablation)")  # fmt: skip
     p.add_argument("--freeze-topology", action="store_true",
                    help="keep the topology stream's weights fixed (fine-tune the geometry stream and the gate)")  # fmt: skip
     p.add_argument("--lr", type=positive_float, default=None, help="peak learning rate (default TrainConfig.lr, 3e-4)")

@@ -91,3 +91,27 @@ def test_fit_encoding_weights_each_model_equally():
     w = np.concatenate([_balanced_weights(y.numpy()) for y in labels])
     ref.fit(torch.cat([torch.as_tensor(a.criteria), torch.as_tensor(b.criteria)]), torch.as_tensor(w))
     assert torch.equal(ref.edges, both)
+
+
+def test_train_command_ships_the_real_variant_recipe(tmp_path, capsys):
+    """``midsurf train --bins T --no-shape`` on the samples: the shipped checkpoint holds the
+    config and the fitted edges, and scores with them after loading."""
+    from conftest import SAMPLES
+
+    from midsurf_lib.checkpoint import load_checkpoint
+    from midsurf_lib.cli import main
+
+    if not (SAMPLES / "split.json").exists():
+        pytest.skip("data/samples absent")
+    ship = tmp_path / "v.pt"
+    rc = main(["train", "--data", str(SAMPLES), "--out", str(tmp_path / "run"), "--cache", str(tmp_path / "cache"),
+               "--ablation", "Geometry Stream Only", "--aspect", "--hops", "--bins", "4", "--no-shape",
+               "--epochs", "1", "--threads", "1", "--ship", str(ship)])  # fmt: skip
+    ck = load_checkpoint(ship)
+    assert rc == 0 and ck.config.crit_bins == 4 and not ck.config.use_shape and not ck.config.topology_stream
+    assert ck.model.crit_encoder.edges.shape == (7, 5)
+    assert not torch.equal(ck.model.crit_encoder.edges, PiecewiseLinearEncoding(7, 4).edges)
+    capsys.readouterr()
+    rc = main(["train", "--data", str(SAMPLES), "--out", str(tmp_path / "run2"), "--cache", str(tmp_path / "cache"),
+               "--bins", "1", "--epochs", "1"])  # fmt: skip
+    assert rc != 0 and "crit_bins must be 0 (raw inputs) or >= 2, got 1" in capsys.readouterr().err
