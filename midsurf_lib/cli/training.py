@@ -76,7 +76,8 @@ def cmd_train(args) -> int:
     if args.no_shape:
         scfg = dataclasses.replace(scfg, use_shape=False)
     freeze = TOPOLOGY_PARAMS if args.freeze_topology else ()
-    cfg = TrainConfig(epochs=args.epochs, num_threads=args.threads, freeze=freeze, **({"lr": args.lr} if args.lr else {}))
+    cfg = TrainConfig(epochs=args.epochs, num_threads=args.threads, freeze=freeze, **({"lr": args.lr} if args.lr else {}),
+                      **({"seed": args.seed} if args.seed is not None else {}))  # fmt: skip
     command = "midsurf train " + " ".join(shlex.quote(a) for a in sys.argv[2:])
     res = fit(train, val, scfg, cfg, out_dir=args.out, resume=not args.restart, max_epochs=args.max_epochs,
               command=command, init_state=_init_state(args.init, scfg))  # fmt: skip
@@ -115,6 +116,7 @@ def register(sub) -> None:
     p.add_argument("--freeze-topology", action="store_true",
                    help="keep the topology stream's weights fixed (fine-tune the geometry stream and the gate)")  # fmt: skip
     p.add_argument("--lr", type=positive_float, default=None, help="peak learning rate (default TrainConfig.lr, 3e-4)")
+    p.add_argument("--seed", type=int, default=None, help="seed of the initialisation and model order (default TrainConfig.seed, 1003)")
     p.add_argument("--threads", type=positive_int, default=None)
     p.add_argument("--ship", default=None, help="also write the selected checkpoint here")
     p.add_argument("--skip-broken", action="store_true", help="leave out (and list) models that fail to load")

@@ -107,4 +107,6 @@ def test_train_rejects_a_bad_learning_rate(bad, capsys):
 
 def test_train_variant_flags_parse():
     args = build_parser().parse_args(["train", "--data", "d", "--out", "o", "--aspect", "--hops", "--lr", "1e-3"])
-    assert args.aspect and args.hops and args.lr == 1e-3
+    assert args.aspect and args.hops and args.lr == 1e-3 and args.seed is None
+    args = build_parser().parse_args(["train", "--data", "d", "--out", "o", "--bins", "16", "--no-shape", "--seed", "7"])
+    assert args.bins == 16 and args.no_shape and args.seed == 7
