@@ -40,9 +40,9 @@ def aspect_columns(features, widths) -> np.ndarray:
 def main(argv=None) -> int:
     import xgboost as xgb
 
-    from midsurf_lib.baselines.learned import XGBoostConfig, _balanced_weights, _to_matrix, handcrafted, selection_metrics
+    from midsurf_lib.baselines.learned import XGBoostConfig, _to_matrix, handcrafted, selection_metrics
     from midsurf_lib.evaluation import evaluate_scores, load_items, summary_row
-    from midsurf_lib.metrics import pair_labels
+    from midsurf_lib.metrics import balanced_weights, pair_labels
     from midsurf_lib.paths import DEFAULT_CACHE
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -63,7 +63,7 @@ def main(argv=None) -> int:
         tr = items["train"]
         labels = [pair_labels(it.relations, it.features.n_faces).astype(np.float32) for it in tr]
         X = np.concatenate([design(it) for it in tr])
-        w = np.concatenate([_balanced_weights(y) for y in labels])
+        w = np.concatenate([balanced_weights(y) for y in labels])
         booster = xgb.train(cfg.booster_params(), xgb.DMatrix(X, label=np.concatenate(labels), weight=w * len(tr)),
                             num_boost_round=cfg.n_estimators)  # fmt: skip
 

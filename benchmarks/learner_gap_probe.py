@@ -36,9 +36,8 @@ import numpy as np
 def gather(root: str, split: str, cache):
     """Design matrix ``[c, aspect]``, labels, balanced weights and model count of one split,
     pooled, and the split's items (for composing)."""
-    from midsurf_lib.baselines.learned import _balanced_weights
     from midsurf_lib.evaluation import load_items
-    from midsurf_lib.metrics import pair_labels
+    from midsurf_lib.metrics import balanced_weights, pair_labels
     from midsurf_lib.scorer import pair_aspect
 
     xs, ys, ws = [], [], []
@@ -48,7 +47,7 @@ def gather(root: str, split: str, cache):
         y = pair_labels(it.relations, f.n_faces).astype(np.float32)
         xs.append(np.concatenate([np.asarray(f.criteria, np.float32), pair_aspect(f).astype(np.float32)], 1))
         ys.append(y)
-        ws.append(_balanced_weights(y))
+        ws.append(balanced_weights(y))
     return np.concatenate(xs), np.concatenate(ys), np.concatenate(ws), len(items), items, np.cumsum([0] + [len(y) for y in ys])
 
 

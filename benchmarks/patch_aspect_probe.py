@@ -48,11 +48,11 @@ def smooth_patch_widths(model) -> np.ndarray:
 def main(argv=None) -> int:
     import xgboost as xgb
 
-    from midsurf_lib.baselines.learned import XGBoostConfig, _balanced_weights, _to_matrix, selection_metrics
+    from midsurf_lib.baselines.learned import XGBoostConfig, _to_matrix, selection_metrics
     from midsurf_lib.dataset import Dataset
     from midsurf_lib.evaluation import evaluate_scores, load_items, summary_row
     from midsurf_lib.features.bundle import CRIT_DIST
-    from midsurf_lib.metrics import pair_labels
+    from midsurf_lib.metrics import balanced_weights, pair_labels
     from midsurf_lib.paths import DEFAULT_CACHE
     from midsurf_lib.scorer import pair_aspect
 
@@ -83,7 +83,7 @@ def main(argv=None) -> int:
         tr = items["train"]
         ys = [pair_labels(it.relations, it.features.n_faces).astype(np.float32) for it in tr]
         X = np.concatenate([cols[id(it.features)][k] for it in tr])
-        w = np.concatenate([_balanced_weights(y) for y in ys]) * len(tr)
+        w = np.concatenate([balanced_weights(y) for y in ys]) * len(tr)
         booster = xgb.train(cfg.booster_params(), xgb.DMatrix(X, label=np.concatenate(ys), weight=w), num_boost_round=cfg.n_estimators)
 
         def score(f, k=k, booster=booster):

@@ -43,6 +43,7 @@ __all__ = [
     "ModelRecord",
     "Threshold",
     "average_precision",
+    "balanced_weights",
     "best_threshold",
     "breakdown",
     "completion_rates",
@@ -118,6 +119,26 @@ def pair_labels(relations, n_faces: int) -> np.ndarray:
         i, j = rel.min(axis=1), rel.max(axis=1)
         lab[i * n_faces - i * (i + 1) // 2 + (j - i - 1)] = True
     return lab
+
+
+def balanced_weights(labels) -> np.ndarray:
+    """Per-pair weights giving each present class of one model total weight 1/2.
+
+    The weighting of the balanced loss (``train.balanced_loss``), as sample weights: used
+    by the XGBoost baseline and to fit the scorer's input encoding. One class only: every
+    pair ``1 / P``.
+
+    >>> balanced_weights(np.array([1, 0, 0, 0])).tolist()
+    [0.5, 0.16666666666666666, 0.16666666666666666, 0.16666666666666666]
+    """
+    pos = np.asarray(labels).astype(bool)
+    w = np.zeros(len(pos), dtype=np.float64)
+    n_pos, n_neg = int(pos.sum()), int((~pos).sum())
+    if n_pos and n_neg:
+        w[pos], w[~pos] = 0.5 / n_pos, 0.5 / n_neg
+    elif n_pos or n_neg:
+        w[:] = 1.0 / len(pos)
+    return w
 
 
 def pair_prf(pred, labels) -> PRF:

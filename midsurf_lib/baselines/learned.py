@@ -31,7 +31,7 @@ from torch import nn
 
 from midsurf_lib.errors import MidSurfError
 from midsurf_lib.features.bundle import CRITERIA_NAMES, ETA_NAMES, SHAPE_NAMES, PairFeatures, pair_index
-from midsurf_lib.metrics import average_precision, best_threshold, pair_labels
+from midsurf_lib.metrics import average_precision, balanced_weights, best_threshold, pair_labels
 from midsurf_lib.train import TrainConfig, balanced_loss
 
 __all__ = [
@@ -84,18 +84,6 @@ def selection_metrics(probs: Sequence[np.ndarray], labels: Sequence[np.ndarray])
 
 def _rank(m: dict) -> tuple:
     return tuple(-np.inf if np.isnan(m[k]) else m[k] for k in ("ap", "f1", "precision"))
-
-
-def _balanced_weights(y: np.ndarray) -> np.ndarray:
-    """Per-pair weights giving each present class of one model total weight 1/2."""
-    w = np.zeros(len(y), dtype=np.float64)
-    pos = y.astype(bool)
-    n_pos, n_neg = int(pos.sum()), int((~pos).sum())
-    if n_pos and n_neg:
-        w[pos], w[~pos] = 0.5 / n_pos, 0.5 / n_neg
-    elif n_pos or n_neg:
-        w[:] = 1.0 / len(y)
-    return w
 
 
 def _check_items(items, what):
@@ -155,7 +143,7 @@ class XGBoostBaseline:
         tr = _check_items(train, "train")
         X = np.concatenate([handcrafted(f) for f, _ in tr])
         y = np.concatenate([lab for _, lab in tr]).astype(np.float32)
-        w = np.concatenate([_balanced_weights(lab) for _, lab in tr])
+        w = np.concatenate([balanced_weights(lab) for _, lab in tr])
         c = self.config
         dtrain = xgb.DMatrix(X, label=y, weight=w * len(tr), feature_names=list(HANDCRAFTED_NAMES))
         self.booster = xgb.train(c.booster_params(), dtrain, num_boost_round=c.n_estimators)

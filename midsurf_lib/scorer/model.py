@@ -178,7 +178,9 @@ class MidSurfNet(nn.Module):
         inputs : sequence of ScorerInput or PairFeatures
         labels : sequence of bool tensors [P], one per model
         """
-        if not getattr(self.config, "crit_bins", 0) or not hasattr(self, "crit_encoder"):
+        from midsurf_lib.metrics import balanced_weights
+
+        if not hasattr(self, "crit_encoder"):
             return
         cols, weights = [], []
         for data, y in zip(inputs, labels):
@@ -188,13 +190,7 @@ class MidSurfNet(nn.Module):
             sl = slice(0, inp.n_pairs)
             tail = self._tail(inp, sl)
             cols.append(torch.cat([inp.criteria, *tail], dim=-1).cpu() if tail else inp.criteria.cpu())
-            y = torch.as_tensor(y, dtype=torch.bool).cpu()
-            n_pos = int(y.sum())
-            n_neg = len(y) - n_pos
-            w = torch.full((len(y),), 1.0 / len(y), dtype=torch.float64)
-            if n_pos and n_neg:
-                w[y], w[~y] = 0.5 / n_pos, 0.5 / n_neg
-            weights.append(w)
+            weights.append(torch.from_numpy(balanced_weights(torch.as_tensor(y).cpu().numpy())))
         if not cols:
             from midsurf_lib.errors import MidSurfError
 

@@ -85,10 +85,12 @@ def test_fit_encoding_weights_each_model_equally():
     both = net.crit_encoder.edges.clone()
     net.fit_encoding([b], labels[1:])
     assert not torch.equal(both, net.crit_encoder.edges)
-    from midsurf_lib.baselines.learned import _balanced_weights
-
-    ref = PiecewiseLinearEncoding(4, CFG.crit_bins)  # the baselines' per-model balanced weights
-    w = np.concatenate([_balanced_weights(y.numpy()) for y in labels])
+    ref = PiecewiseLinearEncoding(4, CFG.crit_bins)  # per-model balanced weights, written out
+    w = []
+    for y in labels:
+        y = y.numpy()
+        w.append(np.where(y, 0.5 / y.sum(), 0.5 / (~y).sum()))
+    w = np.concatenate(w)
     ref.fit(torch.cat([torch.as_tensor(a.criteria), torch.as_tensor(b.criteria)]), torch.as_tensor(w))
     assert torch.equal(ref.edges, both)
 
