@@ -7,7 +7,9 @@ only the width of the smooth patch a face belongs to tells them apart
 (``realbench.labeller._patch_widths``, with a same-thickness condition that needs its
 candidate pairs); this probe tries the plain version a feature builder could compute
 from the B-Rep alone: faces joined by smooth (tangent) edges, ``w = 2 A / P`` over the
-union, shared edges left out of ``P``.
+union, shared edges left out of ``P`` (``features.shape.patch_widths``; feature
+version 3 stores it in the bundles as ``patch_width``, and ``midsurf train --patch``
+feeds it to the scorer).
 
 XGBoost (the kit's baseline settings, per-model balanced weights) is trained on the real
 train split on ``[c, aspect]`` and on ``[c, aspect, patch aspect]`` (``d / (d + p_min)``,
@@ -27,24 +29,6 @@ import time
 import numpy as np
 
 
-def smooth_patch_widths(model) -> np.ndarray:
-    """``2 A / P`` of each face's patch of smooth-joined faces [N], model units."""
-    from scipy.sparse.csgraph import connected_components
-
-    from midsurf_lib.brep import CONVEXITY
-    from midsurf_lib.features.shape import face_perimeters
-    from midsurf_lib.features.topology import adjacency_matrix
-
-    n = model.n_faces
-    edges = np.asarray(model.adj_edges, np.int64).reshape(-1, 2)
-    keep = np.asarray(model.adj_convexity).reshape(-1) == CONVEXITY["smooth"]
-    _, root = connected_components(adjacency_matrix(n, edges[keep]), directed=False)
-    area = np.bincount(root, weights=np.asarray(model.area, float), minlength=n)
-    inner = np.bincount(root[edges[keep, 0]], weights=np.asarray(model.adj_length, float)[keep], minlength=n)
-    p = np.bincount(root, weights=face_perimeters(model), minlength=n) - 2.0 * inner
-    return 2.0 * area[root] / np.maximum(p[root], 1e-12)
-
-
 def main(argv=None) -> int:
     import xgboost as xgb
 
@@ -52,6 +36,7 @@ def main(argv=None) -> int:
     from midsurf_lib.dataset import Dataset
     from midsurf_lib.evaluation import evaluate_scores, load_items, summary_row
     from midsurf_lib.features.bundle import CRIT_DIST
+    from midsurf_lib.features.shape import patch_widths
     from midsurf_lib.metrics import balanced_weights, pair_labels
     from midsurf_lib.paths import DEFAULT_CACHE
     from midsurf_lib.scorer import pair_aspect
@@ -67,7 +52,7 @@ def main(argv=None) -> int:
     for its in items.values():
         for it in its:
             f = it.features
-            pw = smooth_patch_widths(ds.sample(it.name).load_model())
+            pw = patch_widths(ds.sample(it.name).load_model())
             if len(pw) != f.n_faces:
                 raise SystemExit(f"{it.name}: {len(pw)} B-Rep faces against {f.n_faces} in the features")
             i, j = np.asarray(f.pair_index).T

@@ -23,11 +23,14 @@ def _ship(result, dest: Path, command: str) -> None:
     from midsurf_lib.checkpoint import save_checkpoint
 
     names = tuple(f"attr{k}" for k in range(result.model.config.node_attr_dim))
+    extra = {"epochs_completed": len(result.history)}
     src = result.out_dir / "best.json" if result.out_dir else None
     if src and src.exists():
-        names = tuple(json.loads(src.read_text())["node_attr_names"])
-    save_checkpoint(dest, result.model, result.theta, names, metrics=result.best, command=command,
-                    extra={"epochs_completed": len(result.history)})  # fmt: skip
+        run = json.loads(src.read_text())
+        names = tuple(run["node_attr_names"])
+        # the run's best epoch and training settings (lr, seed, epochs) travel with the weights
+        extra.update({k: run[k] for k in ("epoch", "train_config") if k in run})
+    save_checkpoint(dest, result.model, result.theta, names, metrics=result.best, command=command, extra=extra)
 
 
 def _init_state(path, scfg):
@@ -40,10 +43,10 @@ def _init_state(path, scfg):
     ck = load_checkpoint(path)
     if ck.config.to_dict() == scfg.to_dict():
         return ck.model.state_dict()
-    variants = {"use_aspect": scfg.use_aspect, "use_hops": scfg.use_hops}
-    if ck.config.use_aspect or ck.config.use_hops or dataclasses.replace(ck.config, **variants).to_dict() != scfg.to_dict():
+    variants = {"use_aspect": scfg.use_aspect, "use_hops": scfg.use_hops, "use_patch": scfg.use_patch}
+    if any(getattr(ck.config, k) for k in variants) or dataclasses.replace(ck.config, **variants).to_dict() != scfg.to_dict():
         raise MidSurfError(f"{path}: --init checkpoint has another scorer config than this run")
-    # --aspect / --hops from a checkpoint without them: the new input columns start at zero
+    # --aspect / --hops / --patch from a checkpoint without them: the new input columns start at zero
     return widen_state(ck.model.state_dict(), MidSurfNet(scfg))
 
 
@@ -72,7 +75,8 @@ def cmd_train(args) -> int:
         scfg = dataclasses.replace(ABLATIONS[args.ablation], node_attr_dim=n_attr)
     else:
         scfg = ScorerConfig(node_attr_dim=n_attr)
-    scfg = dataclasses.replace(scfg, use_aspect=args.aspect, use_hops=args.hops, crit_bins=args.bins)
+    scfg = dataclasses.replace(scfg, use_aspect=args.aspect, use_hops=args.hops, use_patch=args.patch,
+                               crit_bins=args.bins)  # fmt: skip
     if args.no_shape:
         scfg = dataclasses.replace(scfg, use_shape=False)
     freeze = TOPOLOGY_PARAMS if args.freeze_topology else ()
@@ -108,6 +112,9 @@ def register(sub) -> None:
     p.add_argument("--hops", action="store_true",
                    help="also feed the pair's hop distance D_ij/N to the geometry stream and the gate "
                    "(ScorerConfig.use_hops; not in the paper)")  # fmt: skip
+    p.add_argument("--patch", action="store_true",
+                   help="also feed pair distance over the faces' smooth-patch widths to the geometry stream and the gate "
+                   "(ScorerConfig.use_patch; not in the paper; needs feature version 3)")  # fmt: skip
     p.add_argument("--bins", type=int, default=0, metavar="T",
                    help="encode the criterion MLP's inputs piecewise-linearly over T quantile bins of the training pairs "
                    "(ScorerConfig.crit_bins; not in the paper; default 0: raw inputs)")  # fmt: skip

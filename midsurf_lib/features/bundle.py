@@ -165,6 +165,10 @@ class PairFeatures:
         (:func:`~midsurf_lib.features.shape.face_widths`); bundles of feature version 1
         lack them (``None``). Scorers that compare a pair's distance with its faces'
         extent (``ScorerConfig.use_aspect``) need them.
+    patch_width : float32 [N] or None
+        Widths ``2 A / P`` of each face's smooth patch (faces joined by tangent edges,
+        :func:`~midsurf_lib.features.shape.patch_widths`), model units; ``None`` in
+        bundles older than feature version 3. ``ScorerConfig.use_patch`` needs them.
     """
 
     name: str
@@ -182,6 +186,7 @@ class PairFeatures:
     min_dist: np.ndarray
     config_key: str = ""
     face_width: np.ndarray | None = None
+    patch_width: np.ndarray | None = None
 
     def __post_init__(self):
         self.validate()
@@ -219,12 +224,15 @@ class PairFeatures:
             raise MidSurfError(f"{self.name}: edge_attr has shape {self.edge_attr.shape}")
         if self.edge_index.size and (self.edge_index.min() < 0 or self.edge_index.max() >= n):
             raise MidSurfError(f"{self.name}: edge_index holds a face id out of range 0..{n - 1}")
-        if self.face_width is not None:
-            if self.face_width.shape != (n,):
-                raise MidSurfError(f"{self.name}: features 'face_width' has shape {self.face_width.shape}, expected ({n},)")
-            if self.face_width.size and float(np.nanmin(self.face_width)) < 0:
-                raise MidSurfError(f"{self.name}: features 'face_width' holds a negative width")
-        for key in ("criteria", "shape", "eta", "node_attr", "edge_attr", "overlap", "min_dist", "face_width"):
+        for key in ("face_width", "patch_width"):
+            arr = getattr(self, key)
+            if arr is None:
+                continue
+            if arr.shape != (n,):
+                raise MidSurfError(f"{self.name}: features '{key}' has shape {arr.shape}, expected ({n},)")
+            if arr.size and float(np.nanmin(arr)) < 0:
+                raise MidSurfError(f"{self.name}: features '{key}' holds a negative width")
+        for key in ("criteria", "shape", "eta", "node_attr", "edge_attr", "overlap", "min_dist", "face_width", "patch_width"):
             arr = getattr(self, key)
             if arr is None:
                 continue

@@ -24,7 +24,7 @@ def compute_features(model, config: FeatureConfig = FeatureConfig()) -> PairFeat
     PairFeatures
         ``criteria`` [P, 4], ``shape`` [P, 10], ``eta`` [P, 4] in
         :func:`pair_index` order; ``node_attr`` [N, F]; ``edge_index`` [2, 2E];
-        ``edge_attr`` [2E, 4]; ``dist`` [N, N]; ``overlap`` [N, N]; ``min_dist`` [N, N]; ``face_width`` [N].
+        ``edge_attr`` [2E, 4]; ``dist`` [N, N]; ``overlap`` [N, N]; ``min_dist`` [N, N]; ``face_width``, ``patch_width`` [N].
     """
     n = model.n_faces
     pairs = pair_index(n)
@@ -64,4 +64,5 @@ def compute_features(model, config: FeatureConfig = FeatureConfig()) -> PairFeat
         min_dist=crit["min_dist"].astype(np.float32),
         config_key=config_key(config, model.config),
         face_width=shape.face_widths(model).astype(np.float32),
+        patch_width=shape.patch_widths(model).astype(np.float32),
     )

@@ -20,7 +20,8 @@ __all__ = ["FEATURE_VERSION", "FeatureConfig", "config_key"]
 
 #: Version of the feature definitions; part of every cache key.
 #: 2: bundles carry the face widths ``2 A / P`` (``PairFeatures.face_width``).
-FEATURE_VERSION = 2
+#: 3: and the widths of smooth-joined patches (``PairFeatures.patch_width``).
+FEATURE_VERSION = 3
 
 
 def config_key(config, sample_config=None) -> str:

@@ -49,7 +49,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["face_perimeters", "face_shape_descriptors", "face_widths", "shape_vectors"]
+__all__ = ["face_perimeters", "face_shape_descriptors", "face_widths", "patch_widths", "shape_vectors"]
 
 
 def face_perimeters(model) -> np.ndarray:
@@ -69,6 +69,40 @@ def face_widths(model) -> np.ndarray:
     6.667
     """
     return 2.0 * np.asarray(model.area, float) / np.maximum(face_perimeters(model), 1e-12)
+
+
+def patch_widths(model, joined=None) -> np.ndarray:
+    """Width ``2 A / P`` of the patch each face belongs to, model units [N].
+
+    A patch is a connected set of faces joined across ``joined`` edges (bool mask over
+    ``model.adj_edges``; by default the smooth, tangent-continuous ones). ``A`` is the
+    patch's area and ``P`` its boundary length: the shared edges lie inside the patch and
+    leave ``P`` (both faces counted them). A wall split by its B-Rep into strips (a fillet
+    between two planes, a cylinder cut in halves) gets the width of the whole wall, while
+    a narrow strip bounded by sharp edges keeps its own.
+
+    >>> class M:
+    ...     n_faces = 2; area = np.array([10.0, 10.0]); outer_length = np.array([22.0, 22.0])
+    ...     inner_length = np.zeros(2); adj_edges = np.array([[0, 1]]); adj_length = np.array([10.0])
+    ...     adj_convexity = np.array([0])  # smooth
+    >>> face_widths(M).round(3).tolist(), patch_widths(M).round(3).tolist()
+    ([0.909, 0.909], [1.667, 1.667])
+    """
+    from scipy.sparse.csgraph import connected_components
+
+    from midsurf_lib.brep import CONVEXITY
+    from midsurf_lib.features.topology import adjacency_matrix
+
+    n = model.n_faces
+    edges = np.asarray(model.adj_edges, np.int64).reshape(-1, 2)
+    if joined is None:
+        joined = np.asarray(model.adj_convexity).reshape(-1) == CONVEXITY["smooth"]
+    joined = np.asarray(joined, bool).reshape(-1)
+    _, root = connected_components(adjacency_matrix(n, edges[joined]), directed=False)
+    area = np.bincount(root, weights=np.asarray(model.area, float), minlength=n)
+    inner = np.bincount(root[edges[joined, 0]], weights=np.asarray(model.adj_length, float)[joined], minlength=n)
+    p = np.bincount(root, weights=face_perimeters(model), minlength=n) - 2.0 * inner
+    return 2.0 * area[root] / np.maximum(p[root], 1e-12)
 
 
 def face_shape_descriptors(model, curvature_tol: float = 1e-6, min_valid_uv: int = 1) -> dict:

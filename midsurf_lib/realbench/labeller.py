@@ -63,7 +63,7 @@ import numpy as np
 
 from midsurf_lib.compose import compose
 from midsurf_lib.features.raycast import first_hits, stratified_ray_origins, triangle_normals
-from midsurf_lib.features.shape import face_perimeters, face_widths
+from midsurf_lib.features.shape import face_widths, patch_widths
 
 __all__ = ["LabellerConfig", "Proposal", "face_widths", "opposing_hits", "propose_relations", "LABELLER_VERSION"]
 
@@ -135,10 +135,7 @@ class Proposal:
 
 def _patch_widths(model, cand_thick: dict, tol: float) -> np.ndarray:
     """Width ``2 A / P`` of each face's smooth patch of equal-thickness candidates (step 4)."""
-    from scipy.sparse.csgraph import connected_components
-
     from midsurf_lib.brep import CONVEXITY
-    from midsurf_lib.features.topology import adjacency_matrix
 
     def joins(i, j, conv):
         ti, tj = cand_thick.get(int(i)), cand_thick.get(int(j))
@@ -148,13 +145,7 @@ def _patch_widths(model, cand_thick: dict, tol: float) -> np.ndarray:
 
     edges = np.asarray(model.adj_edges, np.int64).reshape(-1, 2)
     keep = np.array([joins(i, j, c) for (i, j), c in zip(edges, model.adj_convexity)], bool).reshape(-1)
-    n = model.n_faces
-    _, root = connected_components(adjacency_matrix(n, edges[keep]), directed=False)
-    area = np.bincount(root, weights=np.asarray(model.area, float), minlength=n)
-    # shared edges are inside the patch: they leave its boundary (both faces counted them)
-    inner = np.bincount(root[edges[keep, 0]], weights=np.asarray(model.adj_length, float)[keep], minlength=n)
-    p = np.bincount(root, weights=face_perimeters(model), minlength=n) - 2.0 * inner
-    return 2.0 * area[root] / np.maximum(p[root], 1e-12)
+    return patch_widths(model, keep)
 
 
 def _weighted_median(values: np.ndarray, weights: np.ndarray) -> float:

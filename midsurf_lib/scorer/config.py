@@ -67,6 +67,14 @@ class ScorerConfig:
         that statistic in the topology stream only, whose pair logit transfers poorly to
         real parts. On its own it changes little (real val macro AP 0.738 with it,
         0.722 without, one run each; ``benchmarks/RESULTS.md``, issue 15 third pass).
+    use_patch : bool
+        Not in the paper (off by default): append the pair's aspect over the faces'
+        smooth-patch widths (``pair_aspect(f, "patch_width")``: faces joined by tangent
+        edges count as one patch) after the other extra columns. A wall the B-Rep splits
+        into strips gets the width of the whole wall, a strip bounded by sharp edges keeps
+        its own. In an XGBoost probe on the real train split it lifted real test F1 from
+        0.830 to 0.870 (``benchmarks/patch_aspect_probe.py``). Needs bundles with
+        ``patch_width`` (feature version 3).
     crit_bins : int
         Not in the paper (0, off, by default): encode each input column of the criterion
         MLP piecewise-linearly over ``crit_bins`` quantile bins of the training pairs
@@ -108,6 +116,7 @@ class ScorerConfig:
     fusion: str = "pair"
     use_aspect: bool = False
     use_hops: bool = False
+    use_patch: bool = False
     crit_bins: int = 0
     pair_chunk: int = 8192
     route_rows_budget: int = 1 << 18
@@ -149,8 +158,8 @@ class ScorerConfig:
 
     @property
     def extra_pair_dim(self) -> int:
-        """Columns appended to the geometry and gate inputs: aspect (2), hop distance (1)."""
-        return 2 * self.use_aspect + self.use_hops
+        """Columns appended to the geometry and gate inputs: aspect (2), hop distance (1), patch aspect (2)."""
+        return 2 * self.use_aspect + self.use_hops + 2 * self.use_patch
 
     @property
     def crit_in_dim(self) -> int:

@@ -14,12 +14,15 @@ from midsurf_lib.scorer.config import ScorerConfig
 
 __all__ = ["ScorerInput", "ScorerOutput", "as_input", "pair_aspect"]
 
+_WIDTH_SOURCE = {"face_width": "face widths (feature version 1)", "patch_width": "smooth-patch widths (feature version < 3)"}
 
-def pair_aspect(f: PairFeatures) -> np.ndarray:
+
+def pair_aspect(f: PairFeatures, widths: str = "face_width") -> np.ndarray:
     """``[P, 2]`` aspect of every pair: ``d / (d + w_min)`` and ``d / (d + w_max)``.
 
     ``d`` is the pair distance (``criteria[:, CRIT_DIST] * diag``), ``w_min`` / ``w_max``
-    the smaller / larger face width ``2A/P`` (``PairFeatures.face_width``). Both lie in
+    the smaller / larger face width ``2A/P`` (``PairFeatures.face_width``; with
+    ``widths="patch_width"`` the widths of the faces' smooth patches instead). Both lie in
     ``[0, 1)``: near 0 for a wall (thin against its faces), 0.5 where the pair is as thick
     as its narrower face is wide (a ledge strip, a rib top against the plate below).
 
@@ -32,11 +35,13 @@ def pair_aspect(f: PairFeatures) -> np.ndarray:
     """
     from midsurf_lib.features.bundle import CRIT_DIST
 
-    if f.face_width is None:
-        raise MidSurfError(f"{getattr(f, 'name', 'features')}: no face widths (feature version 1)")
+    if widths not in _WIDTH_SOURCE:
+        raise MidSurfError(f"pair_aspect: widths must be one of {sorted(_WIDTH_SOURCE)}, got {widths!r}")
+    if getattr(f, widths, None) is None:
+        raise MidSurfError(f"{getattr(f, 'name', 'features')}: no {_WIDTH_SOURCE[widths]}")
     i, j = np.asarray(f.pair_index).T
     d = np.asarray(f.criteria, np.float64)[:, CRIT_DIST] * float(f.diag)
-    w = np.asarray(f.face_width, np.float64)
+    w = np.asarray(getattr(f, widths), np.float64)
     lo, hi = np.minimum(w[i], w[j]), np.maximum(w[i], w[j])
     return np.stack([d / np.maximum(d + lo, 1e-12), d / np.maximum(d + hi, 1e-12)], axis=1)
 
@@ -67,6 +72,9 @@ class ScorerInput:
     #: ``[P, 2]`` pair aspect ``d / (d + w_min), d / (d + w_max)`` (:func:`pair_aspect`),
     #: ``None`` when the bundle has no face widths (feature version 1).
     aspect: Tensor | None = None
+    #: ``[P, 2]`` the same over the faces' smooth-patch widths
+    #: (``pair_aspect(f, "patch_width")``), ``None`` before feature version 3.
+    patch_aspect: Tensor | None = None
     #: Per-input structures that depend only on the graph and the block plan (index
     #: tensors, route-set structure, finiteness check), filled lazily by the scorer. Not
     #: an init field, so ``replace`` / :meth:`to` start with an empty cache.
@@ -94,11 +102,12 @@ class ScorerInput:
             edge_attr=flt(f.edge_attr).reshape(-1, f.edge_attr.shape[-1] if f.edge_attr.ndim == 2 else 4),
             dist=torch.as_tensor(np.asarray(f.dist, dtype=np.int32)),
             aspect=None if f.face_width is None else flt(pair_aspect(f)),
+            patch_aspect=None if getattr(f, "patch_width", None) is None else flt(pair_aspect(f, "patch_width")),
         )
 
     def to(self, device) -> ScorerInput:
         """The same input on another torch device."""
-        keys = ("criteria", "shape", "eta", "node_attr", "edge_index", "edge_attr", "dist", "aspect")
+        keys = ("criteria", "shape", "eta", "node_attr", "edge_index", "edge_attr", "dist", "aspect", "patch_aspect")
         return replace(self, **{k: getattr(self, k).to(device) for k in keys if getattr(self, k) is not None})
 
     def validate(self, cfg: ScorerConfig) -> None:
@@ -113,19 +122,25 @@ class ScorerInput:
                 f"{self.name}: node_attr has shape {tuple(self.node_attr.shape)}, "
                 f"the scorer expects ({n}, {cfg.node_attr_dim})"
             )
-        if cfg.use_aspect:
-            if self.aspect is None:
+        for key, used, what in (("aspect", cfg.use_aspect, "face width (use_aspect)"),
+                                ("patch_aspect", cfg.use_patch, "smooth-patch width (use_patch)")):  # fmt: skip
+            t = getattr(self, key)
+            if not used:
+                continue
+            if t is None:
                 raise MidSurfError(
-                    f"{self.name}: the scorer compares pair distance with face width (use_aspect), but the "
-                    "features have no face widths (feature version 1); recompute them (clear the feature cache)"
+                    f"{self.name}: the scorer compares pair distance with {what}, but the features have "
+                    f"no {_WIDTH_SOURCE['face_width' if key == 'aspect' else 'patch_width']}; "
+                    "recompute them (clear the feature cache)"
                 )
-            if tuple(self.aspect.shape) != (p, 2):
-                raise MidSurfError(f"{self.name}: scorer input 'aspect' has shape {tuple(self.aspect.shape)}, expected {(p, 2)}")
+            if tuple(t.shape) != (p, 2):
+                raise MidSurfError(f"{self.name}: scorer input '{key}' has shape {tuple(t.shape)}, expected {(p, 2)}")
         if self.edge_attr.shape[0] != self.edge_index.shape[1] or self.edge_attr.shape[-1] != cfg.edge_attr_dim:
             raise MidSurfError(f"{self.name}: edge_attr has shape {tuple(self.edge_attr.shape)}")
         # finiteness is checked once per tensor state: the stamp holds each tensor's
         # identity, storage and in-place version counter, so a modified tensor is rechecked
-        keys = ("criteria", "shape", "eta", "node_attr", "edge_attr") + (("aspect",) if self.aspect is not None else ())
+        keys = ("criteria", "shape", "eta", "node_attr", "edge_attr")
+        keys += tuple(k for k in ("aspect", "patch_aspect") if getattr(self, k) is not None)
         stamp = tuple((id(t), t.data_ptr(), t._version) for t in (getattr(self, k) for k in keys))
         if self.cache.get("finite") == stamp:
             return

@@ -1,4 +1,4 @@
-"""The aspect input (``ScorerConfig.use_aspect``): face widths, pair aspect, widening."""
+"""The aspect inputs (``ScorerConfig.use_aspect``, ``use_patch``): face and patch widths, pair aspect, widening."""
 
 from dataclasses import replace
 
@@ -8,7 +8,7 @@ import torch
 
 from midsurf_lib.errors import MidSurfError
 from midsurf_lib.features.bundle import CRIT_DIST, PairFeatures
-from midsurf_lib.features.shape import face_widths
+from midsurf_lib.features.shape import face_widths, patch_widths
 from midsurf_lib.scorer import MidSurfNet, ScorerConfig, ScorerInput, pair_aspect, widen_state
 from midsurf_lib.train import synthetic_model
 
@@ -19,7 +19,8 @@ ASPECT = replace(CFG, use_aspect=True)
 def _features(n=9, seed=0) -> PairFeatures:
     f, _ = synthetic_model(n, seed=seed)
     rng = np.random.default_rng(seed)
-    return replace(f, face_width=rng.uniform(0.5, 40.0, n).astype(np.float32))
+    w = rng.uniform(0.5, 40.0, n).astype(np.float32)
+    return replace(f, face_width=w, patch_width=w * rng.uniform(1.0, 3.0, n).astype(np.float32))
 
 
 def test_face_width_of_a_strip_and_a_plate():
@@ -53,6 +54,9 @@ def test_bundle_round_trip_and_bad_widths(tmp_path):
     f = _features()
     g = PairFeatures.load(f.save(tmp_path / "f.npz"))
     np.testing.assert_array_equal(g.face_width, f.face_width)
+    np.testing.assert_array_equal(g.patch_width, f.patch_width)
+    with pytest.raises(MidSurfError, match="patch_width"):
+        replace(f, patch_width=np.ones(f.n_faces - 1, np.float32))
     with pytest.raises(MidSurfError, match="face_width"):
         replace(f, face_width=np.ones(f.n_faces + 1, np.float32))
     with pytest.raises(MidSurfError, match="negative"):
@@ -130,3 +134,43 @@ def test_hop_distance_variant_widens_and_reads_eta():
         g = replace(f, eta=f.eta.copy())
         g.eta[:, 0] = 1.0 - g.eta[:, 0]  # other hop distances, same everything else
         assert not torch.allclose(new(g).b, base)
+
+
+def test_patch_width_joins_faces_across_tangent_edges(parts):
+    from midsurf_lib.brep import CONVEXITY, model_from_shape
+
+    m = model_from_shape(parts["filleted_housing"], "housing")
+    pw, fw = patch_widths(m), face_widths(m)
+    e = np.asarray(m.adj_edges).reshape(-1, 2)
+    smooth = e[np.asarray(m.adj_convexity).reshape(-1) == CONVEXITY["smooth"]]
+    assert len(smooth) >= 16  # 4 fillets tangent to two sides each, outside and inside
+    np.testing.assert_allclose(pw[smooth[:, 0]], pw[smooth[:, 1]])  # one patch, one width
+    joined = np.unique(smooth)
+    assert np.all(pw[joined] > fw[joined])  # the fillet strips and the sides get the ring's width
+    alone = np.setdiff1d(np.arange(m.n_faces), joined)
+    assert len(alone) >= 2  # the floor's two skins and the rim
+    np.testing.assert_allclose(pw[alone], fw[alone])
+    # the outer ring is about 30 mm tall (its area over one loop length): the patch width says so
+    assert pw[joined].max() == pytest.approx(30.0, rel=0.02)
+
+
+def test_patch_scorer_reads_the_patch_aspect_and_needs_it():
+    f = _features(10, seed=4)
+    a, p = pair_aspect(f), pair_aspect(f, "patch_width")
+    assert p.shape == a.shape and np.all(p <= a + 1e-7)  # patches are at least as wide as their faces
+    with pytest.raises(MidSurfError, match="widths must be"):
+        pair_aspect(f, "width")
+    cfg = replace(ASPECT, use_hops=True, use_patch=True)
+    assert cfg.crit_in_dim == 4 + 5 and cfg.gate_in_dim == CFG.gate_in_dim + 5
+    torch.manual_seed(0)
+    old = MidSurfNet(replace(ASPECT, use_hops=True))
+    new = MidSurfNet(cfg)
+    new.load_state_dict(widen_state(old.state_dict(), new))
+    with torch.no_grad():
+        assert torch.equal(old(f).s, new(f).s)  # the patch columns come last and start at zero
+        new.crit_mlp[0].weight[:, -2:].fill_(1.0)
+        base = new(f).b
+        g = replace(f, patch_width=f.patch_width * 4.0)  # wider patches, same faces
+        assert not torch.allclose(new(g).b, base)
+    with pytest.raises(MidSurfError, match="smooth-patch widths"):
+        new(replace(f, patch_width=None))

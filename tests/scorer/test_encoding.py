@@ -107,12 +107,14 @@ def test_train_command_ships_the_real_variant_recipe(tmp_path, capsys):
         pytest.skip("data/samples absent")
     ship = tmp_path / "v.pt"
     rc = main(["train", "--data", str(SAMPLES), "--out", str(tmp_path / "run"), "--cache", str(tmp_path / "cache"),
-               "--ablation", "Geometry Stream Only", "--aspect", "--hops", "--bins", "4", "--no-shape",
-               "--epochs", "1", "--threads", "1", "--ship", str(ship)])  # fmt: skip
+               "--ablation", "Geometry Stream Only", "--aspect", "--hops", "--patch", "--bins", "4", "--no-shape",
+               "--epochs", "1", "--threads", "1", "--seed", "5", "--ship", str(ship)])  # fmt: skip
     ck = load_checkpoint(ship)
     assert rc == 0 and ck.config.crit_bins == 4 and not ck.config.use_shape and not ck.config.topology_stream
-    assert ck.model.crit_encoder.edges.shape == (7, 5)
-    assert not torch.equal(ck.model.crit_encoder.edges, PiecewiseLinearEncoding(7, 4).edges)
+    assert ck.config.use_patch and ck.model.crit_encoder.edges.shape == (9, 5)  # 4 criteria + 2 + 1 + 2 columns
+    assert not torch.equal(ck.model.crit_encoder.edges, PiecewiseLinearEncoding(9, 4).edges)
+    # the shipped JSON keeps the run's training settings and best epoch
+    assert ck.meta["train_config"]["seed"] == 5 and ck.meta["epoch"] == 1 and ck.meta["epochs_completed"] == 1
     capsys.readouterr()
     rc = main(["train", "--data", str(SAMPLES), "--out", str(tmp_path / "run2"), "--cache", str(tmp_path / "cache"),
                "--bins", "1", "--epochs", "1"])  # fmt: skip
