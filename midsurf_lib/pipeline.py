@@ -39,7 +39,7 @@ log = logging.getLogger(__name__)
 
 #: The shipped checkpoint (state dict + JSON side file), installed with the package.
 DEFAULT_CHECKPOINT = WEIGHTS_DIR / "midsurfnet.pt"
-#: The real-part variant (geometry stream only, with pair aspect and hop distance; not the
+#: The real-part variant (geometry stream only, with face and patch aspect and hop distance; not the
 #: paper's architecture): better on the real test split, worse on synthetic parts
 #: (``benchmarks/RESULTS.md``, issue 15). Pass it as ``--checkpoint``.
 REAL_CHECKPOINT = WEIGHTS_DIR / "midsurfnet_real.pt"
