@@ -38,11 +38,8 @@ def aspect_columns(features, widths) -> np.ndarray:
 
 
 def main(argv=None) -> int:
-    import xgboost as xgb
-
-    from midsurf_lib.baselines.learned import XGBoostConfig, _to_matrix, handcrafted, selection_metrics
+    from midsurf_lib.baselines.learned import XGBoostBaseline, XGBoostConfig, handcrafted
     from midsurf_lib.evaluation import evaluate_scores, load_items, summary_row
-    from midsurf_lib.metrics import balanced_weights, pair_labels
     from midsurf_lib.paths import DEFAULT_CACHE
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -53,32 +50,16 @@ def main(argv=None) -> int:
     items = {s: load_items(a.data, s, DEFAULT_CACHE) for s in ("train", "val", "test")}
     print(f"loaded {sum(map(len, items.values()))} parts in {time.perf_counter() - t0:.0f} s", flush=True)
     cfg = replace(XGBoostConfig(), n_jobs=a.threads)
-    by_features = {id(it.features): it for its in items.values() for it in its}
-    for variant in ("[c, x, eta]", "[c, x, eta] + aspect"):
 
-        def design(it, variant=variant):
-            x = handcrafted(it.features)
-            return np.concatenate([x, aspect_columns(it.features, it.features.face_width.astype(np.float64))], 1) if "aspect" in variant else x
+    def with_aspect(f):
+        return np.concatenate([handcrafted(f), aspect_columns(f, f.face_width.astype(np.float64))], 1)
 
-        tr = items["train"]
-        labels = [pair_labels(it.relations, it.features.n_faces).astype(np.float32) for it in tr]
-        X = np.concatenate([design(it) for it in tr])
-        w = np.concatenate([balanced_weights(y) for y in labels])
-        booster = xgb.train(cfg.booster_params(), xgb.DMatrix(X, label=np.concatenate(labels), weight=w * len(tr)),
-                            num_boost_round=cfg.n_estimators)  # fmt: skip
-
-        def score(features, design=design, booster=booster):
-            p = booster.predict(xgb.DMatrix(design(by_features[id(features)])))
-            return _to_matrix(features.n_faces, p.astype(np.float64))
-
-        va = items["val"]
-        sel = selection_metrics(
-            [score(it.features)[np.triu_indices(it.features.n_faces, 1)] for it in va],
-            [pair_labels(it.relations, it.features.n_faces) for it in va],
-        )
+    for variant, design in (("[c, x, eta]", handcrafted), ("[c, x, eta] + aspect", with_aspect)):
+        model = XGBoostBaseline(cfg, design=design, feature_names=None)
+        model.fit(*([(it.features, it.relations) for it in items[s]] for s in ("train", "val")))
         for split in ("val", "test"):
-            row = summary_row(f"XGBoost {variant}, real train only ({split})", evaluate_scores(items[split], score, sel["theta"]))
-            print(f"{row['method']}: theta {sel['theta']:.3f}  P {row['precision']:.3f}  R {row['recall']:.3f}  "
+            row = summary_row(f"XGBoost {variant}, real train only ({split})", evaluate_scores(items[split], model.score, model.theta))
+            print(f"{row['method']}: theta {model.theta:.3f}  P {row['precision']:.3f}  R {row['recall']:.3f}  "
                   f"F1 {row['f1']:.3f}  completion {row['completion_all']:.3f}", flush=True)  # fmt: skip
     print(f"total {time.perf_counter() - t0:.0f} s")
     return 0

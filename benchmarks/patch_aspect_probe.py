@@ -30,14 +30,11 @@ import numpy as np
 
 
 def main(argv=None) -> int:
-    import xgboost as xgb
-
-    from midsurf_lib.baselines.learned import XGBoostConfig, _to_matrix, selection_metrics
+    from midsurf_lib.baselines.learned import XGBoostBaseline, XGBoostConfig
     from midsurf_lib.dataset import Dataset
     from midsurf_lib.evaluation import evaluate_scores, load_items, summary_row
     from midsurf_lib.features.bundle import CRIT_DIST
     from midsurf_lib.features.shape import patch_widths
-    from midsurf_lib.metrics import balanced_weights, pair_labels
     from midsurf_lib.paths import DEFAULT_CACHE
     from midsurf_lib.scorer import pair_aspect
 
@@ -65,19 +62,9 @@ def main(argv=None) -> int:
     cfg = XGBoostConfig(n_jobs=a.threads)
     print("\n| inputs (XGBoost, real train only) | real val: F1 / completion | real test: P / R / F1 / completion |\n|---|---|---|")
     for k, label in enumerate(("c + aspect", "c + aspect + smooth-patch aspect")):
-        tr = items["train"]
-        ys = [pair_labels(it.relations, it.features.n_faces).astype(np.float32) for it in tr]
-        X = np.concatenate([cols[id(it.features)][k] for it in tr])
-        w = np.concatenate([balanced_weights(y) for y in ys]) * len(tr)
-        booster = xgb.train(cfg.booster_params(), xgb.DMatrix(X, label=np.concatenate(ys), weight=w), num_boost_round=cfg.n_estimators)
-
-        def score(f, k=k, booster=booster):
-            return _to_matrix(f.n_faces, booster.predict(xgb.DMatrix(cols[id(f)][k])).astype(np.float64))
-
-        va = items["val"]
-        theta = selection_metrics([score(it.features)[np.triu_indices(it.features.n_faces, 1)] for it in va],
-                                  [pair_labels(it.relations, it.features.n_faces) for it in va])["theta"]  # fmt: skip
-        r = {s: summary_row(s, evaluate_scores(items[s], score, theta)) for s in ("val", "test")}
+        model = XGBoostBaseline(cfg, design=lambda f, k=k: cols[id(f)][k], feature_names=None)
+        model.fit(*([(it.features, it.relations) for it in items[s]] for s in ("train", "val")))
+        r = {s: summary_row(s, evaluate_scores(items[s], model.score, model.theta)) for s in ("val", "test")}
         print(f"| {label} | {r['val']['f1']:.3f} / {100 * r['val']['completion_all']:.1f} % | "
               f"{r['test']['precision']:.3f} / {r['test']['recall']:.3f} / {r['test']['f1']:.3f} / "
               f"{100 * r['test']['completion_all']:.1f} % |", flush=True)  # fmt: skip

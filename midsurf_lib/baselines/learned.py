@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, field
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import torch
@@ -127,7 +127,12 @@ class XGBoostConfig:
 
 @dataclass
 class XGBoostBaseline:
-    """XGBoost on ``[c, x, eta]``; per-model balanced sample weights; theta on validation."""
+    """XGBoost on ``[c, x, eta]``; per-model balanced sample weights; theta on validation.
+
+    ``design`` maps a bundle to its pair columns ``[P, D]`` (default :func:`handcrafted`,
+    named :data:`HANDCRAFTED_NAMES`); probes that try other pair inputs pass their own
+    function (``feature_names`` then ``None`` or their ``D`` names).
+    """
 
     config: XGBoostConfig = field(default_factory=XGBoostConfig)
     theta: float = 0.5
@@ -135,17 +140,25 @@ class XGBoostBaseline:
     fit_seconds: float = 0.0
     booster: object = None
     name: str = "XGBoost (handcrafted features)"
+    design: Callable = handcrafted
+    feature_names: tuple | None = HANDCRAFTED_NAMES
+
+    def _matrix(self, x: np.ndarray, **kw):
+        import xgboost as xgb
+
+        names = list(self.feature_names) if self.feature_names is not None else None
+        return xgb.DMatrix(x, feature_names=names, **kw)
 
     def fit(self, train: Sequence, val: Sequence) -> "XGBoostBaseline":
         import xgboost as xgb
 
         t0 = time.perf_counter()
         tr = _check_items(train, "train")
-        X = np.concatenate([handcrafted(f) for f, _ in tr])
+        X = np.concatenate([self.design(f) for f, _ in tr])
         y = np.concatenate([lab for _, lab in tr]).astype(np.float32)
         w = np.concatenate([balanced_weights(lab) for _, lab in tr])
         c = self.config
-        dtrain = xgb.DMatrix(X, label=y, weight=w * len(tr), feature_names=list(HANDCRAFTED_NAMES))
+        dtrain = self._matrix(X, label=y, weight=w * len(tr))
         self.booster = xgb.train(c.booster_params(), dtrain, num_boost_round=c.n_estimators)
         va = _check_items(val, "val")
         probs = [self._probs(f) for f, _ in va]
@@ -159,10 +172,7 @@ class XGBoostBaseline:
             raise MidSurfError("XGBoostBaseline is not fitted")
         if features.n_pairs == 0:
             return np.zeros(0)
-        import xgboost as xgb
-
-        dm = xgb.DMatrix(handcrafted(features), feature_names=list(HANDCRAFTED_NAMES))
-        return self.booster.predict(dm).astype(np.float64)
+        return self.booster.predict(self._matrix(self.design(features))).astype(np.float64)
 
     def score(self, features: PairFeatures) -> np.ndarray:
         return _to_matrix(features.n_faces, self._probs(features))

@@ -79,6 +79,8 @@ def cmd_train(args) -> int:
                                crit_bins=args.bins)  # fmt: skip
     if args.no_shape:
         scfg = dataclasses.replace(scfg, use_shape=False)
+    if args.crit_hidden:
+        scfg = dataclasses.replace(scfg, crit_hidden=tuple(args.crit_hidden))
     freeze = TOPOLOGY_PARAMS if args.freeze_topology else ()
     cfg = TrainConfig(epochs=args.epochs, num_threads=args.threads, freeze=freeze, **({"lr": args.lr} if args.lr else {}),
                       **({"seed": args.seed} if args.seed is not None else {}))  # fmt: skip
@@ -120,6 +122,8 @@ def register(sub) -> None:
                    "(ScorerConfig.crit_bins; not in the paper; default 0: raw inputs)")  # fmt: skip
     p.add_argument("--no-shape", action="store_true",
                    help="drop the geometry stream's shape head (ScorerConfig.use_shape=False, as the 'W/O Shape' ablation)")  # fmt: skip
+    p.add_argument("--crit-hidden", type=positive_int, nargs="+", default=None, metavar="WIDTH",
+                   help="hidden layer widths of the criterion MLP (ScorerConfig.crit_hidden; default 64 64, the paper's)")  # fmt: skip
     p.add_argument("--freeze-topology", action="store_true",
                    help="keep the topology stream's weights fixed (fine-tune the geometry stream and the gate)")  # fmt: skip
     p.add_argument("--lr", type=positive_float, default=None, help="peak learning rate (default TrainConfig.lr, 3e-4)")

@@ -51,6 +51,20 @@ def test_xgboost_learns_and_scores_symmetrically(data):
     assert _test_f1(xgb, val) > 0.8
 
 
+def test_xgboost_on_other_pair_columns(data):
+    """``design`` swaps the pair columns; the column names do not change the trees."""
+    train, val = data
+    cfg = XGBoostConfig(n_estimators=20, max_depth=3)
+    named = XGBoostBaseline(cfg).fit(train, val)
+    unnamed = XGBoostBaseline(cfg, feature_names=None).fit(train, val)
+    f = val[0][0]
+    np.testing.assert_array_equal(named.score(f), unnamed.score(f))
+    crit = XGBoostBaseline(cfg, design=lambda g: g.criteria, feature_names=None).fit(train, val)
+    assert crit.booster.num_features() == 4 and named.booster.num_features() == 18
+    assert not np.array_equal(crit.score(f), named.score(f))
+    assert _test_f1(crit, val) > 0.7  # the synthetic labels live in the criteria
+
+
 def test_mlp_learns_with_balanced_loss(data):
     train, val = data
     mlp = MLPBaseline(LearnedConfig(epochs=8, lr=3e-3)).fit(train, val)
