@@ -108,10 +108,11 @@ def test_train_command_ships_the_real_variant_recipe(tmp_path, capsys):
     ship = tmp_path / "v.pt"
     rc = main(["train", "--data", str(SAMPLES), "--out", str(tmp_path / "run"), "--cache", str(tmp_path / "cache"),
                "--ablation", "Geometry Stream Only", "--aspect", "--hops", "--patch", "--bins", "4", "--no-shape",
-               "--epochs", "1", "--threads", "1", "--seed", "5", "--ship", str(ship)])  # fmt: skip
+               "--crit-hidden", "16", "8", "--epochs", "1", "--threads", "1", "--seed", "5", "--ship", str(ship)])  # fmt: skip
     ck = load_checkpoint(ship)
     assert rc == 0 and ck.config.crit_bins == 4 and not ck.config.use_shape and not ck.config.topology_stream
     assert ck.config.use_patch and ck.model.crit_encoder.edges.shape == (9, 5)  # 4 criteria + 2 + 1 + 2 columns
+    assert ck.config.crit_hidden == (16, 8) and ck.model.crit_mlp[0].weight.shape == (16, 9 * 4)
     assert not torch.equal(ck.model.crit_encoder.edges, PiecewiseLinearEncoding(9, 4).edges)
     # the shipped JSON keeps the run's training settings and best epoch
     assert ck.meta["train_config"]["seed"] == 5 and ck.meta["epoch"] == 1 and ck.meta["epochs_completed"] == 1
