@@ -213,6 +213,29 @@ else:
     print("../shared/realdata is absent: the real parts cannot be drawn here (the table above still holds).")
 
 # %% [markdown]
+# ### What the real-part variant still gets wrong
+# The real-part variant `midsurfnet_real.pt` (geometry stream only, reading pair
+# distance over face width and over smooth-patch width; not the paper's architecture)
+# is the best learned scorer on this split, yet most variable-thickness test parts are
+# still not group-exact. Its per-part rows in `figures/tables/real_test_aspect_models.csv`
+# (command in `figures/tables/real_test_aspect.md`) say where: a few parts hold most of
+# the false pairs (narrow strips lying over a face, small fillets whose smooth patch
+# joins a skin and a side face) and a few hold most of the missed ones (walls pieced
+# from strips, which look thicker than wide against every piece).
+
+# %%
+variant_models = stored_model_rows("real_test_aspect")
+VARIANT = next((r["method"] for r in variant_models if r["method"].startswith("midsurfnet_real (")), None)
+variant_rows = sorted((r for r in variant_models if r["method"] == VARIANT), key=lambda r: -(r["fp"] + r["fn"]))
+n_fp, n_fn = sum(r["fp"] for r in variant_rows), sum(r["fn"] for r in variant_rows)
+print(f"{VARIANT}: {n_fp} false and {n_fn} missed pairs over {len(variant_rows)} test parts, "
+      f"{sum(r['completed'] for r in variant_rows)} parts exact")
+for r in variant_rows[:N_WORST]:
+    print(f"  {r['name'][:44]:44s} {r['kind']:10s} {r['relations']:3d} labelled pairs | false {r['fp']:3d}, missed {r['fn']:3d}")
+near = [r for r in variant_rows if not r["completed"] and r["fp"] + r["fn"] <= 3]
+print(f"{len(near)} incomplete parts are off by at most 3 pairs: {', '.join(r['name'] for r in near)}")
+
+# %% [markdown]
 # ## 7 · Two label conventions
 # A score is agreement with a label set, and the two benchmarks here were labelled two
 # ways: synthetic parts from the generator's construction tags (only the walls it built
@@ -245,6 +268,7 @@ assert groups_equal(reread.reference(), sample.reference()) and one_based.exists
 assert real_rows and {BEFORE, AFTER} <= {r["method"] for r in real_rows} and real_cases
 assert not real_parts() or len(real_views) == 3
 assert len(convention_figures) >= 2
+assert VARIANT and len(variant_rows) == len({r["name"] for r in variant_rows}) and n_fp + n_fn > 0
 print("all results present")
 
 # %% [markdown]
