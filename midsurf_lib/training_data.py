@@ -18,7 +18,7 @@ import numpy as np
 from midsurf_lib.errors import MidSurfError
 from midsurf_lib.features.bundle import EDGE_ATTR_NAMES, PairFeatures, pair_position
 
-__all__ = ["load_mixture", "load_split", "parse_data_spec", "synthetic_dataset", "synthetic_model"]
+__all__ = ["load_mixture", "mixture_items", "load_split", "parse_data_spec", "synthetic_dataset", "synthetic_model"]
 
 
 def load_split(dataset_root, split: str, cache_dir, feature_config=None, one_based: bool = False) -> list[tuple]:
@@ -62,17 +62,11 @@ def parse_data_spec(spec: str) -> tuple[str, int | None, int, int | None, bool]:
     return root, limit, repeat, max_faces, in_val
 
 
-def load_mixture(specs: Sequence[str], split: str, cache_dir, skip_errors: bool = False) -> tuple[list, list]:
-    """``(items, skipped)`` of one split over several MidSurf folders.
+def mixture_items(specs: Sequence[str], split: str, cache_dir, skip_errors: bool = False) -> tuple[list, list]:
+    """``(items, skipped)`` of one split over several MidSurf folders, as ``(DIR, SplitItem)``.
 
-    Each spec is ``DIR``, optionally with ``:limit=N`` (the first ``N`` models of the
-    split, in ``split.json`` order), ``:repeat=K`` (each training model listed ``K``
-    times per epoch, to weight a small set; validation ignores it) and
-    ``:max_faces=F`` (training models with more than ``F`` faces left out, to bound the
-    cost of an epoch: a 500-face part costs about 50 times a 60-face one; validation
-    keeps them) and ``:val=0`` (the folder's val split is left out of validation, so
-    checkpoint and threshold selection run on the other folders, e.g. the real val split
-    only). Items are ``(PairFeatures, relations)`` as :func:`fit` takes them.
+    The specs and their options are those of :func:`load_mixture`, which this backs; the
+    folder comes with each item so that callers can reach its STEP file.
     """
     from midsurf_lib.evaluation import load_items  # lazy: heavy geometry imports
 
@@ -86,9 +80,24 @@ def load_mixture(specs: Sequence[str], split: str, cache_dir, skip_errors: bool 
         skipped += [(f"{root}/{n}", w) for n, w in why]
         if max_faces and split == "train":
             got = [it for it in got if it.features.n_faces <= max_faces]
-        pairs = [(it.features, it.relations) for it in got]
-        items += pairs * (repeat if split == "train" else 1)
+        items += [(root, it) for it in got] * (repeat if split == "train" else 1)
     return items, skipped
+
+
+def load_mixture(specs: Sequence[str], split: str, cache_dir, skip_errors: bool = False) -> tuple[list, list]:
+    """``(items, skipped)`` of one split over several MidSurf folders.
+
+    Each spec is ``DIR``, optionally with ``:limit=N`` (the first ``N`` models of the
+    split, in ``split.json`` order), ``:repeat=K`` (each training model listed ``K``
+    times per epoch, to weight a small set; validation ignores it) and
+    ``:max_faces=F`` (training models with more than ``F`` faces left out, to bound the
+    cost of an epoch: a 500-face part costs about 50 times a 60-face one; validation
+    keeps them) and ``:val=0`` (the folder's val split is left out of validation, so
+    checkpoint and threshold selection run on the other folders, e.g. the real val split
+    only). Items are ``(PairFeatures, relations)`` as :func:`fit` takes them.
+    """
+    items, skipped = mixture_items(specs, split, cache_dir, skip_errors)
+    return [(it.features, it.relations) for _, it in items], skipped
 
 
 # ------------------------------------------------------------------- synthetic models

@@ -210,3 +210,29 @@ def test_labeller_pairs_a_wall_split_into_narrow_tangent_strips(tmp_path):
     paired = {f for a, b in comp.groups for f in (*a, *b)}
     assert len(paired) == 34
     assert np.allclose(prop.gauges, [2.0], rtol=0.01)
+
+
+def test_table_trains_the_learned_baselines_with_a_tag(tmp_path):
+    """``--learned`` with ``--baselines mlp,uvnet``: rows carry the tag, the UV grids are
+    cached by content hash, and a second call with ``--reuse`` keeps the rows."""
+    import csv
+
+    from conftest import SAMPLES
+
+    from midsurf_lib.realbench import table
+
+    if not (SAMPLES / "split.json").exists():
+        pytest.skip("data/samples absent")
+    cache, out = tmp_path / "cache", tmp_path / "tab"
+    args = ["--data", str(SAMPLES), "--split", "test", "--cache", str(cache), "--no-rules", "--records", str(tmp_path / "rec"),
+            "--learned", str(SAMPLES), "--baselines", "mlp,uvnet", "--baseline-epochs", "1", "--uvnet-epochs", "1",
+            "--learned-tag", " (samples)", "--out", str(out)]  # fmt: skip
+    assert table.main(args) == 0
+    rows = list(csv.DictReader(open(out.with_suffix(".csv"))))
+    assert [r["method"] for r in rows] == ["MLP on [c, x, eta] (samples)", "UV-Net-style encoder + pair head (samples)"]
+    assert all(0.0 <= float(r["f1"]) <= 1.0 for r in rows)
+    n_steps = len({p.name for p in SAMPLES.glob("*.step")})
+    assert 0 < len(list((cache / "uv").glob("*.npy"))) <= n_steps
+    assert table.main(["--data", str(SAMPLES), "--split", "test", "--cache", str(cache), "--no-rules", "--reuse",
+                       "--records", str(tmp_path / "rec"), "--out", str(out)]) == 0  # fmt: skip
+    assert [r["method"] for r in csv.DictReader(open(out.with_suffix(".csv")))] == [r["method"] for r in rows]

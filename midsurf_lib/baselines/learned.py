@@ -43,6 +43,7 @@ __all__ = [
     "MLPBaseline",
     "UVNetPairBaseline",
     "uv_face_grids",
+    "cached_uv_grids",
     "selection_metrics",
 ]
 
@@ -308,6 +309,30 @@ def uv_face_grids(model) -> np.ndarray:
     mask = model.uv_mask[..., None].astype(np.float64)
     grid = np.concatenate([pts * mask, model.uv_normals * mask, mask], axis=-1)
     return np.ascontiguousarray(grid.transpose(0, 3, 1, 2), dtype=np.float32)
+
+
+def cached_uv_grids(step_path, cache_dir, load_model=None) -> np.ndarray:
+    """:func:`uv_face_grids` of a STEP file, cached as ``cache_dir/uv/HASH.npy``.
+
+    The key is the file's content hash, so a renamed or copied file hits the cache and
+    an edited one does not. ``load_model()`` (optional) returns the already loaded
+    :class:`~midsurf_lib.brep.Model`; by default the file is loaded here. The entry is
+    written atomically (temporary file, then rename).
+    """
+    import io
+    from pathlib import Path
+
+    from midsurf_lib.brep import file_hash, load_step
+    from midsurf_lib.io import write_bytes
+
+    path = Path(cache_dir) / "uv" / f"{file_hash(step_path)[:16]}.npy"
+    if path.exists():
+        return np.load(path, allow_pickle=False)
+    grids = uv_face_grids(load_model() if load_model else load_step(step_path))
+    buf = io.BytesIO()
+    np.save(buf, grids, allow_pickle=False)
+    write_bytes(path, buf.getvalue())
+    return grids
 
 
 class _UVNetEncoder(nn.Module):

@@ -6,7 +6,6 @@ Each stage is resumable: a stage whose ``records.json`` exists is loaded, not re
 from __future__ import annotations
 
 import dataclasses
-import io
 import time
 from pathlib import Path
 
@@ -159,18 +158,9 @@ class _Suite:
 
     def uv_grids(self, it: SplitItem) -> np.ndarray:
         """Per-face UV grids, cached beside the features (keyed by the STEP content hash)."""
-        from midsurf_lib.baselines.learned import uv_face_grids
-        from midsurf_lib.brep import file_hash
-        from midsurf_lib.io import write_bytes
+        from midsurf_lib.baselines.learned import cached_uv_grids
 
-        step = self.ds.sample(it.name).step_path
-        path = Path(self.cfg.cache) / "uv" / f"{file_hash(step)[:16]}.npy"
-        if path.exists():
-            return np.load(path, allow_pickle=False)
-        grids = uv_face_grids(self.model(it.name))
-        buf = io.BytesIO()
-        np.save(buf, grids, allow_pickle=False)
-        write_bytes(path, buf.getvalue())
+        grids = cached_uv_grids(self.ds.sample(it.name).step_path, self.cfg.cache, lambda: self.model(it.name))
         self._models.pop(it.name, None)  # keep memory bounded
         return grids
 

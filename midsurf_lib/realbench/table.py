@@ -78,10 +78,10 @@ def method_records(args, items, ds):
                             "wall_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
     if args.learned:
         from midsurf_lib.baselines.learned import LearnedConfig, MLPBaseline, XGBoostBaseline, XGBoostConfig
-        from midsurf_lib.training_data import load_mixture
+        from midsurf_lib.training_data import mixture_items
 
-        train, _ = load_mixture(args.learned, "train", args.cache)
-        val, _ = load_mixture(args.learned, "val", args.cache)
+        mix = {s: mixture_items(args.learned, s, args.cache)[0] for s in ("train", "val")}
+        train, val = ([(it.features, it.relations) for _, it in mix[s]] for s in ("train", "val"))
         for key, label, make in (
             ("xgboost", "XGBoost on [c, x, eta]", lambda: XGBoostBaseline(XGBoostConfig())),
             ("mlp", "MLP on [c, x, eta]", lambda: MLPBaseline(LearnedConfig(epochs=args.baseline_epochs))),
@@ -89,10 +89,36 @@ def method_records(args, items, ds):
             if key not in args.baselines:
                 continue
             t0 = time.perf_counter()
+            label += args.learned_tag
             b = make().fit(train, val)
             recs = evaluate_scores(items, b.score, b.theta)
             yield label, recs, {"method": label, "theta": b.theta, "trained_on": list(args.learned),
                                 "wall_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
+        if "uvnet" in args.baselines:
+            yield _uvnet_records(args, items, ds, mix, train, val)
+
+
+def _uvnet_records(args, items, ds, mix, train, val):
+    """The UV-Net-style baseline trained on ``--learned`` and scored on ``items``."""
+    from midsurf_lib.baselines.learned import LearnedConfig, UVNetPairBaseline, cached_uv_grids
+    from midsurf_lib.evaluation import evaluate_scores
+
+    t0 = time.perf_counter()
+    roots = {}
+
+    def grids(root, name):
+        if root not in roots:
+            roots[root] = ds if Path(root) == Path(args.data) else Dataset(root)
+        return cached_uv_grids(roots[root].sample(name).step_path, args.cache)
+
+    uv = {s: {(r, it.name): grids(r, it.name) for r, it in mix[s]} for s in ("train", "val")}
+    label = "UV-Net-style encoder + pair head" + args.learned_tag
+    b = UVNetPairBaseline(LearnedConfig(epochs=args.uvnet_epochs))
+    b.fit(train, val, *([uv[s][(r, it.name)] for r, it in mix[s]] for s in ("train", "val")))
+    test = {it.name: grids(args.data, it.name) for it in items}
+    recs = evaluate_scores(items, lambda f: b.score(f, test[f.name]), b.theta)
+    return label, recs, {"method": label, "theta": b.theta, "trained_on": list(args.learned),
+                         "epochs": args.uvnet_epochs, "wall_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
 
 
 def main(argv=None) -> int:
@@ -108,8 +134,11 @@ def main(argv=None) -> int:
     ap.add_argument("--scorer", action="append", default=[], metavar="LABEL=PATH")
     ap.add_argument("--learned", nargs="+", default=None, metavar="SPEC")
     ap.add_argument("--baseline-epochs", type=int, default=12)
+    ap.add_argument("--uvnet-epochs", type=int, default=6, help="epochs of the UV-Net-style baseline (6, as in Table 3 here)")
+    ap.add_argument("--learned-tag", default="", metavar="TEXT",
+                    help="appended to the learned baselines' row labels (say what --learned holds)")
     ap.add_argument("--baselines", default="xgboost,mlp", type=lambda v: v.split(","),
-                    help="which learned baselines --learned trains (comma list of xgboost, mlp)")
+                    help="which learned baselines --learned trains (comma list of xgboost, mlp, uvnet)")
     ap.add_argument("--no-rules", action="store_true")
     ap.add_argument("--records", default="runs/realbench")
     ap.add_argument("--reuse", action="store_true", help="load saved records of methods not recomputed in this call")
