@@ -236,3 +236,34 @@ def test_table_trains_the_learned_baselines_with_a_tag(tmp_path):
     assert table.main(["--data", str(SAMPLES), "--split", "test", "--cache", str(cache), "--no-rules", "--reuse",
                        "--records", str(tmp_path / "rec"), "--out", str(out)]) == 0  # fmt: skip
     assert [r["method"] for r in csv.DictReader(open(out.with_suffix(".csv")))] == [r["method"] for r in rows]
+
+
+def test_parts_table_scores_parts_against_their_labels(tmp_path):
+    """Labelled parts get ``groups / F1 / exact`` cells; an unknown part, or a file whose
+    content differs from the labelled one, gets its group count only."""
+    import shutil
+
+    from conftest import SAMPLES
+
+    from midsurf_lib.dataset import Dataset
+    from midsurf_lib.pipeline import load_scorer
+    from midsurf_lib.realbench.parts_table import part_rows
+
+    if not (SAMPLES / "split.json").exists():
+        pytest.skip("data/samples absent")
+    bench = Dataset(SAMPLES)
+    names = bench.names()[:2]
+    for n in names:
+        shutil.copy(SAMPLES / f"{n}.step", tmp_path / f"{n}.step")
+    shutil.copy(SAMPLES / f"{names[0]}.step", tmp_path / "not_in_the_benchmark.step")
+    shutil.copy(SAMPLES / f"{bench.names()[2]}.step", tmp_path / f"{bench.names()[3]}.step")  # same name, other file
+    rows = {r["part"]: r for r in part_rows(tmp_path, [load_scorer()], bench, log=lambda *_: None)}
+    assert len(rows) == 4
+    for n in names:
+        r = rows[n]
+        assert r["labelled groups"] == len(bench.sample(n).reference().groups) and r["split"] in ("train", "val", "test")
+        groups, f1, exact = r["MidSurfNet: groups / F1 / exact"].split(" / ")
+        assert int(groups) >= 0 and 0.0 <= float(f1) <= 1.0 and exact in ("yes", "no")
+        assert r["MidSurfer-style: groups / F1 / exact"].count(" / ") == 2 or r["MidSurfer-style: groups / F1 / exact"] == "failed"
+    for n in ("not_in_the_benchmark", bench.names()[3]):
+        assert rows[n]["labelled groups"] == "-" and rows[n]["MidSurfNet: groups / F1 / exact"].isdigit()

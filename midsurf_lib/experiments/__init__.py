@@ -10,7 +10,8 @@ training stages also resume mid-run through :func:`midsurf_lib.train.fit`):
 5. Tables (``figures/tables/table2_rule_based``, ``table3_learned_baselines``,
    ``table4_ablations``; Markdown + CSV), quantitative panels (``figures/quant_*.png``),
    the grouping-stability figure (``figures/grouping_stability.png``) and, when
-   ``../shared/realdata`` exists, a qualitative table on real parts.
+   ``../shared/realdata`` exists, a per-part table on those real parts, scored against
+   their real-benchmark labels (:mod:`midsurf_lib.realbench.parts_table`).
 
 Every table is written with the command, epochs and wall time that produced it, and
 holds every stage recorded under ``--out``, so a call that runs a few stages keeps the

@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import time
 from pathlib import Path
 
 from midsurf_lib.evaluation import summary_row
@@ -13,19 +12,27 @@ from midsurf_lib.experiments.suite import _Suite, ablation_rows, slug
 from midsurf_lib.io import write_text
 from midsurf_lib.metrics import breakdown, markdown_table
 
-__all__ = ["write_grouping_stability", "write_panels", "write_realdata", "write_tables"]
+__all__ = ["write_grouping_stability", "write_panels", "write_realdata", "write_rows", "write_tables"]
 
 
-def _write_table(figdir: Path, stem: str, rows: list[dict], columns: list[str], caption: str) -> None:
-    tables = figdir / "tables"
-    md = f"{caption}\n\n{markdown_table(rows, columns)}\n"
-    write_text(tables / f"{stem}.md", md)
+def write_rows(stem, rows: list[dict], caption: str, columns: list[str] | None = None) -> None:
+    """``STEM.md`` (caption, then the table) and ``STEM.csv``, each written atomically.
+
+    ``columns`` defaults to the first row's keys.
+    """
+    stem = Path(stem)
+    columns = list(columns) if columns is not None else (list(rows[0].keys()) if rows else [])
+    write_text(stem.parent / f"{stem.name}.md", f"{caption}\n\n{markdown_table(rows, columns)}\n")
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
     w.writeheader()
     for r in rows:
         w.writerow({k: (f"{v:.6f}" if isinstance(v, float) else v) for k, v in r.items()})
-    write_text(tables / f"{stem}.csv", buf.getvalue())
+    write_text(stem.parent / f"{stem.name}.csv", buf.getvalue())
+
+
+def _write_table(figdir: Path, stem: str, rows: list[dict], columns: list[str], caption: str) -> None:
+    write_rows(Path(figdir) / "tables" / stem, rows, caption, columns)
 
 
 PAIR_COLS = ["method", "precision", "recall", "f1", "macro_ap"]
@@ -175,12 +182,12 @@ def write_grouping_stability(suite: _Suite) -> None:
 
 
 def write_realdata(suite: _Suite) -> None:
-    """Qualitative table on the unlabelled real parts: groups, lateral faces, bad components, time."""
-    from midsurf_lib.baselines.rules import MidSurferConfig, WooConfig, run
-    from midsurf_lib.brep import load_step
-    from midsurf_lib.features import compute_features
-    from midsurf_lib.pipeline import Scorer, pair_model
+    """The labelled real-part table (:mod:`midsurf_lib.realbench.parts_table`) with the suite's scorer and the rules."""
     from midsurf_lib.checkpoint import load_checkpoint
+    from midsurf_lib.dataset import Dataset
+    from midsurf_lib.paths import REPO
+    from midsurf_lib.pipeline import Scorer
+    from midsurf_lib.realbench.parts_table import caption, part_rows
     from midsurf_lib.scorer import predict
 
     folder = Path(suite.cfg.realdata) if suite.cfg.realdata else None
@@ -189,24 +196,7 @@ def write_realdata(suite: _Suite) -> None:
         return
     ck = load_checkpoint(suite.out / "midsurfnet" / "train" / "best.pt")
     scorer = Scorer("MidSurfNet", lambda f: predict(ck.model, f, ck.theta)[0], ck.theta)
-    rows = []
-    for path in sorted(folder.glob("*.step")):
-        t0 = time.perf_counter()
-        model = load_step(path)
-        feats = compute_features(model)
-        t_feat = time.perf_counter() - t0
-        res = pair_model(model, scorer, features=feats)
-        row = {"part": path.stem, "faces": model.n_faces,
-               "MidSurfNet groups / lateral / bad": f"{len(res.composition.groups)} / {len(res.lateral_faces)} / {len(res.composition.non_bipartite)}",
-               "MidSurfNet s": round(t_feat + sum(res.timings.values()), 2)}  # fmt: skip
-        for name, cfg in (("MidSurfer-style", MidSurferConfig()), ("Woo-style", WooConfig())):
-            r = run(model, feats, cfg)
-            comp = r.composition()
-            row[f"{name} groups / lateral"] = "failed" if r.failed else f"{len(comp.groups)} / {len(comp.lateral_faces(model.n_faces))}"
-            row[f"{name} s"] = round(t_feat + r.seconds, 2)
-        rows.append(row)
-        suite.log(f"real part {path.stem}: done")
-    cols = list(rows[0].keys())
-    _write_table(Path(suite.cfg.figures), "realdata_qualitative", rows, cols,
-                 "Real parts (no labels): groups / lateral faces / non-bipartite components per method, and time "
-                 "(load + features + method). " f"Command: `{suite.command}`.")  # fmt: skip
+    bench_dir = REPO / "data" / "realbench"
+    bench = Dataset(bench_dir) if (bench_dir / "split.json").exists() else None
+    rows = part_rows(folder, [scorer], bench, log=suite.log)
+    write_rows(Path(suite.cfg.figures) / "tables" / "realdata_qualitative", rows, caption(suite.command))
