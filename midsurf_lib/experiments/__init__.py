@@ -11,7 +11,7 @@ training stages also resume mid-run through :func:`midsurf_lib.train.fit`):
    ``table4_ablations``; Markdown + CSV), quantitative panels (``figures/quant_*.png``),
    the grouping-stability figure (``figures/grouping_stability.png``) and, when
    ``../shared/realdata`` exists, a per-part table on those real parts, scored against
-   their real-benchmark labels (:mod:`midsurf_lib.realbench.parts_table`).
+   their real-benchmark labels (:mod:`midsurf_lib.experiments.real_parts`).
 
 Every table is written with the command, epochs and wall time that produced it, and
 holds every stage recorded under ``--out``, so a call that runs a few stages keeps the

@@ -182,12 +182,12 @@ def write_grouping_stability(suite: _Suite) -> None:
 
 
 def write_realdata(suite: _Suite) -> None:
-    """The labelled real-part table (:mod:`midsurf_lib.realbench.parts_table`) with the suite's scorer and the rules."""
+    """The labelled real-part table (:mod:`midsurf_lib.experiments.real_parts`) with the suite's scorer and the rules."""
     from midsurf_lib.checkpoint import load_checkpoint
     from midsurf_lib.dataset import Dataset
     from midsurf_lib.paths import REPO
     from midsurf_lib.pipeline import Scorer
-    from midsurf_lib.realbench.parts_table import caption, part_rows
+    from midsurf_lib.experiments.real_parts import caption, part_rows
     from midsurf_lib.scorer import predict
 
     folder = Path(suite.cfg.realdata) if suite.cfg.realdata else None
