@@ -9,7 +9,9 @@ candidate pairs); this probe tries the plain version a feature builder could com
 from the B-Rep alone: faces joined by smooth (tangent) edges, ``w = 2 A / P`` over the
 union, shared edges left out of ``P`` (``features.shape.patch_widths``; feature
 version 3 stores it in the bundles as ``patch_width``, and ``midsurf train --patch``
-feeds it to the scorer).
+feeds it to the scorer). The probe still computes the widths from the B-Reps in float64,
+as when its numbers were recorded: the float32 copies in the bundles move its F1 by
+about 0.02 (``benchmarks/RESULTS.md``, fifth pass).
 
 XGBoost (the kit's baseline settings, per-model balanced weights) is trained on the real
 train split on ``[c, aspect]`` and on ``[c, aspect, patch aspect]`` (``d / (d + p_min)``,

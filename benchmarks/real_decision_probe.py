@@ -50,16 +50,14 @@ def weak_pairs(n: int, p: np.ndarray, theta: float, lo: float, touch: str) -> np
 
 def _row(items, probs, keep) -> str:
     from midsurf_lib.features.bundle import pair_index
-    from midsurf_lib.metrics import model_record, pair_labels, summarize
+    from midsurf_lib.metrics import model_record, pair_labels, pooled_prf, summarize
 
-    recs, tp, fp, fn = [], 0, 0, 0
-    for it, p, k in zip(items, probs, keep):
-        n = it.features.n_faces
-        y = pair_labels(it.relations, n).astype(bool)
-        recs.append(model_record(it.name, it.kind, n, p, it.relations, 0.5, pred_edges=pair_index(n)[k]))
-        tp, fp, fn = tp + int((k & y).sum()), fp + int((k & ~y).sum()), fn + int((~k & y).sum())
+    # the records' own pair counts are at a dummy theta: only their groups (from the kept pairs) are used
+    recs = [model_record(it.name, it.kind, it.features.n_faces, p, it.relations, 0.5,
+                         pred_edges=pair_index(it.features.n_faces)[k]) for it, p, k in zip(items, probs, keep)]  # fmt: skip
+    f1 = pooled_prf((k, pair_labels(it.relations, it.features.n_faces)) for it, k in zip(items, keep)).f1
     done = summarize(recs)["completion"]["all"][0]
-    return f"F1 {2 * tp / max(1, 2 * tp + fp + fn):.3f}, complete {done} / {len(recs)}"
+    return f"F1 {f1:.3f}, complete {done} / {len(recs)}"
 
 
 def main(argv=None) -> int:

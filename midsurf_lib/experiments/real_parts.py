@@ -33,20 +33,12 @@ def _labels(bench, path: Path):
 
 def _cell(comp, n_faces: int, edges, relations) -> str:
     """``groups / pair F1 / exact`` of one method on one part (``groups`` without labels)."""
-    import numpy as np
-
     from midsurf_lib.compose import compose
-    from midsurf_lib.features.bundle import pair_position
     from midsurf_lib.metrics import group_metrics, pair_labels, pair_prf
 
     if relations is None:
         return f"{len(comp.groups)}"
-    labels = pair_labels(relations, n_faces)
-    pred = np.zeros_like(labels)
-    e = np.asarray(edges, np.int64).reshape(-1, 2)
-    if len(e):
-        pred[pair_position(e[:, 0], e[:, 1], n_faces)] = True
-    f1 = pair_prf(pred, labels).f1
+    f1 = pair_prf(pair_labels(edges, n_faces), pair_labels(relations, n_faces)).f1
     done = group_metrics(comp, compose(relations))["completed"]
     return f"{len(comp.groups)} / {f1:.2f} / {'yes' if done else 'no'}"
 

@@ -16,7 +16,7 @@ from midsurf_lib.errors import MidSurfError
 from midsurf_lib.evaluation import SplitItem, evaluate_scores, load_items
 from midsurf_lib.experiments.config import SuiteConfig
 from midsurf_lib.experiments.records import load_stage, save_stage
-from midsurf_lib.metrics import PRF, ModelRecord, average_precision, group_metrics, pair_labels
+from midsurf_lib.metrics import ModelRecord, average_precision, group_metrics, pair_labels, pair_prf
 
 __all__ = ["ablation_rows", "rule_records", "slug"]
 
@@ -172,7 +172,6 @@ def rule_records(items, load_model, cfg, label: str) -> tuple[list, dict]:
     """
     from midsurf_lib.baselines.rules import run
     from midsurf_lib.compose import compose
-    from midsurf_lib.features.bundle import pair_position
 
     records, failed, seconds = [], 0, 0.0
     for it in items:
@@ -181,10 +180,7 @@ def rule_records(items, load_model, cfg, label: str) -> tuple[list, dict]:
         seconds += res.seconds
         n = it.features.n_faces
         labels = pair_labels(it.relations, n)
-        pred = np.zeros_like(labels)
-        if len(res.edges):
-            pred[pair_position(res.edges[:, 0], res.edges[:, 1], n)] = True
-        prf = PRF(int((pred & labels).sum()), int((pred & ~labels).sum()), int((~pred & labels).sum()))
+        prf = pair_prf(pair_labels(res.edges, n), labels)
         ap = float("nan")
         if res.scores is not None:
             ap = average_precision(res.scores[np.triu_indices(n, 1)], labels)
