@@ -348,7 +348,7 @@ def test_cache_roundtrip_and_keys(step_dir, tmp_path):
     files = list(tmp_path.glob("*.npz"))
     assert len(files) == 1 and files[0].name.endswith(f"-{config_key(FAST)}.npz")
     f2 = load_or_compute(step, tmp_path, FAST)
-    for key in ("criteria", "shape", "eta", "node_attr", "dist", "overlap", "min_dist", "face_width", "patch_width"):
+    for key in ("criteria", "shape", "eta", "node_attr", "dist", "overlap", "min_dist", "face_width", "patch_width", "gauge"):
         assert np.array_equal(getattr(f1, key), getattr(f2, key))
     # a plain plate has no tangent edges: every face is its own patch
     np.testing.assert_array_equal(f1.patch_width, f1.face_width)

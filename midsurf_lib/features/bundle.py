@@ -23,6 +23,9 @@ loops); ``AVAIL_SURFACE``, ``AVAIL_OUTER``, ``AVAIL_INNER`` index single columns
 ``eta`` [P, 4]: ``ETA_NAMES`` = graph distance, neighbour overlap, route coverage,
 degree balance.
 
+``gauge`` [P, 3] (feature version 4, not in the paper): ``GAUGE_NAMES`` = min and max
+opposing-ray coverage, ray gauge ``t_ij / L``.
+
 Topology: ``node_attr`` [N, F] (column names in ``node_attr_names``), ``edge_index``
 [2, 2E] (both directions), ``edge_attr`` [2E, 4] (convexity one-hot concave / smooth /
 convex, dihedral angle / pi), ``dist`` [N, N] all-pairs shortest-path hop distances on
@@ -61,12 +64,14 @@ __all__ = [
     "AVAIL_OUTER",
     "AVAIL_INNER",
     "ETA_NAMES",
+    "GAUGE_NAMES",
     "ETA_GRAPH_DISTANCE",
     "EDGE_ATTR_NAMES",
 ]
 
 CRITERIA_NAMES = ("dist_over_L", "normal_cos", "overlap_min", "overlap_max")
 CRIT_DIST, CRIT_NORMAL, CRIT_OVERLAP_MIN, CRIT_OVERLAP_MAX = 0, 1, 2, 3
+GAUGE_NAMES = ("opposing_min", "opposing_max", "gauge_over_L")
 
 SHAPE_NAMES = (
     "gauss_pos_cmp",
@@ -169,6 +174,14 @@ class PairFeatures:
         Widths ``2 A / P`` of each face's smooth patch (faces joined by tangent edges,
         :func:`~midsurf_lib.features.shape.patch_widths`), model units; ``None`` in
         bundles older than feature version 3. ``ScorerConfig.use_patch`` needs them.
+    gauge : float32 [P, 3] or None
+        Per pair ``[min(f_ij, f_ji), max(f_ij, f_ji), t_ij / L]``: the area fractions of
+        each face whose inward rays exit through the other *opposing* it (exit normal
+        within ``FeatureConfig.gauge_angle_deg`` of the ray) and the ray gauge ``t``, the
+        area-weighted median length of those rays (the wall thickness between the two
+        faces; the pair distance where no opposing ray is exchanged);
+        :func:`~midsurf_lib.features.criteria.criteria_matrices`. ``None`` before feature
+        version 4. ``ScorerConfig.use_gauge`` needs it.
     """
 
     name: str
@@ -187,6 +200,7 @@ class PairFeatures:
     config_key: str = ""
     face_width: np.ndarray | None = None
     patch_width: np.ndarray | None = None
+    gauge: np.ndarray | None = None
 
     def __post_init__(self):
         self.validate()
@@ -232,7 +246,10 @@ class PairFeatures:
                 raise MidSurfError(f"{self.name}: features '{key}' has shape {arr.shape}, expected ({n},)")
             if arr.size and float(np.nanmin(arr)) < 0:
                 raise MidSurfError(f"{self.name}: features '{key}' holds a negative width")
-        for key in ("criteria", "shape", "eta", "node_attr", "edge_attr", "overlap", "min_dist", "face_width", "patch_width"):
+        if self.gauge is not None and self.gauge.shape != (p, 3):
+            raise MidSurfError(f"{self.name}: features 'gauge' has shape {self.gauge.shape}, expected {(p, 3)}")
+        for key in ("criteria", "shape", "eta", "node_attr", "edge_attr", "overlap", "min_dist", "face_width", "patch_width",
+                    "gauge"):  # fmt: skip
             arr = getattr(self, key)
             if arr is None:
                 continue

@@ -24,7 +24,8 @@ def compute_features(model, config: FeatureConfig = FeatureConfig()) -> PairFeat
     PairFeatures
         ``criteria`` [P, 4], ``shape`` [P, 10], ``eta`` [P, 4] in
         :func:`pair_index` order; ``node_attr`` [N, F]; ``edge_index`` [2, 2E];
-        ``edge_attr`` [2E, 4]; ``dist`` [N, N]; ``overlap`` [N, N]; ``min_dist`` [N, N]; ``face_width``, ``patch_width`` [N].
+        ``edge_attr`` [2E, 4]; ``dist`` [N, N]; ``overlap`` [N, N]; ``min_dist`` [N, N]; ``face_width``, ``patch_width`` [N];
+        ``gauge`` [P, 3].
     """
     n = model.n_faces
     pairs = pair_index(n)
@@ -38,6 +39,7 @@ def compute_features(model, config: FeatureConfig = FeatureConfig()) -> PairFeat
         refine_thickness=config.refine_thickness,
         refine_triangles=config.refine_triangles,
         backend=config.ray_backend,
+        gauge_angle_deg=config.gauge_angle_deg,
     )
     desc = shape.face_shape_descriptors(model, config.curvature_tol, config.min_valid_uv)
     x = shape.shape_vectors(desc, pairs)
@@ -65,4 +67,5 @@ def compute_features(model, config: FeatureConfig = FeatureConfig()) -> PairFeat
         config_key=config_key(config, model.config),
         face_width=shape.face_widths(model).astype(np.float32),
         patch_width=shape.patch_widths(model).astype(np.float32),
+        gauge=crit["gauge"].astype(np.float32),
     )

@@ -21,7 +21,8 @@ __all__ = ["FEATURE_VERSION", "FeatureConfig", "config_key"]
 #: Version of the feature definitions; part of every cache key.
 #: 2: bundles carry the face widths ``2 A / P`` (``PairFeatures.face_width``).
 #: 3: and the widths of smooth-joined patches (``PairFeatures.patch_width``).
-FEATURE_VERSION = 3
+#: 4: and each pair's opposing-ray coverage and ray gauge (``PairFeatures.gauge``).
+FEATURE_VERSION = 4
 
 
 def config_key(config, sample_config=None) -> str:
@@ -50,6 +51,10 @@ class FeatureConfig:
         Ray start offset inside the solid, fraction of the diagonal ``L``.
     ray_backend : str
         ``"embree"`` (default) or ``"numpy"`` (brute-force reference, small models only).
+    gauge_angle_deg : float
+        A ray's first hit counts as *opposing* (``PairFeatures.gauge``) when the exit
+        face's outward normal is within this angle of the ray (30 degrees, as the
+        real-part labeller).
     coarse_points : int
         Samples per face in the coarse all-pairs distance pass.
     refine_radius, refine_thickness : float
@@ -71,6 +76,7 @@ class FeatureConfig:
     rays_per_face: int = 512
     ray_eps: float = 1e-5
     ray_backend: str = "embree"
+    gauge_angle_deg: float = 30.0
     coarse_points: int = 16
     refine_radius: float = 0.25
     refine_thickness: float = 8.0

@@ -88,6 +88,15 @@ class RayStats:
     path_min : float [N, N]
         Shortest ray path from face i to face j (``inf`` where no ray), from the face
         itself (the start offset is added back).
+    opposing : float [N, N]
+        ``f_ij``: area fraction of face i whose first hit is face j *opposing* the ray
+        (the hit triangle's outward normal within ``gauge_angle_deg`` of the ray
+        direction: the two faces look away from each other across the material).
+        ``o_ij`` counts every first hit, whatever the angle.
+    gauge : float [N, N]
+        Symmetric ray gauge ``t_ij``: the area-weighted median path of the opposing rays
+        exchanged by faces i and j, both directions pooled (``inf`` where none): the
+        local wall thickness between the two faces.
     thickness : float
         Area-weighted median ray path: the model's typical wall thickness (``inf``
         when no ray hit another face).
@@ -98,11 +107,33 @@ class RayStats:
     hit_area: np.ndarray
     cos_area: np.ndarray
     path_min: np.ndarray
+    opposing: np.ndarray
+    gauge: np.ndarray
     thickness: float
     n_rays: int
 
 
-def cast_inward_rays(model, rays_per_face: int = 512, ray_eps: float = 1e-5, backend: str = "embree") -> RayStats:
+def _pair_medians(key: np.ndarray, values: np.ndarray, weights: np.ndarray, size: int) -> np.ndarray:
+    """Weighted median of ``values`` per ``key`` (flat ``[size]``, ``inf`` for absent keys).
+
+    >>> _pair_medians(np.array([0, 0, 0, 2]), np.array([3.0, 1.0, 2.0, 5.0]), np.ones(4), 3).tolist()
+    [2.0, inf, 5.0]
+    """
+    out = np.full(size, np.inf)
+    if not len(key):
+        return out
+    order = np.lexsort((values, key))
+    key, values, cw = key[order], values[order], np.cumsum(weights[order])
+    uniq, start = np.unique(key, return_index=True)
+    end = np.append(start[1:], len(key)) - 1
+    before = np.where(start > 0, cw[np.maximum(start - 1, 0)], 0.0)
+    pos = np.searchsorted(cw, before + 0.5 * (cw[end] - before))
+    out[uniq] = values[np.clip(pos, start, end)]
+    return out
+
+
+def cast_inward_rays(model, rays_per_face: int = 512, ray_eps: float = 1e-5, backend: str = "embree",
+                     gauge_angle_deg: float = 30.0) -> RayStats:  # fmt: skip
     """Cast one inward ray per stratified origin of every face, in one batched call.
 
     Parameters
@@ -113,6 +144,9 @@ def cast_inward_rays(model, rays_per_face: int = 512, ray_eps: float = 1e-5, bac
     ray_eps : float
         Start offset inside the solid, as a fraction of the diagonal ``L``.
     backend : {"embree", "numpy"}
+    gauge_angle_deg : float
+        Largest angle between a ray and the outward normal of the face it exits through
+        for the hit to count as opposing (``opp_area``, ``gauge``).
 
     Returns
     -------
@@ -144,11 +178,19 @@ def cast_inward_rays(model, rays_per_face: int = 512, ray_eps: float = 1e-5, bac
         o = np.argsort(length)
         cum = np.cumsum(wh[o])
         thickness = float(length[o][np.searchsorted(cum, 0.5 * cum[-1])])
+    opp = cos <= -np.cos(np.radians(gauge_angle_deg))
+    opposing = np.bincount(key[opp], weights=wh[opp], minlength=n * n).reshape(n, n)
+    opposing /= np.maximum(face_area, 1e-300)[:, None]
+    lo, hi = np.minimum(src[opp], dst[opp]), np.maximum(src[opp], dst[opp])
+    gauge = _pair_medians(lo * n + hi, length[opp], wh[opp], n * n).reshape(n, n)
+    gauge = np.minimum(gauge, gauge.T)
     return RayStats(
         overlap=np.clip(overlap, 0.0, 1.0),
         hit_area=hit_area,
         cos_area=cos_area,
         path_min=path.reshape(n, n),
+        opposing=np.clip(opposing, 0.0, 1.0),
+        gauge=gauge,
         thickness=thickness,
         n_rays=len(pts),
     )
@@ -553,15 +595,20 @@ def criteria_matrices(
     refine_thickness: float = 8.0,
     refine_triangles: int = 12,
     backend: str = "embree",
+    gauge_angle_deg: float = 30.0,
 ) -> dict:
     """All criterion ingredients of one model as dense matrices.
 
     Returns
     -------
-    dict with ``overlap`` [N, N] (directional), ``min_dist`` [N, N], ``normal`` [N, N]
-    and ``criteria`` [P, 4] in :func:`~midsurf_lib.features.bundle.pair_index` order.
+    dict with ``overlap`` [N, N] (directional), ``min_dist`` [N, N], ``normal`` [N, N],
+    ``criteria`` [P, 4] and ``gauge`` [P, 3] in
+    :func:`~midsurf_lib.features.bundle.pair_index` order. ``gauge`` holds
+    ``[min(f_ij, f_ji), max(f_ij, f_ji), t_ij / L]`` (:class:`RayStats` ``opposing``
+    and ``gauge``); a pair that exchanges no opposing ray gets ``f = 0`` and the pair
+    distance ``d_ij`` for ``t_ij``.
     """
-    rays = cast_inward_rays(model, rays_per_face, ray_eps, backend)
+    rays = cast_inward_rays(model, rays_per_face, ray_eps, backend, gauge_angle_deg)
     dist, closest_cos = min_face_distance(
         model, rays.path_min, coarse_points, refine_radius, refine_points, rays.thickness, refine_thickness,
         refine_triangles,
@@ -574,4 +621,7 @@ def criteria_matrices(
         [dist[i, j] / model.diag, normal[i, j], np.minimum(o[i, j], o[j, i]), np.maximum(o[i, j], o[j, i])],
         axis=1,
     )
-    return {"overlap": o, "min_dist": dist, "normal": normal, "criteria": crit, "n_rays": rays.n_rays}
+    f, t = rays.opposing, rays.gauge[i, j]
+    t = np.where(np.isfinite(t), t, dist[i, j])
+    gauge = np.stack([np.minimum(f[i, j], f[j, i]), np.maximum(f[i, j], f[j, i]), t / model.diag], axis=1)
+    return {"overlap": o, "min_dist": dist, "normal": normal, "criteria": crit, "gauge": gauge, "n_rays": rays.n_rays}

@@ -94,7 +94,7 @@ Modules
 
 from midsurf_lib.scorer.config import ABLATIONS, ScorerConfig
 from midsurf_lib.scorer.inference import predict, score_pairs, sigmoid64
-from midsurf_lib.scorer.inputs import ScorerInput, ScorerOutput, as_input, pair_aspect
+from midsurf_lib.scorer.inputs import ScorerInput, ScorerOutput, as_input, pair_aspect, pair_gauge
 from midsurf_lib.scorer.layers import FaceConv
 from midsurf_lib.scorer.model import TOPOLOGY_PARAMS, MidSurfNet, freeze_parameters, widen_state
 from midsurf_lib.scorer.routes import route_max_index
@@ -110,6 +110,7 @@ __all__ = [
     "as_input",
     "freeze_parameters",
     "pair_aspect",
+    "pair_gauge",
     "predict",
     "route_max_index",
     "score_pairs",

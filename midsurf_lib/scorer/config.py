@@ -12,6 +12,11 @@ __all__ = ["ABLATIONS", "ScorerConfig"]
 
 
 _ACTIVATIONS = {"silu": nn.SiLU, "relu": nn.ReLU, "gelu": nn.GELU}
+
+#: Columns of :func:`~midsurf_lib.scorer.inputs.pair_gauge` (``ScorerConfig.use_gauge``).
+GAUGE_COLUMNS = 7
+
+
 @dataclass(frozen=True)
 class ScorerConfig:
     """Architecture and ablation switches of :class:`MidSurfNet`.
@@ -75,6 +80,18 @@ class ScorerConfig:
         its own. In an XGBoost probe on the real train split it lifted real test F1 from
         0.830 to 0.870 (``benchmarks/patch_aspect_probe.py``). Needs bundles with
         ``patch_width`` (feature version 3).
+    use_gauge : bool
+        Not in the paper (off by default): append the pair's ray-gauge inputs
+        (:func:`~midsurf_lib.scorer.inputs.pair_gauge`, 7 columns: the opposing-ray
+        coverages ``min / max f``, the ray gauge ``t / L`` and ``t`` over the face and
+        smooth-patch widths) after the other extra columns. ``d`` is the *closest*
+        distance of two faces, ``t`` the median length of the rays that cross the
+        material from one to the other: a fillet beside the plane it pairs against has
+        ``d`` near 0 whatever the wall's thickness, and a strip tilted against a face has
+        overlap without opposition. These are the measurements the real-part labeller
+        decides with, so on ``data/realbench`` they also bring the scorer closer to the
+        labels' convention (``benchmarks/gauge_feature_probe.py``). Needs bundles with
+        ``gauge`` (feature version 4).
     crit_bins : int
         Not in the paper (0, off, by default): encode each input column of the criterion
         MLP piecewise-linearly over ``crit_bins`` quantile bins of the training pairs
@@ -117,6 +134,7 @@ class ScorerConfig:
     use_aspect: bool = False
     use_hops: bool = False
     use_patch: bool = False
+    use_gauge: bool = False
     crit_bins: int = 0
     pair_chunk: int = 8192
     route_rows_budget: int = 1 << 18
@@ -158,8 +176,9 @@ class ScorerConfig:
 
     @property
     def extra_pair_dim(self) -> int:
-        """Columns appended to the geometry and gate inputs: aspect (2), hop distance (1), patch aspect (2)."""
-        return 2 * self.use_aspect + self.use_hops + 2 * self.use_patch
+        """Columns appended to the geometry and gate inputs: aspect (2), hop distance (1), patch aspect (2),
+        ray gauge (7)."""
+        return 2 * self.use_aspect + self.use_hops + 2 * self.use_patch + GAUGE_COLUMNS * self.use_gauge
 
     @property
     def crit_in_dim(self) -> int:

@@ -10,9 +10,9 @@ from torch import Tensor
 
 from midsurf_lib.errors import MidSurfError
 from midsurf_lib.features.bundle import PairFeatures
-from midsurf_lib.scorer.config import ScorerConfig
+from midsurf_lib.scorer.config import GAUGE_COLUMNS, ScorerConfig
 
-__all__ = ["ScorerInput", "ScorerOutput", "as_input", "pair_aspect"]
+__all__ = ["ScorerInput", "ScorerOutput", "as_input", "pair_aspect", "pair_gauge"]
 
 _WIDTH_SOURCE = {"face_width": "face widths (feature version 1)", "patch_width": "smooth-patch widths (feature version < 3)"}
 
@@ -46,6 +46,40 @@ def pair_aspect(f: PairFeatures, widths: str = "face_width") -> np.ndarray:
     return np.stack([d / np.maximum(d + lo, 1e-12), d / np.maximum(d + hi, 1e-12)], axis=1)
 
 
+def pair_gauge(f: PairFeatures) -> np.ndarray:
+    """``[P, 7]`` ray-gauge inputs of every pair (``ScorerConfig.use_gauge``).
+
+    Columns: ``min(f_ij, f_ji)``, ``max(f_ij, f_ji)`` (opposing-ray coverages), ``t / L``
+    (ray gauge over the part's diagonal), then ``t / (t + w_min)``, ``t / (t + w_max)``
+    over the face widths and the same over the smooth-patch widths
+    (``PairFeatures.gauge``, ``face_width``, ``patch_width``). Like :func:`pair_aspect`
+    but with the wall thickness measured through the material instead of the closest
+    distance.
+
+    >>> import numpy as np
+    >>> from types import SimpleNamespace as NS
+    >>> f = NS(gauge=np.array([[0.9, 1.0, 0.02]]), diag=100.0, face_width=np.array([2.0, 50.0]),
+    ...        patch_width=np.array([8.0, 50.0]), pair_index=np.array([[0, 1]]))
+    >>> pair_gauge(f).round(3).tolist()
+    [[0.9, 1.0, 0.02, 0.5, 0.038, 0.2, 0.038]]
+    """
+    for key, what in (("gauge", "ray gauge (feature version < 4)"), ("face_width", _WIDTH_SOURCE["face_width"]),
+                      ("patch_width", _WIDTH_SOURCE["patch_width"])):  # fmt: skip
+        if getattr(f, key, None) is None:
+            raise MidSurfError(f"{getattr(f, 'name', 'features')}: no {what}")
+    g = np.asarray(f.gauge, np.float64)
+    t = g[:, 2] * float(f.diag)
+    i, j = np.asarray(f.pair_index).T
+    cols = [g[:, 0], g[:, 1], g[:, 2]]
+    for key in ("face_width", "patch_width"):
+        w = np.asarray(getattr(f, key), np.float64)
+        for side in (np.minimum(w[i], w[j]), np.maximum(w[i], w[j])):
+            cols.append(t / np.maximum(t + side, 1e-12))
+    out = np.stack(cols, axis=1)
+    assert out.shape[1] == GAUGE_COLUMNS
+    return out
+
+
 def _check_finite(name: str, key: str, t: Tensor) -> None:
     if t.numel() and not bool(torch.isfinite(t).all()):
         bad = int((~torch.isfinite(t)).sum())
@@ -75,6 +109,8 @@ class ScorerInput:
     #: ``[P, 2]`` the same over the faces' smooth-patch widths
     #: (``pair_aspect(f, "patch_width")``), ``None`` before feature version 3.
     patch_aspect: Tensor | None = None
+    #: ``[P, 7]`` ray-gauge inputs (:func:`pair_gauge`), ``None`` before feature version 4.
+    gauge: Tensor | None = None
     #: Per-input structures that depend only on the graph and the block plan (index
     #: tensors, route-set structure, finiteness check), filled lazily by the scorer. Not
     #: an init field, so ``replace`` / :meth:`to` start with an empty cache.
@@ -103,11 +139,12 @@ class ScorerInput:
             dist=torch.as_tensor(np.asarray(f.dist, dtype=np.int32)),
             aspect=None if f.face_width is None else flt(pair_aspect(f)),
             patch_aspect=None if getattr(f, "patch_width", None) is None else flt(pair_aspect(f, "patch_width")),
+            gauge=None if getattr(f, "gauge", None) is None or f.patch_width is None else flt(pair_gauge(f)),
         )
 
     def to(self, device) -> ScorerInput:
         """The same input on another torch device."""
-        keys = ("criteria", "shape", "eta", "node_attr", "edge_index", "edge_attr", "dist", "aspect", "patch_aspect")
+        keys = ("criteria", "shape", "eta", "node_attr", "edge_index", "edge_attr", "dist", *_EXTRA)
         return replace(self, **{k: getattr(self, k).to(device) for k in keys if getattr(self, k) is not None})
 
     def validate(self, cfg: ScorerConfig) -> None:
@@ -122,31 +159,37 @@ class ScorerInput:
                 f"{self.name}: node_attr has shape {tuple(self.node_attr.shape)}, "
                 f"the scorer expects ({n}, {cfg.node_attr_dim})"
             )
-        for key, used, what in (("aspect", cfg.use_aspect, "face width (use_aspect)"),
-                                ("patch_aspect", cfg.use_patch, "smooth-patch width (use_patch)")):  # fmt: skip
+        for key, (flag, cols, what, source) in _EXTRA.items():
             t = getattr(self, key)
-            if not used:
+            if not getattr(cfg, flag):
                 continue
             if t is None:
                 raise MidSurfError(
-                    f"{self.name}: the scorer compares pair distance with {what}, but the features have "
-                    f"no {_WIDTH_SOURCE['face_width' if key == 'aspect' else 'patch_width']}; "
-                    "recompute them (clear the feature cache)"
+                    f"{self.name}: the scorer reads the {what} ({flag}), but the features have "
+                    f"no {source}; recompute them (clear the feature cache)"
                 )
-            if tuple(t.shape) != (p, 2):
-                raise MidSurfError(f"{self.name}: scorer input '{key}' has shape {tuple(t.shape)}, expected {(p, 2)}")
+            if tuple(t.shape) != (p, cols):
+                raise MidSurfError(f"{self.name}: scorer input '{key}' has shape {tuple(t.shape)}, expected {(p, cols)}")
         if self.edge_attr.shape[0] != self.edge_index.shape[1] or self.edge_attr.shape[-1] != cfg.edge_attr_dim:
             raise MidSurfError(f"{self.name}: edge_attr has shape {tuple(self.edge_attr.shape)}")
         # finiteness is checked once per tensor state: the stamp holds each tensor's
         # identity, storage and in-place version counter, so a modified tensor is rechecked
         keys = ("criteria", "shape", "eta", "node_attr", "edge_attr")
-        keys += tuple(k for k in ("aspect", "patch_aspect") if getattr(self, k) is not None)
+        keys += tuple(k for k in _EXTRA if getattr(self, k) is not None)
         stamp = tuple((id(t), t.data_ptr(), t._version) for t in (getattr(self, k) for k in keys))
         if self.cache.get("finite") == stamp:
             return
         for key in keys:
             _check_finite(self.name, key, getattr(self, key))
         self.cache["finite"] = stamp
+
+
+#: The variants' optional pair inputs: ``key: (config flag, columns, what, missing source)``.
+_EXTRA = {
+    "aspect": ("use_aspect", 2, "pair distance over face width", _WIDTH_SOURCE["face_width"]),
+    "patch_aspect": ("use_patch", 2, "pair distance over smooth-patch width", _WIDTH_SOURCE["patch_width"]),
+    "gauge": ("use_gauge", GAUGE_COLUMNS, "ray gauge", "ray gauge (feature version < 4)"),
+}
 
 
 def as_input(data) -> ScorerInput:

@@ -158,13 +158,15 @@ class MidSurfNet(nn.Module):
 
     # ------------------------------------------------------------------ decode
     def _tail(self, inp: ScorerInput, sl: slice) -> list:
-        """Extra pair inputs of the variants (``use_aspect``, ``use_hops``, ``use_patch``), in that order."""
+        """Extra pair inputs of the variants (``use_aspect``, ``use_hops``, ``use_patch``, ``use_gauge``), in that order."""
         cfg = self.config
         tail = [inp.aspect[sl]] if cfg.use_aspect else []
         if cfg.use_hops:
             tail.append(inp.eta[sl][:, ETA_GRAPH_DISTANCE : ETA_GRAPH_DISTANCE + 1])
         if cfg.use_patch:
             tail.append(inp.patch_aspect[sl])
+        if cfg.use_gauge:
+            tail.append(inp.gauge[sl])
         return tail
 
     @torch.no_grad()
