@@ -214,14 +214,22 @@ else:
 
 # %% [markdown]
 # ### What the real-part variant still gets wrong
-# The real-part variant `midsurfnet_real.pt` (geometry stream only, reading pair
-# distance over face width and over smooth-patch width; not the paper's architecture)
-# is the best learned scorer on this split, yet most variable-thickness test parts are
-# still not group-exact. Its per-part rows in `figures/tables/real_test_aspect_models.csv`
-# (command in `figures/tables/real_test_aspect.md`) say where: a few parts hold most of
-# the false pairs (narrow strips lying over a face, small fillets whose smooth patch
-# joins a skin and a side face) and a few hold most of the missed ones (walls pieced
-# from strips, which look thicker than wide against every piece).
+# The real-part variant `midsurfnet_real.pt` is the best learned scorer on this split.
+# It uses the geometry stream only (not the paper's architecture) and reads three more
+# things: the pair distance over the face widths and over the smooth-patch widths, and
+# the ray gauge, the length of the rays that cross the material from one face to the
+# other. Even so, most variable-thickness test parts are still not group-exact.
+#
+# Keep in mind what the labels are: the output of a ray-gauge labeller whose rule is
+# "enough opposing coverage, and thinner than wide". So every error below is a
+# disagreement with that rule. Many of them sit close to the rule's limit
+# (`benchmarks/label_margin_probe.py`).
+#
+# The variant's per-part rows are in `figures/tables/real_test_aspect_models.csv`, with
+# the command in `figures/tables/real_test_aspect.md`. They show that a few parts hold
+# most of the errors. The missed pairs are walls pieced from strips or sliver faces,
+# scored just under the threshold. The false pairs are strips and small fillets next to
+# a skin.
 
 # %%
 variant_models = stored_model_rows("real_test_aspect")
