@@ -53,147 +53,17 @@ Distance ``d_ij``
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from midsurf_lib.features.raycast import (
-    first_hits,
-    stratified_ray_origins,
-    triangle_normals,
-)
+# the inward ray cast lives with the other ray code (its results are defined above)
+from midsurf_lib.features.raycast import RayStats, cast_inward_rays
 
 __all__ = [
-    "RayStats",
-    "cast_inward_rays",
     "min_face_distance",
     "normal_cosine",
     "criteria_matrices",
     "point_triangle_distance",
 ]
-
-
-@dataclass(frozen=True)
-class RayStats:
-    """Directional results of the inward ray cast, as dense ``[N, N]`` matrices.
-
-    Attributes
-    ----------
-    overlap : float [N, N]
-        ``o_ij``: area fraction of face i whose first hit is face j (diagonal 0).
-    hit_area : float [N, N]
-        Area of face i (model units squared) whose first hit is face j.
-    cos_area : float [N, N]
-        Sum over those rays of ``weight * (nu_origin . nu_hit)``.
-    path_min : float [N, N]
-        Shortest ray path from face i to face j (``inf`` where no ray), from the face
-        itself (the start offset is added back).
-    opposing : float [N, N]
-        ``f_ij``: area fraction of face i whose first hit is face j *opposing* the ray
-        (the hit triangle's outward normal within ``gauge_angle_deg`` of the ray
-        direction: the two faces look away from each other across the material).
-        ``o_ij`` counts every first hit, whatever the angle.
-    gauge : float [N, N]
-        Symmetric ray gauge ``t_ij``: the area-weighted median path of the opposing rays
-        exchanged by faces i and j, both directions pooled (``inf`` where none): the
-        local wall thickness between the two faces.
-    thickness : float
-        Area-weighted median ray path: the model's typical wall thickness (``inf``
-        when no ray hit another face).
-    n_rays : int
-    """
-
-    overlap: np.ndarray
-    hit_area: np.ndarray
-    cos_area: np.ndarray
-    path_min: np.ndarray
-    opposing: np.ndarray
-    gauge: np.ndarray
-    thickness: float
-    n_rays: int
-
-
-def _pair_medians(key: np.ndarray, values: np.ndarray, weights: np.ndarray, size: int) -> np.ndarray:
-    """Weighted median of ``values`` per ``key`` (flat ``[size]``, ``inf`` for absent keys).
-
-    >>> _pair_medians(np.array([0, 0, 0, 2]), np.array([3.0, 1.0, 2.0, 5.0]), np.ones(4), 3).tolist()
-    [2.0, inf, 5.0]
-    """
-    out = np.full(size, np.inf)
-    if not len(key):
-        return out
-    order = np.lexsort((values, key))
-    key, values, cw = key[order], values[order], np.cumsum(weights[order])
-    uniq, start = np.unique(key, return_index=True)
-    end = np.append(start[1:], len(key)) - 1
-    before = np.where(start > 0, cw[np.maximum(start - 1, 0)], 0.0)
-    pos = np.searchsorted(cw, before + 0.5 * (cw[end] - before))
-    out[uniq] = values[np.clip(pos, start, end)]
-    return out
-
-
-def cast_inward_rays(model, rays_per_face: int = 512, ray_eps: float = 1e-5, backend: str = "embree",
-                     gauge_angle_deg: float = 30.0) -> RayStats:  # fmt: skip
-    """Cast one inward ray per stratified origin of every face, in one batched call.
-
-    Parameters
-    ----------
-    model : Model
-    rays_per_face : int
-        Target number of rays per face (see :func:`stratified_ray_origins`).
-    ray_eps : float
-        Start offset inside the solid, as a fraction of the diagonal ``L``.
-    backend : {"embree", "numpy"}
-    gauge_angle_deg : float
-        Largest angle between a ray and the outward normal of the face it exits through
-        for the hit to count as opposing (``opp_area``, ``gauge``).
-
-    Returns
-    -------
-    RayStats
-        All matrices ``[N, N]``; see the module docstring for the definitions.
-    """
-    n = model.n_faces
-    verts, tris, fid = model.tri_vertices, model.tri_faces, model.tri_face_id
-    pts, nrm, w, owner = stratified_ray_origins(verts, tris, fid, n, rays_per_face)
-    eps = ray_eps * model.diag
-    prim, tfar = first_hits(verts, tris, pts - eps * nrm, -nrm, backend=backend)
-    tri_n, _ = triangle_normals(verts, tris)
-    hit = prim >= 0
-    src, dst = owner[hit], fid[prim[hit]]
-    other = src != dst
-    src, dst = src[other], dst[other]
-    wh = w[hit][other]
-    cos = np.einsum("rk,rk->r", nrm[hit][other], tri_n[prim[hit][other]])
-    key = src * n + dst
-    hit_area = np.bincount(key, weights=wh, minlength=n * n).reshape(n, n)
-    cos_area = np.bincount(key, weights=wh * cos, minlength=n * n).reshape(n, n)
-    face_area = np.bincount(owner, weights=w, minlength=n)
-    overlap = hit_area / np.maximum(face_area, 1e-300)[:, None]
-    length = tfar[hit][other] + eps
-    path = np.full(n * n, np.inf)
-    np.minimum.at(path, key, length)
-    thickness = np.inf
-    if len(length):
-        o = np.argsort(length)
-        cum = np.cumsum(wh[o])
-        thickness = float(length[o][np.searchsorted(cum, 0.5 * cum[-1])])
-    opp = cos <= -np.cos(np.radians(gauge_angle_deg))
-    opposing = np.bincount(key[opp], weights=wh[opp], minlength=n * n).reshape(n, n)
-    opposing /= np.maximum(face_area, 1e-300)[:, None]
-    lo, hi = np.minimum(src[opp], dst[opp]), np.maximum(src[opp], dst[opp])
-    gauge = _pair_medians(lo * n + hi, length[opp], wh[opp], n * n).reshape(n, n)
-    gauge = np.minimum(gauge, gauge.T)
-    return RayStats(
-        overlap=np.clip(overlap, 0.0, 1.0),
-        hit_area=hit_area,
-        cos_area=cos_area,
-        path_min=path.reshape(n, n),
-        opposing=np.clip(opposing, 0.0, 1.0),
-        gauge=gauge,
-        thickness=thickness,
-        n_rays=len(pts),
-    )
 
 
 # ---------------------------------------------------------------------------- distance
@@ -340,7 +210,7 @@ def min_face_distance(
     ----------
     model : Model
     path_min : float [N, N], optional
-        Shortest exchanged ray paths (:attr:`RayStats.path_min`), used as upper bounds.
+        Shortest exchanged ray paths (:attr:`~midsurf_lib.features.raycast.RayStats.path_min`), used as upper bounds.
     coarse_points : int
         Samples per face in the coarse pass (a subset of ``sample_points``).
     refine_radius : float
@@ -348,7 +218,7 @@ def min_face_distance(
     refine_points : int
         Points per face and partner that get exact point-to-triangle distances.
     thickness : float
-        Typical wall thickness (:attr:`RayStats.thickness`); with ``refine_thickness``
+        Typical wall thickness (:attr:`~midsurf_lib.features.raycast.RayStats.thickness`); with ``refine_thickness``
         it caps the refinement radius, so the refined pairs are those that can be
         walls, and their number grows about linearly with the face count.
     refine_thickness : float
@@ -604,7 +474,7 @@ def criteria_matrices(
     dict with ``overlap`` [N, N] (directional), ``min_dist`` [N, N], ``normal`` [N, N],
     ``criteria`` [P, 4] and ``gauge`` [P, 3] in
     :func:`~midsurf_lib.features.bundle.pair_index` order. ``gauge`` holds
-    ``[min(f_ij, f_ji), max(f_ij, f_ji), t_ij / L]`` (:class:`RayStats` ``opposing``
+    ``[min(f_ij, f_ji), max(f_ij, f_ji), t_ij / L]`` (:class:`~midsurf_lib.features.raycast.RayStats` ``opposing``
     and ``gauge``); a pair that exchanges no opposing ray gets ``f = 0`` and the pair
     distance ``d_ij`` for ``t_ij``.
     """
