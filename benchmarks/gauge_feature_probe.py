@@ -21,11 +21,20 @@ distance) and on the same plus ``[f_min, f_max, t/L, t/(t+w_min), t/(t+w_max),
 t/(t+p_min), t/(t+p_max)]`` (``w`` face widths, ``p`` smooth-patch widths; pairs without an
 opposing ray get ``f = 0`` and ``t`` set to the pair distance ``d``); thresholds from real
 val. It does not give the trees the labeller's decision rule itself (its equal-thickness
-patches and its odd-cycle removal), only its measurements.
+patches and its odd-cycle removal), only its measurements. These columns are computed
+here with the labeller's own rays (64 per face), so they are the very numbers the labels
+were decided on.
+
+``--bundle`` adds two rows with the scorer's own columns instead, read from the feature
+bundles (feature version 4: 512 rays per face, ``scorer.pair_gauge``), exactly what
+``midsurf train --aspect --hops --patch --gauge`` feeds the MLP: trained on the real train
+split alone, and on the MLP's mixture (150 canonical parts + the real train split three
+times). That separates the learner from the data and from the ray sampling.
 
 Usage::
 
     python benchmarks/gauge_feature_probe.py [--data data/realbench] [--threads 2] [--labeller]
+        [--bundle [--canonical data/generated/canonical]]
 """
 
 from __future__ import annotations
@@ -81,6 +90,8 @@ def main(argv=None) -> int:
     ap.add_argument("--data", default="data/realbench")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--labeller", action="store_true", help="also score the labeller itself as a pairing method")
+    ap.add_argument("--bundle", action="store_true", help="also train on the scorer's own columns from the feature bundles")
+    ap.add_argument("--canonical", default="data/generated/canonical", help="canonical folder of the --bundle mixture")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     ds = Dataset(a.data)
@@ -115,6 +126,21 @@ def main(argv=None) -> int:
         model = XGBoostBaseline(cfg, design=lambda f, k=k: cols[id(f)][k], feature_names=None)
         model.fit(*([(it.features, it.relations) for it in items[s]] for s in ("train", "val")))
         row(label, model.score, model.theta)
+    if a.bundle:
+        from midsurf_lib.features.bundle import ETA_GRAPH_DISTANCE
+        from midsurf_lib.scorer import pair_gauge
+
+        def scorer_columns(f):
+            hops = f.eta[:, ETA_GRAPH_DISTANCE : ETA_GRAPH_DISTANCE + 1]
+            return np.concatenate([f.criteria, pair_aspect(f), hops, pair_aspect(f, "patch_width"), pair_gauge(f)], 1)
+
+        real = [(it.features, it.relations) for it in items["train"]]
+        canon = [(it.features, it.relations) for it in load_items(a.canonical, "train", DEFAULT_CACHE, limit=150)]
+        for label, train in (("XGBoost on the scorer's columns (bundles), real train only", real),
+                             ("XGBoost on the scorer's columns (bundles), 150 canonical + real train x3", canon + 3 * real)):  # fmt: skip
+            model = XGBoostBaseline(cfg, design=lambda f: scorer_columns(f).astype(np.float32), feature_names=None)
+            model.fit(train, [(it.features, it.relations) for it in items["val"]])
+            row(label, model.score, model.theta)
     print(f"\ntotal {time.perf_counter() - t0:.0f} s")
     return 0
 
