@@ -127,12 +127,13 @@ def main(argv=None) -> int:
         model.fit(*([(it.features, it.relations) for it in items[s]] for s in ("train", "val")))
         row(label, model.score, model.theta)
     if a.bundle:
-        from midsurf_lib.features.bundle import ETA_GRAPH_DISTANCE
-        from midsurf_lib.scorer import pair_gauge
+        from midsurf_lib.checkpoint import load_checkpoint
+        from midsurf_lib.pipeline import REAL_CHECKPOINT
+
+        shipped = load_checkpoint(REAL_CHECKPOINT).model  # its columns are exactly what the variant's MLP reads
 
         def scorer_columns(f):
-            hops = f.eta[:, ETA_GRAPH_DISTANCE : ETA_GRAPH_DISTANCE + 1]
-            return np.concatenate([f.criteria, pair_aspect(f), hops, pair_aspect(f, "patch_width"), pair_gauge(f)], 1)
+            return shipped.criterion_columns(f).numpy()
 
         real = [(it.features, it.relations) for it in items["train"]]
         canon = [(it.features, it.relations) for it in load_items(a.canonical, "train", DEFAULT_CACHE, limit=150)]

@@ -292,11 +292,7 @@ def cast_inward_rays(model, rays_per_face: int = 512, ray_eps: float = 1e-5, bac
     length = tfar[hit][other] + eps
     path = np.full(n * n, np.inf)
     np.minimum.at(path, key, length)
-    thickness = np.inf
-    if len(length):
-        o = np.argsort(length)
-        cum = np.cumsum(wh[o])
-        thickness = float(length[o][np.searchsorted(cum, 0.5 * cum[-1])])
+    thickness = float(_pair_medians(np.zeros(len(length), np.int64), length, wh, 1)[0])
     opp = cos <= -np.cos(np.radians(gauge_angle_deg))
     opposing = np.bincount(key[opp], weights=wh[opp], minlength=n * n).reshape(n, n)
     opposing /= np.maximum(face_area, 1e-300)[:, None]

@@ -39,11 +39,15 @@ def pair_aspect(f: PairFeatures, widths: str = "face_width") -> np.ndarray:
         raise MidSurfError(f"pair_aspect: widths must be one of {sorted(_WIDTH_SOURCE)}, got {widths!r}")
     if getattr(f, widths, None) is None:
         raise MidSurfError(f"{getattr(f, 'name', 'features')}: no {_WIDTH_SOURCE[widths]}")
-    i, j = np.asarray(f.pair_index).T
     d = np.asarray(f.criteria, np.float64)[:, CRIT_DIST] * float(f.diag)
+    return np.stack(_over_widths(d, f, widths), axis=1)
+
+
+def _over_widths(d: np.ndarray, f, widths: str) -> list:
+    """``[d / (d + w_min), d / (d + w_max)]`` of every pair over the ``widths`` of its two faces."""
+    i, j = np.asarray(f.pair_index).T
     w = np.asarray(getattr(f, widths), np.float64)
-    lo, hi = np.minimum(w[i], w[j]), np.maximum(w[i], w[j])
-    return np.stack([d / np.maximum(d + lo, 1e-12), d / np.maximum(d + hi, 1e-12)], axis=1)
+    return [d / np.maximum(d + side, 1e-12) for side in (np.minimum(w[i], w[j]), np.maximum(w[i], w[j]))]
 
 
 def pair_gauge(f: PairFeatures) -> np.ndarray:
@@ -69,13 +73,7 @@ def pair_gauge(f: PairFeatures) -> np.ndarray:
             raise MidSurfError(f"{getattr(f, 'name', 'features')}: no {what}")
     g = np.asarray(f.gauge, np.float64)
     t = g[:, 2] * float(f.diag)
-    i, j = np.asarray(f.pair_index).T
-    cols = [g[:, 0], g[:, 1], g[:, 2]]
-    for key in ("face_width", "patch_width"):
-        w = np.asarray(getattr(f, key), np.float64)
-        for side in (np.minimum(w[i], w[j]), np.maximum(w[i], w[j])):
-            cols.append(t / np.maximum(t + side, 1e-12))
-    out = np.stack(cols, axis=1)
+    out = np.stack([g[:, 0], g[:, 1], g[:, 2], *_over_widths(t, f, "face_width"), *_over_widths(t, f, "patch_width")], axis=1)
     assert out.shape[1] == GAUGE_COLUMNS
     return out
 

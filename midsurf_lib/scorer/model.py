@@ -169,6 +169,14 @@ class MidSurfNet(nn.Module):
             tail.append(inp.gauge[sl])
         return tail
 
+    def criterion_columns(self, data, sl: slice | None = None) -> Tensor:
+        """The criterion MLP's raw input columns ``[c, *variant columns]`` (before any
+        ``crit_bins`` encoding) of the pairs in ``sl``, all pairs by default."""
+        inp = as_input(data)
+        sl = slice(0, inp.n_pairs) if sl is None else sl
+        tail = self._tail(inp, sl)
+        return torch.cat([inp.criteria[sl], *tail], dim=-1) if tail else inp.criteria[sl]
+
     @torch.no_grad()
     def fit_encoding(self, inputs, labels) -> None:
         """Fit the criterion inputs' bin edges (``crit_bins``) to training models.
@@ -191,9 +199,7 @@ class MidSurfNet(nn.Module):
             inp = as_input(data)
             if inp.n_pairs == 0:
                 continue
-            sl = slice(0, inp.n_pairs)
-            tail = self._tail(inp, sl)
-            cols.append(torch.cat([inp.criteria, *tail], dim=-1).cpu() if tail else inp.criteria.cpu())
+            cols.append(self.criterion_columns(inp).cpu())
             weights.append(torch.from_numpy(balanced_weights(torch.as_tensor(y).cpu().numpy())))
         if not cols:
             from midsurf_lib.errors import MidSurfError
