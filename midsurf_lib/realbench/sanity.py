@@ -230,6 +230,10 @@ def check_scorer(checkpoint=None, verbose: bool = True) -> dict:
 
 
 if __name__ == "__main__":  # python -m midsurf_lib.realbench.sanity [CHECKPOINT]
+    import argparse
     import sys
 
-    check_scorer(sys.argv[1] if len(sys.argv) > 1 else None)
+    ap = argparse.ArgumentParser(description="Pair every canonical sanity part with a scorer checkpoint; exit 1 unless all pair exactly.")
+    ap.add_argument("checkpoint", nargs="?", default=None, help="scorer checkpoint (default: the shipped one)")
+    result = check_scorer(ap.parse_args().checkpoint)
+    sys.exit(0 if all(result.values()) else 1)
