@@ -140,11 +140,7 @@ def build_benchmark(root, out=None, config: LabellerConfig = LabellerConfig(), n
                 print(f"skip  {name}: {exc}", flush=True)
             continue
         prop = propose_relations(model, config)
-        a = audit.get(name, {})
-        seen = a.get("labeller", "ray-gauge-1")  # audits older than the field looked at ray-gauge-1
-        if a and seen != LABELLER_VERSION:
-            # An audit looked at another labeller's proposal: it no longer vouches for these labels.
-            a = {**a, "status": f"stale (audited at {seen})"}
+        a = _current(audit.get(name, {}))
         removed, added = set(_pairs(a.get("removed", []))), set(_pairs(a.get("added", [])))
         rel = sorted((set(map(tuple, prop.relations.tolist())) - removed) | added)
         for i, j in rel:
@@ -240,6 +236,15 @@ def build_benchmark(root, out=None, config: LabellerConfig = LabellerConfig(), n
     return summary
 
 
+def _current(a: dict) -> dict:
+    """An audit entry as it stands for the current labeller: stale if it saw another version."""
+    seen = a.get("labeller", "ray-gauge-1")  # audits older than the field looked at ray-gauge-1
+    if a and seen != LABELLER_VERSION:
+        # An audit looked at another labeller's proposal: it no longer vouches for these labels.
+        return {**a, "status": f"stale (audited at {seen})"}
+    return a
+
+
 def apply_audit(root, out=None) -> list[str]:
     """Bring the label files in line with ``audit.json`` without relabelling everything.
 
@@ -256,10 +261,11 @@ def apply_audit(root, out=None) -> list[str]:
     relabel = sorted(n for n, a in audit.items() if a.get("added") or a.get("removed"))
     if relabel:
         build_benchmark(root, out, names=set(relabel), progress=False)
+    audit = {name: _current(a) for name, a in audit.items()}
     for name, a in audit.items():
         path = out / f"{name}.json"
         meta = json.loads(path.read_text())
-        meta["audit"].update({k: a.get(k, "") for k in ("status", "by", "date", "render", "note")})
+        meta["audit"].update({k: a.get(k, "") for k in ("status", "labeller", "by", "date", "render", "note")})
         meta["audit"]["added"] = [list(e) for e in sorted(set(_pairs(a.get("added", []))))]
         meta["audit"]["removed"] = [list(e) for e in sorted(set(_pairs(a.get("removed", []))))]
         write_text(path, json.dumps(meta, indent=1) + "\n")

@@ -28,6 +28,12 @@ Procedure (``propose_relations``)
        each other all over, like the inner and outer cylinder of a tight bend, whose
        inner face is narrow). This rejects the long axis of a rib (rib top against the
        plate below) and the web between two holes.
+       *Union coverage* (since ``ray-gauge-3``, ``union_coverage``): for the mutual test a
+       face's coverage is summed over all its partners of the pair's thickness (within
+       ``gauge_tol``). A skin split into several faces (a ring's outer wall cut in two, the
+       floor strips between a heatsink's fins, the webs between a switch plate's holes)
+       then covers the face opposite as one face would; before, each piece covered too
+       little, the narrow width decided, and the wall stayed lateral.
        *Patches* (since ``ray-gauge-2``): a wall skin is often split into narrow faces
        (the rounded side wall of a moulded shell, modelled as a row of B-spline strips).
        Each strip alone is narrower than the wall is thick, yet together they are one
@@ -68,7 +74,7 @@ from midsurf_lib.features.shape import face_widths, patch_widths
 __all__ = ["LabellerConfig", "Proposal", "face_widths", "opposing_hits", "propose_relations", "LABELLER_VERSION"]
 
 #: Bump when the procedure changes; label files record it.
-LABELLER_VERSION = "ray-gauge-2"
+LABELLER_VERSION = "ray-gauge-3"
 
 
 @dataclass(frozen=True)
@@ -83,6 +89,11 @@ class LabellerConfig:
     mutual_coverage: float = 0.5
     gauge_tol: float = 0.1
     offset: float = 1e-6
+    #: Since ``ray-gauge-3`` (off reproduces ``ray-gauge-2``): the mutual test of step 4
+    #: sums a face's coverage over all its partners of the same thickness (within
+    #: ``gauge_tol``), so a skin split into several faces opposite one face counts as one
+    #: (``benchmarks/labeller_union_probe.py``).
+    union_coverage: bool = True
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -182,6 +193,24 @@ def _make_bipartite(rel: list, cov: dict) -> tuple[list, list]:
         dropped.append(worst)
 
 
+def _union_coverage(cand: list, tol: float) -> dict:
+    """``{(a, b): (U_a, U_b)}``: each face's coverage summed over its same-thickness partners.
+
+    ``U_a`` adds ``f_ab'`` over every candidate ``(a, b')`` whose thickness is within
+    ``tol`` of the pair's (``b`` itself included), so a skin split into faces opposite one
+    face covers it as one face would.
+    """
+    by_face: dict = {}
+    for a, b, fab, fba, d in cand:
+        by_face.setdefault(a, []).append((fab, d))
+        by_face.setdefault(b, []).append((fba, d))
+
+    def total(f, d):
+        return sum(c for c, d2 in by_face[f] if abs(d2 - d) <= tol * d)
+
+    return {(a, b): (total(a, d), total(b, d)) for a, b, fab, fba, d in cand}
+
+
 def opposing_hits(model, config: LabellerConfig = LabellerConfig()) -> tuple:
     """Steps 1-3: the opposing through-ray hits of a model and the coverage they give.
 
@@ -229,10 +258,13 @@ def propose_relations(model, config: LabellerConfig = LabellerConfig(), hits: tu
         for f in (a, b):
             cand_thick.setdefault(f, []).append(d)
     face_w, patch_w = face_widths(model), _patch_widths(model, cand_thick, config.gauge_tol)
+    union = _union_coverage(cand, config.gauge_tol) if config.union_coverage else None
     rel, thick, cov, rejected = [], [], {}, 0
     for a, b, fab, fba, d in cand:
         covering = [f for f, c in ((a, fab), (b, fba)) if c >= config.min_coverage]
         mutual = min(fab, fba) >= config.mutual_coverage
+        if union is not None:
+            mutual = mutual or min(union[(a, b)]) >= config.mutual_coverage
 
         def width(w):
             return max(w[a], w[b]) if mutual else min(w[f] for f in covering)
