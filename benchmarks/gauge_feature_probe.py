@@ -1,7 +1,7 @@
 """How far do the real labels follow from the labeller's own ray measurements?
 
 The real benchmark's labels are the output of one rule, the ray-gauge labeller
-(``realbench.labeller``, ``ray-gauge-2``): no audit correction touched a val or test part
+(``realbench.labeller``, ``ray-gauge-3`` since 2026-12-21): no audit correction touched a val or test part
 (38 accepted, 2 flagged, 0 corrected), so the labeller run as a pairing method scores
 F1 1.000 and completion 100 % on both splits (``--labeller`` row below). A learned scorer
 on this benchmark is therefore measured by how well it reproduces that rule from its own
@@ -83,7 +83,7 @@ def main(argv=None) -> int:
     from midsurf_lib.dataset import Dataset
     from midsurf_lib.evaluation import evaluate_scores, load_items, summary_row
     from midsurf_lib.paths import DEFAULT_CACHE
-    from midsurf_lib.realbench.labeller import propose_relations
+    from midsurf_lib.realbench.labeller import LABELLER_VERSION, propose_relations
     from midsurf_lib.scorer import pair_aspect
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -120,7 +120,7 @@ def main(argv=None) -> int:
               f"{100 * r['test']['completion_all']:.1f} % |", flush=True)  # fmt: skip
 
     if a.labeller:
-        row("labeller `ray-gauge-2` (makes the labels)", lambda f: lab[id(f)], 0.5)
+        row(f"labeller `{LABELLER_VERSION}` (makes the labels)", lambda f: lab[id(f)], 0.5)
     cfg = XGBoostConfig(n_jobs=a.threads)
     for k, label in enumerate(("XGBoost on c + aspect + patch aspect", "XGBoost on the same + opposing coverage + ray gauge")):
         model = XGBoostBaseline(cfg, design=lambda f, k=k: cols[id(f)][k], feature_names=None)

@@ -1,6 +1,6 @@
 """How close to the labeller's own decision limits are a scorer's remaining errors on real parts?
 
-The real labels are the ``ray-gauge-2`` labeller's proposals (``benchmarks/RESULTS.md``,
+The real labels are the labeller's proposals (``ray-gauge-3`` since 2026-12-21) (``benchmarks/RESULTS.md``,
 issue 15, seventh pass). The labeller keeps a candidate pair (opposing coverage at least
 ``min_coverage`` on one face) when it is thin: ``t <= max_aspect * w`` over the face
 widths or ``t <= patch_aspect * w_patch`` over its equal-thickness patches
@@ -26,28 +26,11 @@ import numpy as np
 
 def rule_ratios(model, config) -> dict:
     """``{(i, j): (test, ratio)}`` for every pair with an opposing ray (``i < j``)."""
-    from midsurf_lib.realbench import labeller as lab
+    from midsurf_lib.realbench.labeller import candidate_pairs
 
-    i_o, j_o, w_o, d_o, frac = lab.opposing_hits(model, config)
-    cand, cand_thick, out = {}, {}, {}
-    for a, b in sorted({(min(a, b), max(a, b)) for a, b in frac}):
-        fab, fba = frac.get((a, b), 0.0), frac.get((b, a), 0.0)
-        if max(fab, fba) < config.min_coverage:
-            out[(a, b)] = ("cov", max(fab, fba) / config.min_coverage)
-            continue
-        sel = ((i_o == a) & (j_o == b)) | ((i_o == b) & (j_o == a))
-        cand[(a, b)] = (fab, fba, lab._weighted_median(d_o[sel], w_o[sel]))
-        for f in (a, b):
-            cand_thick.setdefault(f, []).append(cand[(a, b)][2])
-    fw, pw = lab.face_widths(model), lab._patch_widths(model, cand_thick, config.gauge_tol)
-    for (a, b), (fab, fba, t) in cand.items():
-        covering = [f for f, c in ((a, fab), (b, fba)) if c >= config.min_coverage]
-        mutual = min(fab, fba) >= config.mutual_coverage
-
-        def width(w):
-            return max(w[a], w[b]) if mutual else min(w[f] for f in covering)
-
-        out[(a, b)] = ("thin", min(t / (config.max_aspect * width(fw)), t / (config.patch_aspect * width(pw))))
+    short, cand = candidate_pairs(model, config)
+    out = {k: ("cov", r) for k, r in short.items()}
+    out.update({k: ("thin", v[3]) for k, v in cand.items()})
     return out
 
 

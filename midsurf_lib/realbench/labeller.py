@@ -71,7 +71,7 @@ from midsurf_lib.compose import compose
 from midsurf_lib.features.raycast import first_hits, stratified_ray_origins, triangle_normals
 from midsurf_lib.features.shape import face_widths, patch_widths
 
-__all__ = ["LabellerConfig", "Proposal", "face_widths", "opposing_hits", "propose_relations", "LABELLER_VERSION"]
+__all__ = ["LabellerConfig", "Proposal", "candidate_pairs", "face_widths", "opposing_hits", "propose_relations", "LABELLER_VERSION"]
 
 #: Bump when the procedure changes; label files record it.
 LABELLER_VERSION = "ray-gauge-3"
@@ -240,27 +240,31 @@ def opposing_hits(model, config: LabellerConfig = LabellerConfig()) -> tuple:
     return i_o, j_o, w_o, d_o, frac
 
 
-def propose_relations(model, config: LabellerConfig = LabellerConfig(), hits: tuple | None = None) -> Proposal:
-    """Propose support relations for a loaded :class:`~midsurf_lib.brep.Model`.
+def candidate_pairs(model, config: LabellerConfig = LabellerConfig(), hits: tuple | None = None) -> tuple[dict, dict]:
+    """Steps 3-4 for every face pair with an opposing hit, as ratios to the limits.
 
-    ``hits`` takes the result of :func:`opposing_hits` for this model and config when the
-    caller already cast the rays.
+    Returns ``(short, cand)``. ``short`` maps the pairs that fail the coverage test to
+    ``max(f_ab, f_ba) / min_coverage`` (below 1). ``cand`` maps the others, in sorted
+    order, to ``(f_ab, f_ba, d, ratio)``: ``d`` the pair's thickness and ``ratio`` the
+    thinness test as ``min(d / (max_aspect * w), d / (patch_aspect * w_patch))`` over
+    the widths step 4 picks; the pair passes when ``ratio <= 1``.
     """
     i_o, j_o, w_o, d_o, frac = hits if hits is not None else opposing_hits(model, config)
-    cand, cand_thick = [], {}
+    short, pairs, cand_thick = {}, [], {}
     for a, b in sorted({(min(a, b), max(a, b)) for a, b in frac}):
         fab, fba = frac.get((a, b), 0.0), frac.get((b, a), 0.0)
         if max(fab, fba) < config.min_coverage:
+            short[(a, b)] = max(fab, fba) / config.min_coverage
             continue
         sel = ((i_o == a) & (j_o == b)) | ((i_o == b) & (j_o == a))
         d = _weighted_median(d_o[sel], w_o[sel])
-        cand.append((a, b, fab, fba, d))
+        pairs.append((a, b, fab, fba, d))
         for f in (a, b):
             cand_thick.setdefault(f, []).append(d)
     face_w, patch_w = face_widths(model), _patch_widths(model, cand_thick, config.gauge_tol)
-    union = _union_coverage(cand, config.gauge_tol) if config.union_coverage else None
-    rel, thick, cov, rejected = [], [], {}, 0
-    for a, b, fab, fba, d in cand:
+    union = _union_coverage(pairs, config.gauge_tol) if config.union_coverage else None
+    cand = {}
+    for a, b, fab, fba, d in pairs:
         covering = [f for f, c in ((a, fab), (b, fba)) if c >= config.min_coverage]
         mutual = min(fab, fba) >= config.mutual_coverage
         if union is not None:
@@ -269,7 +273,21 @@ def propose_relations(model, config: LabellerConfig = LabellerConfig(), hits: tu
         def width(w):
             return max(w[a], w[b]) if mutual else min(w[f] for f in covering)
 
-        if d > config.max_aspect * width(face_w) and d > config.patch_aspect * width(patch_w):
+        ratio = min(d / max(config.max_aspect * width(face_w), 1e-300), d / max(config.patch_aspect * width(patch_w), 1e-300))
+        cand[(a, b)] = (fab, fba, d, ratio)
+    return short, cand
+
+
+def propose_relations(model, config: LabellerConfig = LabellerConfig(), hits: tuple | None = None) -> Proposal:
+    """Propose support relations for a loaded :class:`~midsurf_lib.brep.Model`.
+
+    ``hits`` takes the result of :func:`opposing_hits` for this model and config when the
+    caller already cast the rays.
+    """
+    _, cand = candidate_pairs(model, config, hits)
+    rel, thick, cov, rejected = [], [], {}, 0
+    for (a, b), (fab, fba, d, ratio) in cand.items():
+        if ratio > 1.0:
             rejected += 1
             continue
         rel.append((a, b))

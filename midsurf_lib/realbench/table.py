@@ -31,6 +31,7 @@ from pathlib import Path
 
 from midsurf_lib.dataset import Dataset
 from midsurf_lib.io import write_text
+from midsurf_lib.realbench.labeller import LABELLER_VERSION
 
 __all__ = ["main", "method_records"]
 
@@ -169,7 +170,8 @@ def main(argv=None) -> int:
         f"Real-part benchmark `{a.data}`, split `{a.split}`: {n} models "
         f"({kinds['constant']} constant, {kinds['variable'] + kinds['multi-wall']} variable of which {kinds['multi-wall']} "
         f"multi-wall) from source "
-        f"repositories not used for training or threshold selection. Labels: gauge-aware ray labeller + audit "
+        f"repositories not used for training or threshold selection. Labels: gauge-aware ray labeller "
+        f"({LABELLER_VERSION}) + audit "
         f"(docs/real_benchmark.md). Command of this call (rows loaded with `--reuse` come from earlier calls, "
         f"named in benchmarks/RESULTS.md): `python -m midsurf_lib.realbench.table "
         + " ".join(shlex.quote(x) for x in (argv if argv is not None else sys.argv[1:]))
