@@ -2,7 +2,7 @@
 
 The real benchmark's labels are the output of one rule, the ray-gauge labeller
 (``realbench.labeller``, ``ray-gauge-3`` since 2026-12-21): no audit correction touched a val or test part
-(38 accepted, 2 flagged, 0 corrected), so the labeller run as a pairing method scores
+(0 corrected), so the labeller run as a pairing method scores
 F1 1.000 and completion 100 % on both splits (``--labeller`` row below). A learned scorer
 on this benchmark is therefore measured by how well it reproduces that rule from its own
 inputs. The scorer's overlap ``o_ij`` is already a first-hit ray coverage, but two of the

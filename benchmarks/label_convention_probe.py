@@ -2,8 +2,8 @@
 
 The shipped model (paper architecture) is near-perfect on the synthetic test split and
 poor on real parts; the real-part variant (``midsurfnet_real.pt``) is the reverse. If the
-generator's labels and the real labeller (``ray-gauge-2``, the one the real benchmark was
-labelled with) disagree on the same synthetic parts, no single pair scorer can score
+generator's labels and the real labeller (its current version, the one the real benchmark
+is labelled with) disagree on the same synthetic parts, no single pair scorer can score
 >= 0.99 on one label set and >= 0.95 on the other with the same inputs. This probe runs
 the labeller on synthetic test parts and prints pooled pair P / R / F1 and group-exact
 completion of every pairing (generator labels, labeller, both scorers) against both
@@ -40,7 +40,7 @@ def main(argv=None) -> int:
     items = load_items(a.data, a.split, DEFAULT_CACHE, limit=a.n)
     ds = Dataset(a.data)
     scorers = {"paper (midsurfnet.pt)": load_scorer(DEFAULT_CHECKPOINT), "real variant (midsurfnet_real.pt)": load_scorer(REAL_CHECKPOINT)}
-    pairings = {k: [] for k in ["generator labels", "labeller ray-gauge-2", *scorers]}
+    pairings = {k: [] for k in ["generator labels", "labeller", *scorers]}
     lateral = []  # faces the generator leaves out of every wall (its JSON's lateral_faces)
     for it in items:
         lat = ds.sample(it.name).meta.extra.get("lateral_faces")
@@ -49,7 +49,7 @@ def main(argv=None) -> int:
         iu = np.triu_indices(n, 1)
         pairings["generator labels"].append({tuple(sorted(map(int, r))) for r in it.relations})
         prop = propose_relations(ds.sample(it.name).load_model())
-        pairings["labeller ray-gauge-2"].append({tuple(map(int, r)) for r in prop.relations})
+        pairings["labeller"].append({tuple(map(int, r)) for r in prop.relations})
         for name, sc in scorers.items():
             P = sc.score(it.features)
             keep = P[iu] >= sc.theta
@@ -60,7 +60,7 @@ def main(argv=None) -> int:
         c = compose(np.array(sorted(rel), dtype=np.int64).reshape(-1, 2))
         return None if c.non_bipartite else {frozenset((frozenset(g[0]), frozenset(g[1]))) for g in c.groups}
 
-    for ref in ("generator labels", "labeller ray-gauge-2"):
+    for ref in ("generator labels", "labeller"):
         print(f"against {ref}:\n\n| pairing | precision | recall | F1 | completion |\n|---|---:|---:|---:|---:|")
         for name, preds in pairings.items():
             if name == ref:
@@ -76,11 +76,11 @@ def main(argv=None) -> int:
     # where the two label sets differ, by the generator's face roles
     if all(lat is not None for lat in lateral):
         extra = {"both faces lateral": 0, "one face lateral": 0, "both faces on generator walls": 0}
-        for gen, lab, lat in zip(pairings["generator labels"], pairings["labeller ray-gauge-2"], lateral):
+        for gen, lab, lat in zip(pairings["generator labels"], pairings["labeller"], lateral):
             for i, j in lab - gen:
                 k = (i in lat) + (j in lat)
                 extra[["both faces on generator walls", "one face lateral", "both faces lateral"][k]] += 1
-        missed = sum(len(g - lab) for g, lab in zip(pairings["generator labels"], pairings["labeller ray-gauge-2"]))
+        missed = sum(len(g - lab) for g, lab in zip(pairings["generator labels"], pairings["labeller"]))
         print(f"labeller pairs the generator does not label: {sum(extra.values())} ("
               + ", ".join(f"{k} {v}" for k, v in extra.items()) + f"); generator pairs the labeller misses: {missed}")
     return 0
