@@ -31,8 +31,8 @@ Procedure (``propose_relations``)
        *Union coverage* (since ``ray-gauge-3``, ``union_coverage``): for the mutual test a
        face's coverage is summed over all its partners of the pair's thickness (within
        ``gauge_tol``). A skin split into several faces (a ring's outer wall cut in two, the
-       floor strips between a heatsink's fins, the webs between a switch plate's holes)
-       then covers the face opposite as one face would; before, each piece covered too
+       floor strips between a heatsink's fins, small faces split off a case's skin) then
+       covers the face opposite as one face would; before, each piece covered too
        little, the narrow width decided, and the wall stayed lateral.
        *Patches* (since ``ray-gauge-2``): a wall skin is often split into narrow faces
        (the rounded side wall of a moulded shell, modelled as a row of B-spline strips).

@@ -31,7 +31,6 @@ from pathlib import Path
 
 from midsurf_lib.dataset import Dataset
 from midsurf_lib.io import write_text
-from midsurf_lib.realbench.labeller import LABELLER_VERSION
 
 __all__ = ["main", "method_records"]
 
@@ -164,6 +163,8 @@ def main(argv=None) -> int:
             if got is not None:
                 rows.append(summary_row(got[1].get("method", path.name), got[0]))
                 per_model += [_model_row(got[1].get("method", path.name), r) for r in got[0]]
+    from midsurf_lib.realbench.labeller import LABELLER_VERSION
+
     n = len(items)
     kinds = {k: sum(it.kind == k for it in items) for k in ("constant", "variable", "multi-wall")}
     caption = (
