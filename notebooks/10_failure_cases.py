@@ -221,7 +221,8 @@ else:
 # other. Even so, most variable-thickness test parts are still not group-exact.
 #
 # Keep in mind what the labels are: the output of a ray-gauge labeller whose rule is
-# "enough opposing coverage, and thinner than wide". So every error below is a
+# "enough opposing coverage, and thinner than wide" (since `ray-gauge-3` the coverage
+# of a face is summed over its partners of one thickness). So every error below is a
 # disagreement with that rule. Many of them sit close to the rule's limit
 # (`benchmarks/label_margin_probe.py`).
 #
@@ -248,8 +249,9 @@ print(f"{len(near)} incomplete parts are off by at most 3 pairs: {', '.join(r['n
 # A score is agreement with a label set, and the two benchmarks here were labelled two
 # ways: synthetic parts from the generator's construction tags (only the walls it built
 # count), real parts by the ray labeller (any face pair that is thin against its width).
-# Run on the same 236 synthetic test parts, the two agree only to pair F1 0.907
-# (`benchmarks/label_convention_probe.py`). The renders below, made by
+# Run on the same 236 synthetic test parts, the two agree only to pair F1 0.893
+# (`benchmarks/label_convention_probe.py`, labeller `ray-gauge-3`). The renders below,
+# made with `ray-gauge-2` by
 # `benchmarks/render_label_sets.py --diff`, show per part the relations both give, those
 # only the labeller gives and those only the generator gives. Which reading would a shell
 # model need: the slats between vent slots paired across (labeller), or left to the wall?
