@@ -266,9 +266,8 @@ def candidate_pairs(model, config: LabellerConfig = LabellerConfig(), hits: tupl
     cand = {}
     for a, b, fab, fba, d in pairs:
         covering = [f for f, c in ((a, fab), (b, fba)) if c >= config.min_coverage]
-        mutual = min(fab, fba) >= config.mutual_coverage
-        if union is not None:
-            mutual = mutual or min(union[(a, b)]) >= config.mutual_coverage
+        # the union sums include the pair's own coverages, so they are never smaller
+        mutual = min(union[(a, b)] if union is not None else (fab, fba)) >= config.mutual_coverage
 
         def width(w):
             return max(w[a], w[b]) if mutual else min(w[f] for f in covering)
