@@ -36,6 +36,7 @@ def run_part(step: Path, out: Path, args) -> dict:
             "--out", str(out), "--max-solid-dof", str(args.max_solid_dof), "--max-elements", str(args.max_elements)]  # fmt: skip
     base += ["--groups", str(args.groups)] if args.groups else ["--pairing", args.pairing]
     base += ["--complete"] if args.complete else []
+    base += ["--lumps"] if args.lumps else []
     t0 = time.perf_counter()
     note = ""
     try:
@@ -64,6 +65,7 @@ def row(name: str, res: dict) -> dict:
         return {"part": name, "error": res.get("error", "?")[-160:]}
     rep, sh, so = res["shell_report"], res.get("shell", {}), res.get("solid", {})
     cmp = res.get("comparison")
+    mcmp, mx = res.get("comparison_mixed"), res.get("mixed", {})
     oj = rep["open_junctions"]
     n_rigid = sh.get("n_rigid")
     comps = rep["n_components"]
@@ -98,7 +100,36 @@ def row(name: str, res: dict) -> dict:
         "chain_ok": bool((connected and rigid_ok) or (not connected and len(oj) > 0)),
         "connected_ok": bool(connected and rigid_ok),
         "within5": bool(cmp and cmp["max_rel_error"] <= 0.05),
+        "lumps": "mixed" in res,
+        "mixed_dof": mx.get("n_dof"),
+        "mixed_note": mx.get("skipped", ""),
+        "lump_share": (mx["lateral_volume_mm3"] / max(float(rep.get("solid_volume_mm3") or 0.0), 1e-9))
+        if "lateral_volume_mm3" in mx and rep.get("solid_volume_mm3") else None,
+        "mixed_rigid": mx.get("n_rigid"),
+        "mixed_freq_rel": mcmp["freq_rel"] if mcmp else None,
+        "mixed_max_err": mcmp["max_rel_error"] if mcmp else None,
+        "mixed_matching": mcmp["matching"] if mcmp else "",
+        "within5_mixed": bool(mcmp and mcmp["max_rel_error"] <= 0.05),
     }
+
+
+def lumps_table(rows) -> str:
+    """The shell-with-lumps columns (``--lumps``) beside the shell's error."""
+    head = ["part", "shell freq-rel", "shell max err", "lumps DOF", "lump volume / V", "rigid modes", "lumps freq-rel",
+            "lumps max err", "MAC-matched"]  # fmt: skip
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    pct = lambda x: "-" if x is None else f"{100 * x:.2f} %"  # noqa: E731
+    for r in rows:
+        if "error" in r or not r.get("lumps"):
+            continue
+        if r["mixed_dof"] is None:
+            out.append(f"| {r['part']} | {pct(r['freq_rel'])} | {pct(r['max_err'])} | skipped ({r['mixed_note'][:80]}) |"
+                       + " |" * (len(head) - 4))  # fmt: skip
+            continue
+        share = "-" if r["lump_share"] is None else f"{r['lump_share']:.3f}"
+        out.append(f"| {r['part']} | {pct(r['freq_rel'])} | {pct(r['max_err'])} | {r['mixed_dof']} | {share} | "
+                   f"{r['mixed_rigid']} | {pct(r['mixed_freq_rel'])} | {pct(r['mixed_max_err'])} | {r['mixed_matching']} |")
+    return "\n".join(out)
 
 
 def table(rows) -> str:
@@ -134,6 +165,7 @@ def main(argv=None) -> int:
     ap.add_argument("--part-timeout", type=float, default=600.0)
     ap.add_argument("--only", nargs="*", default=None, help="part names (stems) to run")
     ap.add_argument("--table-only", action="store_true", help="only redraw the table from the stored JSON files")
+    ap.add_argument("--lumps", action="store_true", help="pass --lumps (also solve the shell with tied solid lumps)")
     args = ap.parse_args(argv)
     root, out = Path(args.realdata), Path(args.out)
     if not root.is_dir():
@@ -164,6 +196,13 @@ def main(argv=None) -> int:
     print(f"\n{len(rows)} parts: {len(conn)} connected (one component per wall set, 6 rigid modes each); "
           f"{len(ok)} connected or with every open junction named; "
           f"{len(with_solid)} with a solid reference, {len(w5)} of them with all compared elastic modes within 5 %")  # fmt: skip
+    mixed = [r for r in rows if r.get("mixed_freq_rel") is not None]
+    if mixed:
+        print()
+        print(lumps_table(rows))
+        print(f"\nshell with lumps: {len(mixed)} compared with the solid, "
+              f"{sum(r['within5_mixed'] for r in mixed)} with all compared elastic modes within 5 % "
+              f"(the shell alone: {sum(r['within5'] for r in mixed)} of the same parts)")
     return 0
 
 

@@ -533,3 +533,54 @@ def test_zipper_bridges_a_chain_that_doubles_back():
     # a chain that runs forward is zipped in one piece: len(ci) + len(cj) - 2 triangles
     fwd = _zip_chains(nodes, ci, [cj[k] for k in (0, 1, 2, 3, 6, 7, 8)])
     assert len(fwd) == len(ci) + 7 - 2
+
+
+# ------------------------------------------------------- joins stay inside the solid
+
+
+def _outside_samples(model, shell, tol):
+    """Sample points of the shell's triangles (those of the bridge test) outside the solid."""
+    from midsurf_lib.midsurface.join import _BRIDGE_SAMPLES
+    from midsurf_lib.midsurface.patch import _Rays
+
+    corners = np.asarray(shell.nodes)[np.asarray(shell.triangles)]
+    pts = np.einsum("si,mik->msk", _BRIDGE_SAMPLES, corners).reshape(-1, 3)
+    return pts[~_Rays(model).inside(pts, tol)]
+
+
+def test_inside_test_of_the_rays(cq):
+    from midsurf_lib.midsurface.patch import _Rays
+
+    m = model_from_shape(solid(cq.Workplane().box(10, 10, 2, centered=False)), name="slab")
+    rays = _Rays(m)
+    pts = np.array([[5, 5, 1], [5, 5, 3], [12, 5, 1], [5, 5, 2.0], [5, 5, 2.15]])
+    assert rays.inside(pts).tolist()[:3] == [True, False, False]
+    assert rays.inside(pts, tol=0.1).tolist() == [True, False, False, True, False]  # on the face: near
+
+
+def test_a_flange_is_not_extended_across_a_slot(cq):
+    # the L-bracket with a 2 mm slot between the horizontal flange and the vertical one
+    # over 20 of its 30 mm: the flange's edge there faces the wall's mid-plane across air
+    prof = [(0, 0), (50, 0), (50, T), (T, T), (T, 40), (0, 40)]
+    wp = cq.Workplane("XZ").polyline(prof).close().extrude(30)
+    wp = wp.cut(cq.Workplane().box(2, 20, T + 1, centered=False).translate((T, -30, -0.5)))
+    m = model_from_shape(solid(wp), name="slotted_l")
+    shell = build_midsurface(m, planar_groups(m, T + 0.1))
+    assert shell.n_components == 1  # still joined where the flange meets the wall
+    nodes, tris, gid = np.asarray(shell.nodes), np.asarray(shell.triangles), np.asarray(shell.group_id)
+    flange = nodes[np.unique(tris[gid == gid[np.argmax(nodes[tris].mean(axis=1)[:, 0])]])]
+    over_slot = flange[flange[:, 1] < -10.5]
+    assert len(over_slot) and over_slot[:, 0].min() >= T + 2 - 1e-6  # the edge stays at the slot (x = 4)
+
+
+def test_no_strip_is_built_through_empty_space(cq):
+    # a 1 mm skin over a 3.5 mm pad, 2.5 mm of air between them, both held by a block
+    # that is no wall: the join must not zip the pad to the skin across the pocket
+    skin = cq.Workplane().box(40, 20, 1, centered=False).translate((0, 0, 6))
+    pad = cq.Workplane().box(15, 20, 3.5, centered=False)
+    block = cq.Workplane().box(6, 20, 7, centered=False).translate((-6, 0, 0))
+    m = model_from_shape(solid(skin.union(pad).union(block)), name="pocket")
+    comp = planar_groups(m, 3.6)
+    assert len(comp.groups) == 2
+    shell = build_midsurface(m, comp)
+    assert len(_outside_samples(m, shell, 0.1 * T)) == 0  # measured 329 sample points in air before

@@ -481,3 +481,25 @@ def test_bad_numbers_are_usage_errors(argv, capsys):
     with pytest.raises(SystemExit) as exc:
         main(argv)
     assert exc.value.code == 2 and "must be" in capsys.readouterr().err
+
+
+def test_modal_with_lumps_solves_the_shell_with_its_corner_material(l_bracket, tmp_path, capsys):
+    step, labels, _ = l_bracket
+    rc, text, _ = _run(capsys, "modal", step, "--groups", labels, "--out", tmp_path / "m", "--modes", "4",
+                       "--mesh-size", "3", "--lumps")  # fmt: skip
+    assert rc == 0
+    res = json.loads((tmp_path / "m" / "modal.json").read_text())
+    mixed, cmp = res["mixed"], res["comparison_mixed"]
+    assert mixed["n_rigid"] == 6 and mixed["n_components"] == 1
+    assert 0 < mixed["n_lump_tets"] < mixed["n_tets"] and mixed["n_dof"] < res["solid"]["n_dof"]
+    assert len(cmp["modes"]) == 4 and cmp["freq_rel"] < 0.03, cmp
+    assert "Shell with lumps against the solid" in (tmp_path / "m" / "modal.md").read_text()
+    assert "shell with lumps:" in text
+
+
+def test_modal_with_lumps_and_no_mesh_in_the_budget_says_so(l_bracket, tmp_path, capsys):
+    step, labels, _ = l_bracket
+    rc, text, _ = _run(capsys, "modal", step, "--groups", labels, "--out", tmp_path / "m", "--max-solid-dof", "100",
+                       "--lumps")  # fmt: skip
+    assert rc == 0 and "shell with lumps: skipped (no tetrahedral mesh within the budget)" in text
+    assert "comparison_mixed" not in json.loads((tmp_path / "m" / "modal.json").read_text())

@@ -248,7 +248,7 @@ def cmd_modal(args) -> int:
         return EXIT_NOT_CONNECTED
     t_wall = min([t for t, w in thick.modes if w >= 0.1] or [rep["thickness_range_mm"][0]])
     res = modal_check(step, model, shell, thickness_mm=t_wall, n_modes=args.modes, shell_only=args.shell_only,
-                      max_solid_dof=args.max_solid_dof)  # fmt: skip
+                      max_solid_dof=args.max_solid_dof, lumps=args.lumps)  # fmt: skip
     res.pop("_results", None)
     result.update(res)
     md = modal_markdown(res)
@@ -373,5 +373,8 @@ def register(sub) -> None:
     p.add_argument("--max-solid-dof", type=_at_least(0), default=500_000,
                    help="skip the solid reference when its estimated P2 DOF count exceeds this (default 500000)")
     p.add_argument("--allow-open", action="store_true", help="solve even when the shell is not connected")
+    p.add_argument("--lumps", action="store_true",
+                   help="also solve the shell with the material it leaves out (bosses, blocks, lateral flanges) as "
+                        "tied solid lumps, on the solid reference's tetrahedra, and compare it too")  # fmt: skip
     _common(p)
     p.set_defaults(func=cmd_modal)

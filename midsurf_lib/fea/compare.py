@@ -19,7 +19,7 @@ from scipy.optimize import linear_sum_assignment
 
 from midsurf_lib.errors import MidSurfError
 from midsurf_lib.fea.modal import ModalResult
-from midsurf_lib.fea.shell import AssembledShell, shell_element_energy, shell_translations
+from midsurf_lib.fea.shell import SHELL_DOF, AssembledShell, shell_element_energy, shell_translations
 from midsurf_lib.fea.solid import SolidModel, probe_solid_modes, solid_element_energy
 
 __all__ = ["MAC_MIN", "MAC_MARGIN", "ModeComparison", "mac_matrix", "shell_solid_translations", "compare_modes",
@@ -86,13 +86,15 @@ def shell_solid_translations(shell: ModalResult, solid: ModalResult) -> tuple[np
     """Shell and solid flexible-mode translations sampled at the shell nodes.
 
     Shell nodes the solid mesh does not contain (e.g. mid-surface points just outside
-    a chamfered corner) are dropped from both.
+    a chamfered corner) are dropped from both. The shell's dofs are the first ``6 n`` of
+    its mode vectors (all of them for a shell, the shell part of a shell with tied lumps,
+    :mod:`midsurf_lib.fea.mixed`).
 
     Returns:
         ``(shell_vec [3p, ks], solid_vec [3p, kv])`` translational dofs only.
     """
     mesh = shell.model.mesh
-    ts = shell_translations(shell.mode_shapes, mesh.n_nodes)  # [n, 3, ks]
+    ts = shell_translations(shell.mode_shapes[: SHELL_DOF * mesh.n_nodes], mesh.n_nodes)  # [n, 3, ks]
     tv, found = probe_solid_modes(solid, mesh.nodes)  # [n, 3, kv], [n]
     if found.sum() < 3:
         raise MidSurfError("mode comparison: fewer than three shell nodes lie inside the solid mesh")

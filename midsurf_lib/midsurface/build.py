@@ -245,9 +245,9 @@ def build_midsurface(
     piece_t = np.array([np.median(pc.thick) for pc in pieces])
     pairs = _junction_candidates(model, groups, pieces)
     if join:
-        nodes = _extend(nodes, normals, tris, tri_piece, node_piece, piece_t, pairs, config, h)
+        nodes = _extend(nodes, normals, tris, tri_piece, node_piece, piece_t, pairs, config, h, rays)
         nodes, tris, tri_piece, thick = _weld_and_stitch(nodes, tris, tri_piece, thick, config.weld_tol * t_min)
-        tris, tri_piece, thick = _bridge(nodes, tris, tri_piece, thick, pieces, piece_t, pairs, config)
+        tris, tri_piece, thick = _bridge(nodes, tris, tri_piece, thick, pieces, piece_t, pairs, config, rays)
     else:
         nodes, tris, tri_piece, thick = _clean(nodes, tris, tri_piece, thick)
     lap("join")

@@ -113,8 +113,15 @@ def _edge_directions(nodes, tris, be, owner):
 _PULL_BACK = 0.5
 
 
-def _extend(nodes, normals, tris, tri_piece, node_piece, piece_t, pairs, config, h):
-    """Move boundary nodes of each piece onto the neighbouring pieces' surfaces."""
+def _extend(nodes, normals, tris, tri_piece, node_piece, piece_t, pairs, config, h, rays=None):
+    """Move boundary nodes of each piece onto the neighbouring pieces' surfaces.
+
+    With ``rays`` (the solid's :class:`~midsurf_lib.midsurface.patch._Rays`), a move whose
+    path leaves the solid (at a quarter, half or three quarters of the way, by more than
+    ``weld_tol * t``) is not made: the neighbour's plane is reached through empty space
+    (a ring's edge at a notch facing a plate's mid-plane across the slot), and such an
+    extension covers a notch with wall.
+    """
     nodes = nodes.copy()
     if not pairs:
         return nodes
@@ -212,6 +219,13 @@ def _extend(nodes, normals, tris, tri_piece, node_piece, piece_t, pairs, config,
                     target = b + s * dd
         if target is not None:
             moved[v] = target
+    if rays is not None:
+        v = np.flatnonzero(np.any(moved != nodes, axis=1))
+        if len(v):
+            path = np.stack([nodes[v] + f * (moved[v] - nodes[v]) for f in (0.25, 0.5, 0.75)], axis=1)
+            tol = config.weld_tol * float(np.min(piece_t))
+            ok = rays.inside(path.reshape(-1, 3), tol).reshape(len(v), 3).all(axis=1)
+            moved[v[~ok]] = nodes[v[~ok]]
     return moved
 
 
@@ -316,7 +330,7 @@ def _stitch(nodes, tris, tri_piece, thick, tol):
     return nodes, tris, tri_piece, thick, len(by_tri)
 
 
-def _bridge(nodes, tris, tri_piece, thick, pieces, piece_t, pairs, config):
+def _bridge(nodes, tris, tri_piece, thick, pieces, piece_t, pairs, config, rays=None):
     """Close junctions between parallel, offset pieces with a strip of triangles.
 
     Walls that continue with an offset (a joggle, a stepped plate made of separate
@@ -324,7 +338,11 @@ def _bridge(nodes, tris, tri_piece, thick, pieces, piece_t, pairs, config):
     pieces still share no node, the parts of their boundaries that face each other
     (nodes within ``1.25 * d + weld_tol * t`` of the other boundary, ``d`` the smallest
     distance, and ``d <= join_reach * t``) are zipped into a ruled strip. The strip's
-    elements carry the smaller of the two thicknesses.
+    elements carry the smaller of the two thicknesses. With ``rays`` (the solid's
+    :class:`~midsurf_lib.midsurface.patch._Rays`), strip triangles that leave the solid
+    at any of their sample points (by more than the weld tolerance, ``weld_tol * t``;
+    :func:`_inside_solid`) are dropped: a strip across empty space joins walls that the
+    solid does not join (a pad facing a skin across a pocket) and stiffens the shell.
     """
     if not pairs:
         return tris, tri_piece, thick
@@ -348,6 +366,9 @@ def _bridge(nodes, tris, tri_piece, thick, pieces, piece_t, pairs, config):
         if ci is None or cj is None:
             continue
         strip = _zip_chains(nodes, ci, cj)
+        if strip and rays is not None:
+            inside = _inside_solid(rays, nodes[np.array(strip)], config.weld_tol * t)
+            strip = [tri for tri, ok in zip(strip, inside) if ok]
         if not strip:
             continue
         new_t += strip
@@ -363,6 +384,23 @@ def _bridge(nodes, tris, tri_piece, thick, pieces, piece_t, pairs, config):
     thick = np.concatenate([thick, np.array(new_th, dtype=float)])
     _, tris, tri_piece, thick = _clean(nodes, tris, tri_piece, thick)
     return tris, tri_piece, thick
+
+
+#: Barycentric sample points of the inside test of a bridge triangle: the centroid, and
+#: the points between it and each corner and each edge midpoint (a strip from a pad to a
+#: skin across a pocket has its centroid in the pad; the points nearer the skin are in air).
+_BRIDGE_SAMPLES = np.array([[2, 2, 2], [4, 1, 1], [1, 4, 1], [1, 1, 4], [2.5, 2.5, 1], [1, 2.5, 2.5], [2.5, 1, 2.5]]) / 6.0
+
+
+def _inside_solid(rays, corners: np.ndarray, tol: float) -> np.ndarray:
+    """Which triangles lie inside the solid (or within ``tol`` of its surface, for a strip
+    that runs along a face) at all of their sample points.
+
+    Shapes:
+        corners: [m, 3, 3] -> [m] bool.
+    """
+    pts = np.einsum("si,mik->msk", _BRIDGE_SAMPLES, corners).reshape(-1, 3)
+    return rays.inside(pts, tol).reshape(len(corners), len(_BRIDGE_SAMPLES)).all(axis=1)
 
 
 def _facing_chain(nodes, e1, e2, lim):

@@ -77,6 +77,36 @@ class _Rays:
             todo = moved
         return prim, dist
 
+    #: Directions of the inside test (not along the axes, where CAD faces and edges lie).
+    _PROBES = np.array([[0.5773, 0.5774, 0.5773], [-0.6022, 0.3713, 0.7068], [0.2213, -0.8704, -0.4398]])
+
+    def inside(self, points: np.ndarray, tol: float = 0.0) -> np.ndarray:
+        """Which points lie inside the solid (or within ``tol`` of its surface).
+
+        Inside: the first surface a ray from the point meets is left through its outward
+        side, in at least two of three directions. Near: along one of the three axes or
+        the three probe directions, the surface crosses the segment of half-length ``tol``
+        centred on the point (so a point counted near is within ``tol``; a point on a face
+        is near, whichever way the rays leave it).
+
+        Shapes:
+            points: [p, 3] -> [p] bool.
+        """
+        pts = np.asarray(points, float).reshape(-1, 3)
+        votes = np.zeros(len(pts), dtype=int)
+        near = np.zeros(len(pts), dtype=bool)
+        probes = self._PROBES / np.linalg.norm(self._PROBES, axis=1, keepdims=True)
+        for d in probes:
+            dirs = np.repeat(d[None], len(pts), axis=0)
+            prim, _ = self.first(pts, dirs)
+            votes += (prim >= 0) & (np.einsum("ij,ij->i", self.tri_normal[np.maximum(prim, 0)], dirs) > 0)
+        if tol > 0:  # a surface within tol of the point, on either side along each direction
+            for d in np.concatenate([probes, np.eye(3)]):
+                dirs = np.repeat(d[None], len(pts), axis=0)
+                _, dist = self.first(pts - tol * dirs, dirs)
+                near |= dist <= 2.0 * tol
+        return (votes >= 2) | near
+
     def _exact_t(self, o, d, p):
         a = self.v[self.f[p, 0]]
         nrm = self.tri_normal[p]

@@ -31,8 +31,54 @@ def _rigid_summary(res) -> dict:
             "n_components": int(res.mesh_info.get("n_components", 1))}  # fmt: skip
 
 
+def _comparison(sres, vres, n_modes: int, out_a: dict, out_b: dict) -> tuple[dict | None, list | None]:
+    """The per-mode comparison of a shell-like result with the solid, and the MAC matrix."""
+    from midsurf_lib.fea import compare_modes, mac_matrix
+    from midsurf_lib.fea.compare import shell_solid_translations
+
+    n = min(int(n_modes), len(sres.frequencies), len(vres.frequencies))
+    if n < 1:
+        return None, None
+    cmp = compare_modes(sres, vres, n=n)
+    table = {
+        "modes": [{"mode": k + 1, "shell_hz": float(cmp.shell_hz[k]), "solid_hz": float(cmp.solid_hz[k]),
+                   "solid_mode": int(cmp.solid_index[k]) + 1, "rel_error": float(cmp.rel_errors[k]),
+                   "mac": float(cmp.mac[k])} for k in range(n)],  # fmt: skip
+        "freq_rel": cmp.freq_rel,
+        "max_rel_error": float(np.max(cmp.rel_errors)),
+        "matching": cmp.matching,
+        "reason": cmp.reason,
+        "dof_ratio": out_b["n_dof"] / out_a["n_dof"],
+        "time_ratio": out_b["seconds"] / max(out_a["seconds"], 1e-9),
+    }
+    try:
+        ts, tv = shell_solid_translations(sres, vres)
+        mac = mac_matrix(ts[:, :n], tv[:, : max(n, min(tv.shape[1], n + 2))]).tolist()
+    except MidSurfError:
+        mac = None
+    return table, mac
+
+
+def _mixed(step_path, shell_mesh, vres, h_fit, cfg) -> tuple[dict, object]:
+    """The shell with its lateral material as tied P2 lumps, on the solid reference's
+    tetrahedra when there is one (else a mesh at ``h_fit``)."""
+    from midsurf_lib.fea import mesh_step
+    from midsurf_lib.fea.mixed import mixed_modes
+
+    t0 = time.perf_counter()
+    tets = vres.model.mesh if vres is not None else mesh_step(step_path, h_fit)
+    mres = mixed_modes(shell_mesh, tets, config=cfg)
+    info = mres.mesh_info
+    return {"frequencies_hz": mres.frequencies.tolist(), "n_dof": int(mres.n_dof), "seconds": time.perf_counter() - t0,
+            "mass_kg": float(info["mass_kg"]), "n_lump_tets": info["n_lump_tets"], "n_tets": int(tets.n_tets),
+            "lateral_volume_mm3": float(info["lateral_volume_mm3"]), "n_tied_nodes": info["n_tied_nodes"],
+            "max_tie_mm": float(info["max_tie_mm"]), "tet_mesh_size_mm": float(tets.mesh_size_mm),
+            **_rigid_summary(mres)}, mres  # fmt: skip
+
+
 def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, shell_only: bool = False,
-                max_solid_dof: int = 500_000, solid_h_factors=(0.5, 1.0, 1.5), eig_tol: float = 1e-8) -> dict:
+                max_solid_dof: int = 500_000, solid_h_factors=(0.5, 1.0, 1.5), eig_tol: float = 1e-8,
+                lumps: bool = False) -> dict:
     """Free-free modes of a shell model and (budget permitting) of its solid reference.
 
     Parameters
@@ -51,16 +97,22 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
         Elastic modes compared.
     shell_only : bool
         Skip the solid reference.
+    lumps : bool
+        Also solve the shell with the material it leaves out (bosses, blocks, lateral
+        flanges) as tied P2 lumps (:mod:`midsurf_lib.fea.mixed`), meshed with the solid
+        reference's tetrahedra (or at the reference's size when it is not solved), and
+        compare it with the solid as well.
 
     Returns
     -------
     dict
         ``shell`` and ``solid`` (frequencies, rigid-body count, DOF, seconds) and, with
         both, ``comparison`` (per-mode shell/solid frequency, relative error, MAC,
-        matching, ``freq_rel`` over the compared modes) and ``mac`` (matrix). The
-        modal results themselves are under ``_results`` (not JSON).
+        matching, ``freq_rel`` over the compared modes) and ``mac`` (matrix); with
+        ``lumps``, ``mixed`` and ``comparison_mixed`` likewise. The modal results
+        themselves are under ``_results`` (not JSON).
     """
-    from midsurf_lib.fea import FEAConfig, ShellMesh, compare_modes, mac_matrix, shell_modes, solid_modes
+    from midsurf_lib.fea import FEAConfig, ShellMesh, shell_modes, solid_modes
 
     cfg = FEAConfig(n_modes=int(n_modes) + 2, strict_rigid=False, eig_tol=eig_tol)
     out: dict = {"model": model.name, "n_modes": int(n_modes)}
@@ -69,6 +121,7 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
     out["shell"] = {"frequencies_hz": sres.frequencies.tolist(), "n_dof": int(sres.n_dof),
                     "seconds": time.perf_counter() - t0, "mass_kg": float(sres.mesh_info["mass_kg"]), **_rigid_summary(sres)}  # fmt: skip
     results = {"shell": sres}
+    fits: list = []
     if shell_only:
         out["solid"] = {"skipped": "--shell-only"}
     else:
@@ -104,31 +157,41 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
                                 "mass_kg": float(vres.mesh_info["mass_kg"]),
                                 **_rigid_summary(vres)}  # fmt: skip
                 results["solid"] = vres
-    if "solid" in results:
-        vres = results["solid"]
-        n = min(int(n_modes), len(sres.frequencies), len(vres.frequencies))
-        if n >= 1:
-            cmp = compare_modes(sres, vres, n=n)
-            out["comparison"] = {
-                "modes": [{"mode": k + 1, "shell_hz": float(cmp.shell_hz[k]), "solid_hz": float(cmp.solid_hz[k]),
-                           "solid_mode": int(cmp.solid_index[k]) + 1, "rel_error": float(cmp.rel_errors[k]),
-                           "mac": float(cmp.mac[k])} for k in range(n)],  # fmt: skip
-                "freq_rel": cmp.freq_rel,
-                "max_rel_error": float(np.max(cmp.rel_errors)),
-                "matching": cmp.matching,
-                "reason": cmp.reason,
-                "dof_ratio": out["solid"]["n_dof"] / out["shell"]["n_dof"],
-                "time_ratio": out["solid"]["seconds"] / max(out["shell"]["seconds"], 1e-9),
-            }
+    if lumps:
+        vres = results.get("solid")
+        if vres is None and (shell_only or not fits):
+            out["mixed"] = {"skipped": "no tetrahedral mesh within the budget" if not shell_only else "--shell-only"}
+        else:
             try:
-                from midsurf_lib.fea.compare import shell_solid_translations
-
-                ts, tv = shell_solid_translations(sres, vres)
-                out["mac"] = mac_matrix(ts[:, :n], tv[:, : max(n, min(tv.shape[1], n + 2))]).tolist()
-            except MidSurfError:
-                out["mac"] = None
+                out["mixed"], results["mixed"] = _mixed(step_path, ShellMesh.from_midsurface(shell), vres,
+                                                        fits[0] if vres is None else None, cfg)  # fmt: skip
+            except MidSurfError as exc:
+                out["mixed"] = {"skipped": f"shell with lumps failed: {exc}"}
+    if "solid" in results:
+        for key, res_key in (("comparison", "shell"), ("comparison_mixed", "mixed")):
+            if res_key in results:
+                table, mac = _comparison(results[res_key], results["solid"], n_modes, out[res_key], out["solid"])
+                if table is not None:
+                    out[key] = table
+                    out["mac" if res_key == "shell" else "mac_mixed"] = mac
     out["_results"] = results
     return out
+
+
+def _mode_table(res: dict, cmp: dict | None, label: str) -> list:
+    """Markdown lines: one row per compared mode and the freq-rel summary (or the shell's
+    frequencies alone when there is no comparison)."""
+    if not cmp:
+        lines = [f"| mode | {label} [Hz] |", "|---:|---:|"]
+        return lines + [f"| {k + 1} | {f:.2f} |" for k, f in enumerate(res["shell"]["frequencies_hz"][: res["n_modes"]])]
+    lines = [f"| mode | {label} [Hz] | solid [Hz] | solid mode | rel. error | MAC |", "|---:|---:|---:|---:|---:|---:|"]
+    for m in cmp["modes"]:
+        lines.append(f"| {m['mode']} | {m['shell_hz']:.2f} | {m['solid_hz']:.2f} | {m['solid_mode']} | "
+                     f"{100 * m['rel_error']:.2f} % | {m['mac']:.3f} |")
+    return lines + ["", f"freq-rel (mean of {len(cmp['modes'])} modes) = {100 * cmp['freq_rel']:.2f} %, "
+                        f"max {100 * cmp['max_rel_error']:.2f} %; matching by {cmp['matching']}"
+                        f"{' (' + cmp['reason'] + ')' if cmp['reason'] else ''}; DOF ratio solid/{label} "
+                        f"{cmp['dof_ratio']:.1f}, time ratio {cmp['time_ratio']:.1f}"]  # fmt: skip
 
 
 def modal_markdown(res: dict) -> str:
@@ -147,20 +210,20 @@ def modal_markdown(res: dict) -> str:
         mesher = "" if so.get("mesher", "delaunay") == "delaunay" else f", {so['mesher']} mesher"
         lines.append(f"- solid: {so['n_dof']} DOF (P2 tets, h {so['mesh_size_mm']:.3g} mm{mesher}), {so['seconds']:.1f} s, "
                      f"{so['n_rigid']} rigid-body modes")
+    mx = res.get("mixed")
+    if mx is not None:
+        if "skipped" in mx:
+            lines.append(f"- shell with lumps: skipped ({mx['skipped']})")
+        else:
+            lines.append(f"- shell with lumps: {mx['n_dof']} DOF, {mx['seconds']:.1f} s, {mx['n_lump_tets']} of "
+                         f"{mx['n_tets']} tetrahedra kept as lumps ({mx['lateral_volume_mm3']:.4g} mm^3), "
+                         f"{mx['n_tied_nodes']} nodes tied (up to {mx['max_tie_mm']:.3g} mm from the shell), "
+                         f"{mx['n_rigid']} rigid-body modes ({mx['n_components']} component(s))")  # fmt: skip
     lines.append("")
-    cmp = res.get("comparison")
-    if cmp:
-        lines += ["| mode | shell [Hz] | solid [Hz] | solid mode | rel. error | MAC |", "|---:|---:|---:|---:|---:|---:|"]
-        for m in cmp["modes"]:
-            lines.append(f"| {m['mode']} | {m['shell_hz']:.2f} | {m['solid_hz']:.2f} | {m['solid_mode']} | "
-                         f"{100 * m['rel_error']:.2f} % | {m['mac']:.3f} |")
-        lines += ["", f"freq-rel (mean of {len(cmp['modes'])} modes) = {100 * cmp['freq_rel']:.2f} %, "
-                      f"max {100 * cmp['max_rel_error']:.2f} %; matching by {cmp['matching']}"
-                      f"{' (' + cmp['reason'] + ')' if cmp['reason'] else ''}; DOF ratio solid/shell "
-                      f"{cmp['dof_ratio']:.1f}, time ratio {cmp['time_ratio']:.1f}"]
-    else:
-        lines += ["| mode | shell [Hz] |", "|---:|---:|"]
-        lines += [f"| {k + 1} | {f:.2f} |" for k, f in enumerate(sh["frequencies_hz"][: res["n_modes"]])]
+    lines += _mode_table(res, res.get("comparison"), "shell")
+    if res.get("comparison_mixed"):
+        lines += ["", "Shell with lumps against the solid:", ""]
+        lines += _mode_table(res, res["comparison_mixed"], "lumps")
     return "\n".join(lines) + "\n"
 
 
@@ -180,11 +243,18 @@ def modal_figure(res: dict):
         fv = np.array([m["solid_hz"] for m in cmp["modes"]])
         fs = np.array([m["shell_hz"] for m in cmp["modes"]])
         x = np.arange(1, len(fs) + 1)
-        ax.bar(x - 0.2, fv, 0.4, label="solid (P2 tets)", color="0.55")
-        ax.bar(x + 0.2, fs, 0.4, label="shell (mid-surface)", color="#3060c0")
-        for xi, m in zip(x, cmp["modes"]):
-            ax.annotate(f"{100 * m['rel_error']:.1f}%", (xi + 0.2, m["shell_hz"]), ha="center", va="bottom", fontsize=7)
-        ax.set_title(f"{res['model']}: freq-rel {100 * cmp['freq_rel']:.2f} %", fontsize=9)
+        mcmp = res.get("comparison_mixed")
+        series = [(cmp, "shell (mid-surface)", "#3060c0")] + ([(mcmp, "shell + lumps", "#d08020")] if mcmp else [])
+        width = 0.8 / (1 + len(series))
+        ax.bar(x - 0.4 + 0.5 * width, fv, width, label="solid (P2 tets)", color="0.55")
+        for s, (c, label, colour) in enumerate(series, 1):
+            fc = np.array([m["shell_hz"] for m in c["modes"]])
+            xs = x[: len(fc)] - 0.4 + (s + 0.5) * width
+            ax.bar(xs, fc, width, label=label, color=colour)
+            for xi, m in zip(xs, c["modes"]):
+                ax.annotate(f"{100 * m['rel_error']:.1f}%", (xi, m["shell_hz"]), ha="center", va="bottom", fontsize=6)
+        extra = f", with lumps {100 * mcmp['freq_rel']:.2f} %" if mcmp else ""
+        ax.set_title(f"{res['model']}: freq-rel {100 * cmp['freq_rel']:.2f} %{extra}", fontsize=9)
     else:
         ax.bar(x, fs, 0.6, label="shell (mid-surface)", color="#3060c0")
         ax.set_title(f"{res['model']}: shell modes (no solid reference)", fontsize=9)

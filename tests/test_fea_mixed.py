@@ -1,0 +1,100 @@
+"""Shell with tied solid lumps (midsurf_lib.fea.mixed): geometry, ties, and modes against the solid."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from midsurf_lib.errors import MidSurfError
+from midsurf_lib.fea import FEAConfig, compare_modes, mesh_step, shell_modes, solid_modes
+from midsurf_lib.fea.config import mm_to_m
+from midsurf_lib.fea.fixtures import plate_shell, plate_solid, write_step
+from midsurf_lib.fea.mixed import closest_on_triangles, lateral_tets, mixed_modes, tie_matrix
+from midsurf_lib.features.criteria import point_triangle_distance
+
+CFG = FEAConfig(n_modes=6, strict_rigid=False)
+
+
+def test_closest_point_gives_the_exact_point_triangle_distance():
+    rng = np.random.default_rng(3)
+    a, b, c = (rng.normal(size=(500, 3)) for _ in range(3))
+    p = 2.0 * rng.normal(size=(500, 3))
+    w = closest_on_triangles(p, a, b, c)
+    assert np.all(w >= -1e-12) and np.allclose(w.sum(axis=1), 1.0)
+    q = w[:, :1] * a + w[:, 1:2] * b + w[:, 2:] * c
+    np.testing.assert_allclose(np.linalg.norm(p - q, axis=1), point_triangle_distance(p, a, b, c), rtol=1e-9, atol=1e-12)
+
+
+def test_tie_reproduces_a_rigid_motion_at_any_offset():
+    shell = plate_shell(30.0, 20.0, 2.0, 5.0)
+    rng = np.random.default_rng(0)
+    pts = np.c_[rng.uniform(-2, 32, 40), rng.uniform(-2, 22, 40), rng.uniform(-3, 5, 40)]
+    T, dist = tie_matrix(shell, pts)
+    assert T.shape == (120, 6 * shell.n_nodes) and np.all(dist >= 0)
+    a, theta = np.array([1e-4, -2e-4, 3e-4]), np.array([0.01, -0.02, 0.015])
+    x = mm_to_m(shell.nodes)
+    u = np.zeros((shell.n_nodes, 6))
+    u[:, :3] = a + np.cross(theta, x)
+    u[:, 3:] = theta
+    expected = a + np.cross(theta, mm_to_m(pts))
+    np.testing.assert_allclose((T @ u.ravel()).reshape(-1, 3), expected, rtol=1e-9, atol=1e-15)
+
+
+@pytest.fixture(scope="module")
+def plate_tets(tmp_path_factory):
+    step = write_step(plate_solid(60.0, 20.0, 2.0), tmp_path_factory.mktemp("mixed") / "plate.step")
+    return step, mesh_step(step, 1.0)
+
+
+def test_the_slab_of_a_half_plate_ends_at_its_free_edge(plate_tets):
+    _, tets = plate_tets
+    lat = lateral_tets(tets, plate_shell(30.0, 20.0, 2.0, 1.0))
+    cen = tets.points[tets.tets].mean(axis=1)
+    assert lat.any() and not lat.all()
+    assert np.all(cen[lat, 0] > 29.9) and np.all(cen[~lat, 0] < 30.1)
+
+
+def test_without_lateral_material_the_model_is_the_shell(plate_tets):
+    _, tets = plate_tets
+    shell = plate_shell(60.0, 20.0, 2.0, 2.0)
+    mixed = mixed_modes(shell, tets, config=CFG)
+    assert mixed.mesh_info["n_lump_tets"] == 0 and mixed.n_dof == 6 * shell.n_nodes
+    np.testing.assert_allclose(mixed.frequencies, shell_modes(shell, config=CFG).frequencies, rtol=1e-9)
+
+
+def test_half_shell_half_solid_plate_has_six_rigid_modes_and_the_plate_frequencies(plate_tets):
+    # the tie crosses the whole section where the first bending mode's moment is largest,
+    # the worst place for the rigid-offset constraint: measured 0.71 % (mode 1) at h 1 mm
+    _, tets = plate_tets
+    mixed = mixed_modes(plate_shell(30.0, 20.0, 2.0, 1.0), tets, config=CFG)
+    full = shell_modes(plate_shell(60.0, 20.0, 2.0, 1.0), config=CFG)
+    assert mixed.n_rigid == 6 and mixed.mesh_info["n_components"] == 1 and mixed.rigid_ok
+    assert mixed.mesh_info["mass_kg"] == pytest.approx(full.mesh_info["mass_kg"], rel=0.03)
+    rel = np.abs(mixed.frequencies[:6] - full.frequencies[:6]) / full.frequencies[:6]
+    assert rel.max() < 0.02, rel
+
+
+def test_a_rib_the_shell_leaves_out_is_brought_back_by_a_lump(tmp_path):
+    import cadquery as cq
+
+    L, W, t = 80.0, 40.0, 2.0
+    rib = cq.Workplane().box(6, W, 6, centered=False).translate((37, 0, t)).val()
+    step = write_step(plate_solid(L, W, t).fuse(rib).clean(), tmp_path / "rib.step")
+    solid = solid_modes(step, thickness_mm=4.0, config=CFG)  # P2 tets at h 2 mm
+    shell = plate_shell(L, W, t, 2.0)
+    alone = compare_modes(shell_modes(shell, config=CFG), solid, n=6)
+    mixed = mixed_modes(shell, solid.model.mesh, config=CFG)
+    with_lumps = compare_modes(mixed, solid, n=6)
+    assert mixed.n_rigid == 6 and mixed.n_dof < solid.n_dof / 3
+    assert 1000.0 < mixed.mesh_info["lateral_volume_mm3"] <= 6 * 6 * W  # most of the rib's 1440 mm^3
+    assert alone.rel_errors.max() > 0.10  # the plate alone misses the rib (measured 21 %)
+    assert with_lumps.matching == "mac" and with_lumps.rel_errors.max() < 0.03, with_lumps.rel_errors  # 2.3 %
+
+
+def test_bad_masks_are_refused(plate_tets):
+    _, tets = plate_tets
+    shell = plate_shell(30.0, 20.0, 2.0, 2.0)
+    with pytest.raises(MidSurfError, match="lateral mask has shape"):
+        mixed_modes(shell, tets, config=CFG, lateral=np.ones(3, bool))
+    with pytest.raises(MidSurfError, match="touches no wall"):
+        mixed_modes(shell, tets, config=CFG, lateral=np.ones(tets.n_tets, bool))
