@@ -179,6 +179,7 @@ Image(filename=str(case_png)) if case_png.exists() else None
 # ```bash
 # midsurf midsurface PART.step --out PART.inp --png PART.png   # shell mesh + quality report
 # midsurf modal PART.step                                       # shell vs solid, MAC-matched
+# midsurf modal PART.step --lumps                               # also the shell with the material it leaves out
 # ```
 #
 # The report answers what an engineer checks first: is the shell one connected piece per
@@ -193,6 +194,13 @@ Image(filename=str(case_png)) if case_png.exists() else None
 # only; the full setting adds the P2 solid reference (about half a minute for this
 # bracket). The element size follows the dominant wall thickness `t` and the part's
 # diagonal `L`: `clip(L / 80, t, 4 t)`.
+#
+# A shell leaves out what is not a wall: bosses, blocks, a lug or a flange the grouping
+# left lateral. `--lumps` (here: `lumps=True` in the full setting) keeps that material as
+# P2 tetrahedra, cut from the solid reference's mesh where the walls' slabs end and tied
+# to the nearest shell triangle by rigid offsets, and compares that model with the solid
+# too. The report gives the lumps' share of the volume, so you can see how much of the
+# model is still solid.
 
 # %%
 from IPython.display import display
@@ -230,7 +238,8 @@ else:
         own_shell = build_shell(own_model, own_groups, thickness_mm=own_thickness.dominant, mesh_size=own_size)
         own_report = shell_report(own_model, own_shell, own_groups, own_pairing)
     print(format_report(own_report))
-    own_modal = modal_check(MY_PART, own_model, own_shell, thickness_mm=own_thickness.dominant, n_modes=6, shell_only=FAST)
+    own_modal = modal_check(MY_PART, own_model, own_shell, thickness_mm=own_thickness.dominant, n_modes=6,
+                             shell_only=FAST, lumps=not FAST)
     display(Markdown(modal_markdown(own_modal)))
 
 # %% [markdown]
