@@ -494,6 +494,7 @@ def test_modal_with_lumps_solves_the_shell_with_its_corner_material(l_bracket, t
     assert 0 < mixed["n_lump_tets"] < mixed["n_tets"] and mixed["n_dof"] < res["solid"]["n_dof"]
     assert len(cmp["modes"]) == 4 and cmp["freq_rel"] < 0.03, cmp
     assert "Shell with lumps against the solid" in (tmp_path / "m" / "modal.md").read_text()
+    assert (tmp_path / "m" / "lumps.png").stat().st_size > 5000  # where the lumps are, three views
     assert "shell with lumps:" in text
 
 

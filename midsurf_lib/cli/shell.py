@@ -249,7 +249,7 @@ def cmd_modal(args) -> int:
     t_wall = min([t for t, w in thick.modes if w >= 0.1] or [rep["thickness_range_mm"][0]])
     res = modal_check(step, model, shell, thickness_mm=t_wall, n_modes=args.modes, shell_only=args.shell_only,
                       max_solid_dof=args.max_solid_dof, lumps=args.lumps)  # fmt: skip
-    res.pop("_results", None)
+    results = res.pop("_results", {})
     result.update(res)
     md = modal_markdown(res)
     io.write_json(out / "modal.json", result)
@@ -261,7 +261,14 @@ def cmd_modal(args) -> int:
     sh = res["shell"]
     print(f"rigid-body modes: shell {sh['n_rigid']}"
           + (f", solid {res['solid']['n_rigid']}" if "n_rigid" in res.get("solid", {}) else ""))
-    print(f"wrote {out / 'modal.json'}, {out / 'modal.md'}, {out / 'modal.png'}")
+    written = [out / "modal.json", out / "modal.md", out / "modal.png"]
+    if "mixed" in results:
+        from midsurf_lib.shellcheck import lumps_figure
+
+        lfig = lumps_figure(results["mixed"], model.name)
+        io.write_with(out / "lumps.png", lambda tmp: lfig.savefig(tmp, format="png", dpi=110), suffix=".png")
+        written.append(out / "lumps.png")
+    print("wrote " + ", ".join(str(p) for p in written))
     return 0
 
 
@@ -369,7 +376,7 @@ def register(sub) -> None:
     p.add_argument("step", help="STEP file")
     p.add_argument("--modes", type=_at_least(1), default=6, help="elastic modes to compare (default 6)")
     p.add_argument("--shell-only", action="store_true", help="no solid reference")
-    p.add_argument("--out", default=None, help="folder for modal.json, modal.md, modal.png (default NAME_modal)")
+    p.add_argument("--out", default=None, help="folder for modal.json, modal.md, modal.png (and lumps.png with --lumps; default NAME_modal)")
     p.add_argument("--max-solid-dof", type=_at_least(0), default=500_000,
                    help="skip the solid reference when its estimated P2 DOF count exceeds this (default 500000)")
     p.add_argument("--allow-open", action="store_true", help="solve even when the shell is not connected")

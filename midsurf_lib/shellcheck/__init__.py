@@ -47,7 +47,14 @@ from midsurf_lib.shellcheck.best import (
     shell_quality_key,
 )
 from midsurf_lib.shellcheck.build import DEFAULT_MAX_ELEMENTS, build_shell, default_element_size
-from midsurf_lib.shellcheck.modal import SOLID_DOF_PER_VOLUME, estimate_solid_dof, modal_check, modal_figure, modal_markdown
+from midsurf_lib.shellcheck.modal import (
+    SOLID_DOF_PER_VOLUME,
+    estimate_solid_dof,
+    lumps_figure,
+    modal_check,
+    modal_figure,
+    modal_markdown,
+)
 from midsurf_lib.shellcheck.report import format_report, shell_report, wall_sets
 from midsurf_lib.shellcheck.sources import PAIRING_SOURCES, groups_for, read_groups_file
 from midsurf_lib.shellcheck.thickness import ThicknessSummary, print_thickness, wall_thickness
@@ -75,4 +82,5 @@ __all__ = [
     "modal_check",
     "modal_markdown",
     "modal_figure",
+    "lumps_figure",
 ]

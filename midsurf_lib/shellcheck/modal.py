@@ -13,7 +13,7 @@ import numpy as np
 
 from midsurf_lib.errors import MidSurfError
 
-__all__ = ["SOLID_DOF_PER_VOLUME", "estimate_solid_dof", "modal_check", "modal_markdown", "modal_figure"]
+__all__ = ["SOLID_DOF_PER_VOLUME", "estimate_solid_dof", "modal_check", "modal_markdown", "modal_figure", "lumps_figure"]
 
 #: P2 solid degrees of freedom per ``V / h^3`` (measured on gmsh meshes of real parts:
 #: 48-49 at one element through the thickness, 31 at two); used to skip solids that do
@@ -274,4 +274,37 @@ def modal_figure(res: dict):
         ax2.set_ylabel("shell mode")
         ax2.set_title("MAC (translations at shell nodes)", fontsize=9)
         fig.colorbar(im, ax=ax2, label="MAC")
+    return fig
+
+
+def lumps_figure(mixed, title: str = ""):
+    """Where the lumps are: the shell's triangles and the lump tetrahedra's centroids in
+    three axis views, as a matplotlib Figure.
+
+    Args:
+        mixed: the shell-with-lumps result (``modal_check(..., lumps=True)["_results"]["mixed"]``).
+        title: figure title (the part's name).
+    """
+    from matplotlib.collections import PolyCollection
+    from matplotlib.figure import Figure
+
+    model = mixed.model
+    mesh = model.mesh
+    tri = mesh.nodes[mesh.triangles]
+    cen = None if model.lumps is None else model.lumps.mesh.points[model.lumps.mesh.tets].mean(axis=1)
+    fig = Figure(figsize=(12, 4.2), constrained_layout=True)
+    axes = fig.subplots(1, 3)
+    for ax, (i, j, name) in zip(axes, ((0, 1, "top (x-y)"), (0, 2, "front (x-z)"), (1, 2, "side (y-z)"))):
+        ax.add_collection(PolyCollection(tri[:, :, [i, j]], facecolor="#3060c0", edgecolor="none", alpha=0.25,
+                                         label="shell (mid-surface)"))  # fmt: skip
+        if cen is not None:
+            ax.scatter(cen[:, i], cen[:, j], s=1.5, color="#d08020", label="lump tetrahedra (centroids)")
+        ax.autoscale()
+        ax.set_aspect("equal")
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("xyz"[i] + " [mm]")
+        ax.set_ylabel("xyz"[j] + " [mm]")
+    axes[0].legend(fontsize=7, loc="best", markerscale=4)
+    share = mixed.mesh_info.get("lateral_volume_mm3", 0.0)
+    fig.suptitle(f"{title}: shell and the material it leaves out, kept as tied lumps ({share:.4g} mm^3)", fontsize=10)
     return fig
