@@ -181,11 +181,16 @@ def tie_matrix(shell: ShellMesh, points_mm: np.ndarray) -> tuple[sp.csr_matrix, 
     tri, w, dist = _nearest_triangle(shell, pts)
     corners = shell.triangles[tri]  # [p, 3]
     q = np.einsum("pi,pik->pk", w, shell.nodes[corners])
-    r = mm_to_m(pts - q)  # [p, 3]
+    return _tie_from(shell, corners, w, mm_to_m(pts - q), len(pts)), dist
+
+
+def _tie_from(shell: ShellMesh, corners: np.ndarray, w: np.ndarray, r: np.ndarray, n_points: int) -> sp.csr_matrix:
+    """The rows of :func:`tie_matrix` from each point's triangle corners, weights and
+    offset ``r`` [m]."""
     rows, cols, vals = [], [], []
     # (theta x r)_c = sum_d eps[c, d, e] theta_d r_e: the rotation dof d and its factor per component c
     cross = {0: ((4, 2, 1.0), (5, 1, -1.0)), 1: ((5, 0, 1.0), (3, 2, -1.0)), 2: ((3, 1, 1.0), (4, 0, -1.0))}
-    j = np.arange(len(pts))
+    j = np.arange(n_points)
     for i in range(3):
         base = SHELL_DOF * corners[:, i]
         for c in range(3):
@@ -196,9 +201,8 @@ def tie_matrix(shell: ShellMesh, points_mm: np.ndarray) -> tuple[sp.csr_matrix, 
                 rows.append(3 * j + c)
                 cols.append(base + dof)
                 vals.append(sign * w[:, i] * r[:, e])
-    T = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(3 * len(pts), SHELL_DOF * shell.n_nodes)).tocsr()  # fmt: skip
-    return T, dist
+    return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                         shape=(3 * n_points, SHELL_DOF * shell.n_nodes)).tocsr()  # fmt: skip
 
 
 @dataclass(frozen=True)
