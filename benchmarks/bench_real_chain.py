@@ -103,8 +103,7 @@ def row(name: str, res: dict) -> dict:
         "lumps": "mixed" in res,
         "mixed_dof": mx.get("n_dof"),
         "mixed_note": mx.get("skipped", ""),
-        "lump_share": mx.get("lump_volume_share") or (mx["lateral_volume_mm3"] / rep["solid_volume_mm3"]
-                                                       if "lateral_volume_mm3" in mx and rep.get("solid_volume_mm3") else None),
+        "lump_share": mx["lateral_volume_mm3"] / rep["solid_volume_mm3"] if "lateral_volume_mm3" in mx else None,
         "mixed_rigid": mx.get("n_rigid"),
         "mixed_freq_rel": mcmp["freq_rel"] if mcmp else None,
         "mixed_max_err": mcmp["max_rel_error"] if mcmp else None,

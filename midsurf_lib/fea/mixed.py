@@ -91,8 +91,8 @@ def closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndar
 
 
 def _nearest_triangle(shell: ShellMesh, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For each point: the nearest shell triangle (among the nearest centroids), the
-    barycentric weights of its closest point and the distance [mm].
+    """For each point: the nearest shell triangle (among the ``_K_NEAREST`` nearest by
+    centroid), the barycentric weights of its closest point and the distance [mm].
 
     Shapes:
         points: [p, 3] -> tri [p], w [p, 3], dist [p].
@@ -101,14 +101,18 @@ def _nearest_triangle(shell: ShellMesh, points: np.ndarray) -> tuple[np.ndarray,
     k = min(_K_NEAREST, shell.n_triangles)
     _, cand = cKDTree(v.mean(axis=1)).query(points, k=k)
     cand = np.asarray(cand).reshape(len(points), k)
-    flat = cand.ravel()
-    pts = np.repeat(points, k, axis=0)
-    w = closest_on_triangles(pts, v[flat, 0], v[flat, 1], v[flat, 2])
-    q = np.einsum("mi,mik->mk", w, v[flat])
-    dist = np.linalg.norm(pts - q, axis=1).reshape(len(points), k)
-    best = np.argmin(dist, axis=1)
-    rows = np.arange(len(points))
-    return cand[rows, best], w.reshape(len(points), k, 3)[rows, best], dist[rows, best]
+    best_tri = cand[:, 0].copy()
+    best_w = np.zeros((len(points), 3))
+    best = np.full(len(points), np.inf)
+    for j in range(k):  # one candidate column at a time keeps the temporaries at [p, 3]
+        tri = cand[:, j]
+        w = closest_on_triangles(points, v[tri, 0], v[tri, 1], v[tri, 2])
+        dist = np.linalg.norm(points - np.einsum("mi,mik->mk", w, v[tri]), axis=1)
+        nearer = dist < best
+        best = np.where(nearer, dist, best)
+        best_tri[nearer] = tri[nearer]
+        best_w[nearer] = w[nearer]
+    return best_tri, best_w, best
 
 
 def _free_edges(shell: ShellMesh) -> np.ndarray:
@@ -141,27 +145,16 @@ def lateral_tets(tets: TetMesh, shell: ShellMesh, slack: float = SLAB_SLACK) -> 
         -> [n_tets].
     """
     cen = tets.points[tets.tets].mean(axis=1)
-    v = shell.nodes[shell.triangles]
     free = _free_edges(shell)
     on_boundary = np.zeros(shell.n_nodes, dtype=bool)
     for c in range(3):  # the two corners of each free edge (the edge opposite corner c)
         on_boundary[shell.triangles[free[:, c]][:, [(c + 1) % 3, (c + 2) % 3]].ravel()] = True
-    k = min(_K_NEAREST, shell.n_triangles)
-    _, cand = cKDTree(v.mean(axis=1)).query(cen, k=k)
-    cand = np.asarray(cand).reshape(len(cen), k)
-    best = np.full(len(cen), np.inf)
-    inside = np.zeros(len(cen), dtype=bool)
-    for j in range(k):  # one candidate column at a time keeps the temporaries at [n_tets, 3]
-        tri = cand[:, j]
-        w = closest_on_triangles(cen, v[tri, 0], v[tri, 1], v[tri, 2])
-        dist = np.linalg.norm(cen - np.einsum("mi,mik->mk", w, v[tri]), axis=1)
-        zero = w < 1e-9
-        at_node = zero.sum(axis=1) == 2  # the closest point is a corner
-        corner = shell.triangles[tri, np.argmax(w, axis=1)]
-        beyond = np.any(zero & free[tri], axis=1) | (at_node & on_boundary[corner])
-        nearer = dist < best
-        best = np.where(nearer, dist, best)
-        inside = np.where(nearer, (dist <= 0.5 * (1.0 + slack) * shell.thickness[tri]) & ~beyond, inside)
+    tri, w, dist = _nearest_triangle(shell, cen)
+    zero = w < 1e-9
+    at_node = zero.sum(axis=1) == 2  # the closest point is a corner
+    corner = shell.triangles[tri, np.argmax(w, axis=1)]
+    beyond = np.any(zero & free[tri], axis=1) | (at_node & on_boundary[corner])
+    inside = (dist <= 0.5 * (1.0 + slack) * shell.thickness[tri]) & ~beyond
     return ~inside
 
 
