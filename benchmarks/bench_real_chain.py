@@ -102,6 +102,7 @@ def row(name: str, res: dict) -> dict:
         "within5": bool(cmp and cmp["max_rel_error"] <= 0.05),
         "lumps": "mixed" in res,
         "mixed_dof": mx.get("n_dof"),
+        "narrow": mx.get("n_narrow_triangles"),
         "mixed_note": mx.get("skipped", ""),
         "lump_share": mx["lateral_volume_mm3"] / rep["solid_volume_mm3"] if "lateral_volume_mm3" in mx else None,
         "mixed_rigid": mx.get("n_rigid"),
@@ -114,8 +115,8 @@ def row(name: str, res: dict) -> dict:
 
 def lumps_table(rows) -> str:
     """The shell-with-lumps columns (``--lumps``) beside the shell's error."""
-    head = ["part", "shell freq-rel", "shell max err", "lumps DOF", "lump volume / V", "rigid modes", "lumps freq-rel",
-            "lumps max err", "MAC-matched"]  # fmt: skip
+    head = ["part", "shell freq-rel", "shell max err", "lumps DOF / solid DOF", "lump volume / V", "narrow triangles lumped",
+            "rigid modes", "lumps freq-rel", "lumps max err", "MAC-matched"]  # fmt: skip
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     pct = lambda x: "-" if x is None else f"{100 * x:.2f} %"  # noqa: E731
     for r in rows:
@@ -126,8 +127,9 @@ def lumps_table(rows) -> str:
                        + " |" * (len(head) - 4))  # fmt: skip
             continue
         share = "-" if r["lump_share"] is None else f"{r['lump_share']:.3f}"
-        out.append(f"| {r['part']} | {pct(r['freq_rel'])} | {pct(r['max_err'])} | {r['mixed_dof']} | {share} | "
-                   f"{r['mixed_rigid']} | {pct(r['mixed_freq_rel'])} | {pct(r['mixed_max_err'])} | {r['mixed_matching']} |")
+        narrow = "-" if r.get("narrow") is None else f"{r['narrow']} of {r['tris']}"
+        out.append(f"| {r['part']} | {pct(r['freq_rel'])} | {pct(r['max_err'])} | {r['mixed_dof']} / {r['solid_dof']} | "
+                   f"{share} | {narrow} | {r['mixed_rigid']} | {pct(r['mixed_freq_rel'])} | {pct(r['mixed_max_err'])} | {r['mixed_matching']} |")
     return "\n".join(out)
 
 

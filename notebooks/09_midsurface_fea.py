@@ -199,8 +199,11 @@ Image(filename=str(case_png)) if case_png.exists() else None
 # left lateral. `--lumps` (here: `lumps=True` in the full setting) keeps that material as
 # P2 tetrahedra, cut from the solid reference's mesh where the walls' slabs end and tied
 # to the nearest shell triangle by rigid offsets, and compares that model with the solid
-# too. The report gives the lumps' share of the volume, so you can see how much of the
-# model is still solid.
+# too. A patch that is less than three thicknesses across (a ring or a rim that the
+# grouping paired across both short sides, so two crossed strips stand for one rod) is
+# no plate either: the lumps model leaves it out of the shell and keeps its material as
+# a lump as well. The report gives the lumps' share of the volume and the number of such
+# triangles, so you can see how much of the model is still solid.
 
 # %%
 from IPython.display import display

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from midsurf_lib.errors import MidSurfError
-from midsurf_lib.fea import FEAConfig, compare_modes, mesh_step, shell_modes, solid_modes
+from midsurf_lib.fea import FEAConfig, ShellMesh, compare_modes, mesh_step, shell_modes, solid_modes
 from midsurf_lib.fea.config import mm_to_m
-from midsurf_lib.fea.fixtures import plate_shell, plate_solid, write_step
-from midsurf_lib.fea.mixed import closest_on_triangles, lateral_tets, mixed_modes, tie_matrix
+from midsurf_lib.fea.fixtures import merge_patches, plate_shell, plate_solid, rect_patch, write_step
+from midsurf_lib.fea.mixed import closest_on_triangles, lateral_tets, mixed_modes, narrow_patches, tie_matrix
 from midsurf_lib.features.criteria import point_triangle_distance
 
 CFG = FEAConfig(n_modes=6, strict_rigid=False)
@@ -74,14 +74,20 @@ def test_half_shell_half_solid_plate_has_six_rigid_modes_and_the_plate_frequenci
     assert rel.max() < 0.02, rel
 
 
-def test_a_rib_the_shell_leaves_out_is_brought_back_by_a_lump(tmp_path):
+@pytest.fixture(scope="module")
+def rib_plate(tmp_path_factory):
+    """An 80 x 40 x 2 mm plate with a 6 x 6 mm rib across its middle, and its solid modes."""
     import cadquery as cq
 
     L, W, t = 80.0, 40.0, 2.0
     rib = cq.Workplane().box(6, W, 6, centered=False).translate((37, 0, t)).val()
-    step = write_step(plate_solid(L, W, t).fuse(rib).clean(), tmp_path / "rib.step")
-    solid = solid_modes(step, thickness_mm=4.0, config=CFG)  # P2 tets at h 2 mm
-    shell = plate_shell(L, W, t, 2.0)
+    step = write_step(plate_solid(L, W, t).fuse(rib).clean(), tmp_path_factory.mktemp("rib") / "rib.step")
+    return solid_modes(step, thickness_mm=4.0, config=CFG)  # P2 tets at h 2 mm
+
+
+def test_a_rib_the_shell_leaves_out_is_brought_back_by_a_lump(rib_plate):
+    solid, W = rib_plate, 40.0
+    shell = plate_shell(80.0, W, 2.0, 2.0)
     alone = compare_modes(shell_modes(shell, config=CFG), solid, n=6)
     mixed = mixed_modes(shell, solid.model.mesh, config=CFG)
     with_lumps = compare_modes(mixed, solid, n=6)
@@ -89,6 +95,40 @@ def test_a_rib_the_shell_leaves_out_is_brought_back_by_a_lump(tmp_path):
     assert 1000.0 < mixed.mesh_info["lateral_volume_mm3"] <= 6 * 6 * W  # most of the rib's 1440 mm^3
     assert alone.rel_errors.max() > 0.10  # the plate alone misses the rib (measured 21 %)
     assert with_lumps.matching == "mac" and with_lumps.rel_errors.max() < 0.03, with_lumps.rel_errors  # 2.3 %
+
+
+def _plate_and_rib_strip():
+    """The rib plate's shell with the rib as a wall too: a strip 6 mm thick and 7 mm high
+    on the plate's mid-plane (a block, not a plate), and the wall label of each triangle."""
+    plate = rect_patch([0, 0, 1.0], [80.0, 0, 0], [0, 40.0, 0], 40, 20)
+    strip = rect_patch([40.0, 0, 1.0], [0, 40.0, 0], [0, 0, 7.0], 20, 4)
+    merged = merge_patches([plate, strip], 2.0)  # one node row shared along the junction
+    n_plate, n_strip = len(plate[1]), len(strip[1])
+    shell = ShellMesh(nodes=merged.nodes, triangles=merged.triangles, thickness=np.r_[np.full(n_plate, 2.0), np.full(n_strip, 6.0)])
+    return shell, np.r_[np.zeros(n_plate, int), np.ones(n_strip, int)]
+
+
+def test_narrow_patches_are_the_strips_not_the_plates():
+    shell, walls = _plate_and_rib_strip()
+    np.testing.assert_array_equal(narrow_patches(shell, walls), walls == 1)  # 7 mm wide at t 6; the plate 40 at t 2
+    assert not narrow_patches(shell, walls, ratio=1.0).any()  # 7 mm is more than one thickness across
+    assert not narrow_patches(shell, np.zeros(shell.n_triangles, int)).any()  # one wall: the plate is wide
+    with pytest.raises(MidSurfError, match="walls has shape"):
+        narrow_patches(shell, walls[:-1])
+
+
+def test_a_rib_modelled_as_a_thick_strip_is_lumped_when_the_walls_are_known(rib_plate):
+    # measured: the strip shell alone 9.2 % off, with the usual lumps 3.4 %, with the strip lumped 2.3 %
+    solid = rib_plate
+    shell, walls = _plate_and_rib_strip()
+    plain = compare_modes(mixed_modes(shell, solid.model.mesh, config=CFG), solid, n=6)
+    mixed = mixed_modes(shell, solid.model.mesh, config=CFG, walls=walls)
+    lumped = compare_modes(mixed, solid, n=6)
+    assert mixed.mesh_info["n_narrow_triangles"] == int(np.sum(walls == 1)) and mixed.n_rigid == 6
+    assert mixed.model.mesh.n_triangles == int(np.sum(walls == 0))  # the MAC probes the plate only
+    assert mixed.mesh_info["lateral_volume_mm3"] > 1000.0  # the rib is a lump now
+    assert lumped.matching == "mac" and lumped.rel_errors.max() < 0.03, lumped.rel_errors
+    assert lumped.rel_errors.max() < plain.rel_errors.max(), (lumped.rel_errors, plain.rel_errors)
 
 
 def test_bad_masks_are_refused(plate_tets):

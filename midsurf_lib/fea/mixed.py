@@ -17,6 +17,11 @@ are the shell's plus the lumps' free nodes, and its free-free modes are solved l
 shell's (:func:`mixed_modes`). The first part of the mode vector is the shell's, so the
 MAC comparison with a solid reference is the shell's (:mod:`midsurf_lib.fea.compare`).
 
+Given the walls (a label per triangle), patches narrower than ``NARROW_WIDTH`` times
+their thickness (:func:`narrow_patches`: rings, rims and stubs that a grouping paired
+across both of their short sides) are left out of the shell first, so that their
+material is a lump too.
+
 Units: millimetres in, SI inside (as in :mod:`midsurf_lib.fea.shell`).
 """
 
@@ -35,13 +40,18 @@ from midsurf_lib.fea.modal import ModalResult, count_components, modal_result
 from midsurf_lib.fea.shell import SHELL_DOF, AssembledShell, ShellMesh, assemble_shell
 from midsurf_lib.fea.solid import SolidModel, TetMesh, assemble_solid
 
-__all__ = ["SLAB_SLACK", "MixedModel", "closest_on_triangles", "lateral_tets", "tie_matrix", "assemble_mixed",
-           "mixed_modes"]  # fmt: skip
+__all__ = ["SLAB_SLACK", "NARROW_WIDTH", "MixedModel", "closest_on_triangles", "narrow_patches", "lateral_tets",
+           "tie_matrix", "assemble_mixed", "mixed_modes"]  # fmt: skip
 
 #: A tetrahedron belongs to a wall when its centroid lies within ``(1 + SLAB_SLACK) t / 2``
 #: of the wall's mid-surface (the slack absorbs the mid-surface's offset error and the
 #: linear mesh's chord error on curved walls).
 SLAB_SLACK = 0.15
+#: A wall patch whose widest point is less than ``NARROW_WIDTH`` times its thickness
+#: across is a rod, a rim or a stub, not a plate (a 3 x 3 mm ring modelled by two
+#: crossed shell strips is far stiffer than the ring): given the walls, the mixed model
+#: leaves such patches to the lumps (:func:`narrow_patches`).
+NARROW_WIDTH = 3.0
 #: Nearest triangle centroids searched per point.
 _K_NEAREST = 24
 
@@ -129,6 +139,65 @@ def _free_edges(shell: ShellMesh) -> np.ndarray:
     return (counts[inv] == 1).reshape(-1, 3)
 
 
+def _patches(shell: ShellMesh, walls: np.ndarray) -> np.ndarray:
+    """Label of each triangle's patch: triangles of one wall joined through shared edges."""
+    from scipy.sparse.csgraph import connected_components
+
+    tri = shell.triangles
+    m = len(tri)
+    edges = np.sort(np.concatenate([tri[:, [1, 2]], tri[:, [2, 0]], tri[:, [0, 1]]]), axis=1)
+    keys = edges[:, 0] * shell.n_nodes + edges[:, 1]
+    owner = np.tile(np.arange(m), 3)
+    order = np.lexsort((owner, keys))
+    k, o = keys[order], owner[order]
+    same = (k[1:] == k[:-1]) & (walls[o[1:]] == walls[o[:-1]])  # consecutive triangles on one edge, one wall
+    graph = sp.coo_matrix((np.ones(int(same.sum())), (o[:-1][same], o[1:][same])), shape=(m, m))
+    return connected_components(graph, directed=False)[1]
+
+
+def narrow_patches(shell: ShellMesh, walls: np.ndarray, ratio: float = NARROW_WIDTH) -> np.ndarray:
+    """Triangles of the patches that are narrower than ``ratio`` times their thickness.
+
+    A patch is a connected piece of one wall (``walls``: a label per triangle, e.g. the
+    shell's group ids). Its width is twice the largest distance from a point of the
+    patch (triangle centroids and the midpoints of its inner edges) to the patch's
+    boundary (the edges that only one of its triangles has); its thickness is the
+    median of its triangles'.
+
+    Returns:
+        Boolean mask, True for triangles of narrow patches.
+
+    Shapes:
+        walls: [m] -> [m].
+    """
+    walls = np.asarray(walls)
+    if walls.shape != (shell.n_triangles,):
+        raise MidSurfError(f"narrow_patches: walls has shape {walls.shape}, expected ({shell.n_triangles},)")
+    patch = _patches(shell, walls)
+    narrow = np.zeros(shell.n_triangles, dtype=bool)
+    along = np.linspace(0.0, 1.0, 9)[:, None, None]
+    for p in np.unique(patch):
+        idx = np.flatnonzero(patch == p)
+        tri = shell.triangles[idx]
+        edges = np.sort(np.concatenate([tri[:, [1, 2]], tri[:, [2, 0]], tri[:, [0, 1]]]), axis=1)
+        uniq, counts = np.unique(edges, axis=0, return_counts=True)
+        ends = shell.nodes[uniq]  # [e, 2, 3]
+        boundary = ends[counts == 1]
+        if not len(boundary):  # a closed patch (a tube end to end) has no boundary to be narrow between
+            continue
+        samples = (boundary[None, :, 0] * (1.0 - along) + boundary[None, :, 1] * along).reshape(-1, 3)
+        points = np.concatenate([shell.nodes[tri].mean(axis=1), ends[counts > 1].mean(axis=1)])
+        width = 2.0 * float(cKDTree(samples).query(points)[0].max())
+        narrow[idx] = width < ratio * float(np.median(shell.thickness[idx]))
+    return narrow
+
+
+def _sub_shell(shell: ShellMesh, keep: np.ndarray) -> ShellMesh:
+    """The kept triangles as a shell of their own (unused nodes dropped)."""
+    used, inv = np.unique(shell.triangles[keep], return_inverse=True)
+    return ShellMesh(nodes=shell.nodes[used], triangles=inv.reshape(-1, 3), thickness=shell.thickness[keep])
+
+
 def lateral_tets(tets: TetMesh, shell: ShellMesh, slack: float = SLAB_SLACK) -> np.ndarray:
     """Which tetrahedra are lateral material (not inside any wall slab of the shell).
 
@@ -210,6 +279,7 @@ class MixedModel:
         K, M: reduced stiffness and mass (SI).
         n_tied: lump nodes tied to the shell; max_tie_mm: the largest tie distance.
         lateral_volume_mm3: volume of the lateral tetrahedra.
+        n_narrow: triangles of narrow patches left out of the shell (their material is lumped).
 
     Shapes:
         P: [6n + N_lump, 6n + N_free]; K, M: [6n + N_free, 6n + N_free].
@@ -223,6 +293,7 @@ class MixedModel:
     n_tied: int
     max_tie_mm: float
     lateral_volume_mm3: float
+    n_narrow: int = 0
 
     @property
     def mesh(self) -> ShellMesh:
@@ -267,7 +338,7 @@ def _cut_dofs(tets: TetMesh, keep: np.ndarray, used: np.ndarray, basis) -> np.nd
 
 
 def assemble_mixed(shell_mesh: ShellMesh, tets: TetMesh, material: Material = STEEL,
-                   lateral: np.ndarray | None = None, order: int = 2) -> MixedModel:  # fmt: skip
+                   lateral: np.ndarray | None = None, order: int = 2, walls: np.ndarray | None = None) -> MixedModel:  # fmt: skip
     """Assemble a shell with its lateral material as tied solid lumps.
 
     Args:
@@ -277,6 +348,10 @@ def assemble_mixed(shell_mesh: ShellMesh, tets: TetMesh, material: Material = ST
         material: isotropic material (SI), the same for shell and lumps.
         lateral: which tetrahedra to keep as lumps; ``None`` uses :func:`lateral_tets`.
         order: element order of the lumps (2: P2, as the solid reference).
+        walls: a wall label per triangle (e.g. the group ids). When given, the patches
+            narrower than :data:`NARROW_WIDTH` times their thickness
+            (:func:`narrow_patches`) are left out of the shell, so their material is
+            lumped (unless every patch is narrow); the model's ``mesh`` is then the rest.
 
     Returns:
         The reduced model (a plain shell when no tetrahedron is lateral).
@@ -284,6 +359,11 @@ def assemble_mixed(shell_mesh: ShellMesh, tets: TetMesh, material: Material = ST
     Raises:
         MidSurfError: a mask of the wrong shape, or lumps that touch no wall.
     """
+    n_narrow = 0
+    if walls is not None:
+        narrow = narrow_patches(shell_mesh, walls)
+        if narrow.any() and not narrow.all():
+            shell_mesh, n_narrow = _sub_shell(shell_mesh, ~narrow), int(narrow.sum())
     shell = assemble_shell(shell_mesh, material)
     keep = lateral_tets(tets, shell_mesh) if lateral is None else np.asarray(lateral, dtype=bool)
     if keep.shape != (tets.n_tets,):
@@ -291,7 +371,7 @@ def assemble_mixed(shell_mesh: ShellMesh, tets: TetMesh, material: Material = ST
     ns = shell.n_dof
     if not keep.any():
         return MixedModel(shell=shell, lumps=None, P=sp.identity(ns, format="csr"), K=shell.K, M=shell.M, n_tied=0,
-                          max_tie_mm=0.0, lateral_volume_mm3=0.0)  # fmt: skip
+                          max_tie_mm=0.0, lateral_volume_mm3=0.0, n_narrow=n_narrow)  # fmt: skip
     sub, used = _submesh(tets, keep)
     lumps = assemble_solid(sub, material, order)
     basis = lumps.basis
@@ -310,7 +390,7 @@ def assemble_mixed(shell_mesh: ShellMesh, tets: TetMesh, material: Material = ST
     K = (P.T @ sp.block_diag([shell.K, lumps.K], format="csr") @ P).tocsc()
     M = (P.T @ sp.block_diag([shell.M, lumps.M], format="csr") @ P).tocsc()
     return MixedModel(shell=shell, lumps=lumps, P=P, K=K, M=M, n_tied=cut.shape[1], max_tie_mm=float(dist.max()),
-                      lateral_volume_mm3=sub.volume_mm3())  # fmt: skip
+                      lateral_volume_mm3=sub.volume_mm3(), n_narrow=n_narrow)  # fmt: skip
 
 
 def _components(shell_mesh: ShellMesh, model: MixedModel) -> int:
@@ -334,7 +414,7 @@ def _components(shell_mesh: ShellMesh, model: MixedModel) -> int:
 
 
 def mixed_modes(shell_mesh: ShellMesh, tets: TetMesh, material: Material = STEEL, config: FEAConfig | None = None,
-                lateral: np.ndarray | None = None) -> ModalResult:  # fmt: skip
+                lateral: np.ndarray | None = None, walls: np.ndarray | None = None) -> ModalResult:  # fmt: skip
     """Free-free modes of a shell with its lateral material as tied P2 lumps.
 
     Args:
@@ -344,6 +424,8 @@ def mixed_modes(shell_mesh: ShellMesh, tets: TetMesh, material: Material = STEEL
         config: modal settings (``None``: ``FEAConfig()``); ``config.element_order`` is
             the lumps' order.
         lateral: which tetrahedra are lumps (``None``: :func:`lateral_tets`).
+        walls: a wall label per triangle; narrow patches are then lumped
+            (:func:`assemble_mixed`).
 
     Returns:
         The modes (mode vectors over the reduced dofs, shell dofs first); ``model`` is
@@ -351,8 +433,9 @@ def mixed_modes(shell_mesh: ShellMesh, tets: TetMesh, material: Material = STEEL
     """
     config = FEAConfig() if config is None else config
     t0 = time.perf_counter()
-    model = assemble_mixed(shell_mesh, tets, material, lateral=lateral, order=config.element_order)
+    model = assemble_mixed(shell_mesh, tets, material, lateral=lateral, order=config.element_order, walls=walls)
     t_assemble = time.perf_counter() - t0
+    shell_mesh = model.mesh  # without the narrow patches
     n_lump_tets = 0 if model.lumps is None else model.lumps.mesh.n_tets
     rho_mm = material.rho * mm_to_m(1.0) ** 3
     info = {
@@ -362,6 +445,7 @@ def mixed_modes(shell_mesh: ShellMesh, tets: TetMesh, material: Material = STEEL
         "n_elements": shell_mesh.n_triangles,
         "n_lump_tets": int(n_lump_tets),
         "n_tied_nodes": int(model.n_tied),
+        "n_narrow_triangles": int(model.n_narrow),
         "max_tie_mm": model.max_tie_mm,
         "lateral_volume_mm3": model.lateral_volume_mm3,
         "tet_mesh_size_mm": tets.mesh_size_mm,

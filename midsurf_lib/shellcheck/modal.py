@@ -59,19 +59,21 @@ def _comparison(sres, vres, n_modes: int, out_a: dict, out_b: dict) -> tuple[dic
     return table, mac
 
 
-def _mixed(step_path, shell_mesh, vres, h_fit, cfg, volume_mm3: float) -> tuple[dict, object]:
+def _mixed(step_path, shell_mesh, vres, h_fit, cfg, volume_mm3: float, walls=None) -> tuple[dict, object]:
     """The shell with its lateral material as tied P2 lumps, on the solid reference's
-    tetrahedra when there is one (else a mesh at ``h_fit``)."""
+    tetrahedra when there is one (else a mesh at ``h_fit``); with ``walls`` (the group
+    id of each triangle), narrow patches are lumped too."""
     from midsurf_lib.fea import mesh_step
     from midsurf_lib.fea.mixed import mixed_modes
 
     t0 = time.perf_counter()
     tets = vres.model.mesh if vres is not None else mesh_step(step_path, h_fit)
-    mres = mixed_modes(shell_mesh, tets, config=cfg)
+    mres = mixed_modes(shell_mesh, tets, config=cfg, walls=walls)
     info = mres.mesh_info
     return {"frequencies_hz": mres.frequencies.tolist(), "n_dof": int(mres.n_dof), "seconds": time.perf_counter() - t0,
             "mass_kg": float(info["mass_kg"]), "n_lump_tets": info["n_lump_tets"], "n_tets": int(tets.n_tets),
             "lateral_volume_mm3": float(info["lateral_volume_mm3"]), "n_tied_nodes": info["n_tied_nodes"],
+            "n_narrow_triangles": info["n_narrow_triangles"],
             "lump_volume_share": float(info["lateral_volume_mm3"]) / volume_mm3 if volume_mm3 > 0 else None,
             "max_tie_mm": float(info["max_tie_mm"]), "tet_mesh_size_mm": float(tets.mesh_size_mm),
             **_rigid_summary(mres)}, mres  # fmt: skip
@@ -164,8 +166,10 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
             out["mixed"] = {"skipped": "no tetrahedral mesh within the budget" if not shell_only else "--shell-only"}
         else:
             try:
+                walls = getattr(shell, "group_id", None)
                 out["mixed"], results["mixed"] = _mixed(step_path, ShellMesh.from_midsurface(shell), vres,
-                                                        fits[0] if vres is None else None, cfg, float(model.volume))  # fmt: skip
+                                                        fits[0] if vres is None else None, cfg, float(model.volume),
+                                                        walls=None if walls is None else np.asarray(walls))  # fmt: skip
             except MidSurfError as exc:
                 out["mixed"] = {"skipped": f"shell with lumps failed: {exc}"}
     if "solid" in results:
@@ -219,7 +223,8 @@ def modal_markdown(res: dict) -> str:
             lines.append(f"- shell with lumps: {mx['n_dof']} DOF, {mx['seconds']:.1f} s, {mx['n_lump_tets']} of "
                          f"{mx['n_tets']} tetrahedra kept as lumps ({mx['lateral_volume_mm3']:.4g} mm^3"
                          + (f", {100 * mx['lump_volume_share']:.1f} % of the solid" if mx.get("lump_volume_share") else "") + "), "
-                         f"{mx['n_tied_nodes']} nodes tied (up to {mx['max_tie_mm']:.3g} mm from the shell), "
+                         + (f"{mx['n_narrow_triangles']} triangles of narrow patches lumped, " if mx.get("n_narrow_triangles") else "")
+                         + f"{mx['n_tied_nodes']} nodes tied (up to {mx['max_tie_mm']:.3g} mm from the shell), "
                          f"{mx['n_rigid']} rigid-body modes ({mx['n_components']} component(s))")  # fmt: skip
     lines.append("")
     lines += _mode_table(res, res.get("comparison"), "shell")
