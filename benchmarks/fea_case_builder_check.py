@@ -91,11 +91,15 @@ def main(argv=None) -> int:
         c = compare_modes(shell_modes(ShellMesh.from_midsurface(sh), config=cfg), solid, n=5)
         print(f"  {name}: area {sh.area():.1f} mm^2, freq-rel {100 * c.freq_rel:.2f} %, "
               f"worst mode {100 * c.rel_errors.max():.2f} %, matching {c.matching}")  # fmt: skip
-    mixed = mixed_modes(ShellMesh.from_midsurface(shells["current builder"]), solid.model.mesh, config=cfg)
-    c = compare_modes(mixed, solid, n=5)
-    share = mixed.mesh_info["lateral_volume_mm3"] / float(model.volume)
-    print(f"  current builder + lumps: freq-rel {100 * c.freq_rel:.2f} %, worst mode {100 * c.rel_errors.max():.2f} %, "
-          f"matching {c.matching}, {mixed.n_dof} DOF, lumps {100 * share:.1f} % of the volume, {mixed.n_rigid} rigid-body modes")  # fmt: skip
+    current = shells["current builder"]
+    for label, walls in (("current builder + lumps", None), ("  and narrow patches lumped (as modal --lumps)", current.group_id)):
+        mixed = mixed_modes(ShellMesh.from_midsurface(current), solid.model.mesh, config=cfg,
+                            walls=None if walls is None else np.asarray(walls))  # fmt: skip
+        c = compare_modes(mixed, solid, n=5)
+        share = mixed.mesh_info["lateral_volume_mm3"] / float(model.volume)
+        print(f"  {label}: freq-rel {100 * c.freq_rel:.2f} %, worst mode {100 * c.rel_errors.max():.2f} %, "
+              f"matching {c.matching}, {mixed.n_dof} DOF, lumps {100 * share:.1f} % of the volume "
+              f"({mixed.mesh_info['n_narrow_triangles']} narrow triangles), {mixed.n_rigid} rigid-body modes")  # fmt: skip
     return 0
 
 

@@ -117,6 +117,18 @@ def test_narrow_patches_are_the_strips_not_the_plates():
         narrow_patches(shell, walls[:-1])
 
 
+def test_a_narrow_patch_that_continues_its_neighbours_is_a_bend_not_a_rod():
+    # three coplanar strips of one plate, the middle one 4 mm wide at t 2 (a bend's shape
+    # in the plane): smooth along both long sides, so it stays a wall
+    pieces = [rect_patch([x0, 0, 1.0], [w, 0, 0], [0, 40.0, 0], n, 20) for x0, w, n in ((0, 20, 10), (20, 4, 2), (24, 20, 10))]
+    shell = merge_patches(pieces, 2.0)
+    walls = np.repeat([0, 1, 2], [len(p[1]) for p in pieces])
+    assert not narrow_patches(shell, walls).any()
+    # at 100 thicknesses every strip is narrow; the outer ones join smoothly along one side
+    # of four (40 of 120 mm), so they count; the middle one along 80 of 88 mm, so it does not
+    np.testing.assert_array_equal(narrow_patches(shell, walls, ratio=100.0), walls != 1)
+
+
 def test_a_rib_modelled_as_a_thick_strip_is_lumped_when_the_walls_are_known(rib_plate):
     # measured: the strip shell alone 9.2 % off, with the usual lumps 3.4 %, with the strip lumped 2.3 %
     solid = rib_plate

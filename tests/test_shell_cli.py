@@ -474,7 +474,8 @@ def test_outputs_follow_the_umask(l_bracket, tmp_path, capsys):
 
 @pytest.mark.parametrize("argv", [["modal", "x.step", "--modes", "0"], ["midsurface", "x.step", "--out", "a.vtu", "--mesh-size", "-1"],
                                   ["midsurface", "x.step", "--out", "a.vtu", "--max-elements", "3"],
-                                  ["midsurface", "x.step", "--out", "a.vtu", "--mesh-size", "nan"]])  # fmt: skip
+                                  ["midsurface", "x.step", "--out", "a.vtu", "--mesh-size", "nan"],
+                                  ["modal", "x.step", "--lumps", "--narrow-width", "-1"]])  # fmt: skip
 def test_bad_numbers_are_usage_errors(argv, capsys):
     from midsurf_lib.cli import main
 
@@ -496,6 +497,13 @@ def test_modal_with_lumps_solves_the_shell_with_its_corner_material(l_bracket, t
     assert "Shell with lumps against the solid" in (tmp_path / "m" / "modal.md").read_text()
     assert (tmp_path / "m" / "lumps.png").stat().st_size > 5000  # where the lumps are, three views
     assert "shell with lumps:" in text
+    # the L-bracket's flanges are plates (many thicknesses across): nothing is narrow, unless the bar is raised
+    assert mixed["n_narrow_triangles"] == 0 and mixed["narrow_width"] == 3.0
+    rc, _, _ = _run(capsys, "modal", step, "--groups", labels, "--out", tmp_path / "w", "--modes", "4",
+                    "--mesh-size", "3", "--lumps", "--narrow-width", "1000")  # fmt: skip
+    wide = json.loads((tmp_path / "w" / "modal.json").read_text())["mixed"]
+    assert rc == 0 and wide["narrow_width"] == 1000.0
+    assert wide["n_narrow_triangles"] == 0  # every patch narrow: the shell is kept (nothing to tie lumps to)
 
 
 def test_modal_with_lumps_and_no_mesh_in_the_budget_says_so(l_bracket, tmp_path, capsys):

@@ -248,7 +248,7 @@ def cmd_modal(args) -> int:
         return EXIT_NOT_CONNECTED
     t_wall = min([t for t, w in thick.modes if w >= 0.1] or [rep["thickness_range_mm"][0]])
     res = modal_check(step, model, shell, thickness_mm=t_wall, n_modes=args.modes, shell_only=args.shell_only,
-                      max_solid_dof=args.max_solid_dof, lumps=args.lumps)  # fmt: skip
+                      max_solid_dof=args.max_solid_dof, lumps=args.lumps, narrow_width=args.narrow_width)  # fmt: skip
     results = res.pop("_results", {})
     result.update(res)
     md = modal_markdown(res)
@@ -315,8 +315,9 @@ def pair_many(args, items) -> int:
     return 1 if n_bad else 0
 
 
-def _at_least(lo, kind=int):
-    """argparse type: a number of ``kind`` that is ``>= lo`` (``> 0`` for floats with ``lo=0``)."""
+def _at_least(lo, kind=int, strict: bool = True):
+    """argparse type: a number of ``kind`` that is ``>= lo`` (``> lo`` for floats unless
+    ``strict`` is False)."""
     import argparse
     import math
 
@@ -325,8 +326,9 @@ def _at_least(lo, kind=int):
             v = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-        if (kind is float and not (math.isfinite(v) and v > lo)) or (kind is int and v < lo):
-            raise argparse.ArgumentTypeError(f"must be {'>' if kind is float else '>='} {lo}, got {text}")
+        above = v > lo if strict else v >= lo
+        if (kind is float and not (math.isfinite(v) and above)) or (kind is int and v < lo):
+            raise argparse.ArgumentTypeError(f"must be {'>' if kind is float and strict else '>='} {lo}, got {text}")
         return v
 
     return parse
@@ -382,6 +384,9 @@ def register(sub) -> None:
     p.add_argument("--allow-open", action="store_true", help="solve even when the shell is not connected")
     p.add_argument("--lumps", action="store_true",
                    help="also solve the shell with the material it leaves out (bosses, blocks, lateral flanges) as "
-                        "tied solid lumps, on the solid reference's tetrahedra, and compare it too")  # fmt: skip
+                        "tied solid lumps, on the solid reference's tetrahedra, and compare it too")
+    p.add_argument("--narrow-width", type=_at_least(0.0, float, strict=False), default=None, metavar="R",
+                   help="with --lumps: wall patches less than R thicknesses across (rings, rims) are lumped too "
+                        "(default 3; 0: none)")  # fmt: skip
     _common(p)
     p.set_defaults(func=cmd_modal)

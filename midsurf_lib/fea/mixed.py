@@ -40,7 +40,7 @@ from midsurf_lib.fea.modal import ModalResult, count_components, modal_result
 from midsurf_lib.fea.shell import SHELL_DOF, AssembledShell, ShellMesh, assemble_shell
 from midsurf_lib.fea.solid import SolidModel, TetMesh, assemble_solid
 
-__all__ = ["SLAB_SLACK", "NARROW_WIDTH", "MixedModel", "closest_on_triangles", "narrow_patches", "lateral_tets",
+__all__ = ["SLAB_SLACK", "NARROW_WIDTH", "BEND_SHARE", "MixedModel", "closest_on_triangles", "narrow_patches", "lateral_tets",
            "tie_matrix", "assemble_mixed", "mixed_modes"]  # fmt: skip
 
 #: A tetrahedron belongs to a wall when its centroid lies within ``(1 + SLAB_SLACK) t / 2``
@@ -52,6 +52,11 @@ SLAB_SLACK = 0.15
 #: crossed shell strips is far stiffer than the ring): given the walls, the mixed model
 #: leaves such patches to the lumps (:func:`narrow_patches`).
 NARROW_WIDTH = 3.0
+#: ... unless it continues its neighbours smoothly (normals within ``SMOOTH_JOIN_DEG``)
+#: along at least ``BEND_SHARE`` of its boundary: a sheet-metal bend is narrow too, but a
+#: plate's continuation, not a rod.
+BEND_SHARE = 0.5
+SMOOTH_JOIN_DEG = 20.0
 #: Nearest triangle centroids searched per point.
 _K_NEAREST = 24
 
@@ -125,6 +130,18 @@ def _nearest_triangle(shell: ShellMesh, points: np.ndarray) -> tuple[np.ndarray,
     return best_tri, best_w, best
 
 
+def _edge_keys(shell: ShellMesh) -> np.ndarray:
+    """Key ``i * n_nodes + j`` (``i < j``) of each triangle's edges; column ``k`` is the
+    edge opposite corner ``k``.
+
+    Shapes:
+        -> [m, 3] int.
+    """
+    tri = shell.triangles
+    edges = np.sort(np.stack([tri[:, [1, 2]], tri[:, [2, 0]], tri[:, [0, 1]]], axis=1), axis=2)  # [m, 3, 2]
+    return edges[..., 0] * shell.n_nodes + edges[..., 1]
+
+
 def _free_edges(shell: ShellMesh) -> np.ndarray:
     """Which edge of each triangle is on the shell's free boundary (one triangle only);
     column ``k`` is the edge opposite corner ``k``.
@@ -132,26 +149,30 @@ def _free_edges(shell: ShellMesh) -> np.ndarray:
     Shapes:
         -> [m, 3] bool.
     """
-    tri = shell.triangles
-    edges = np.sort(np.stack([tri[:, [1, 2]], tri[:, [2, 0]], tri[:, [0, 1]]], axis=1), axis=2)  # [m, 3, 2]
-    keys = edges[..., 0] * shell.n_nodes + edges[..., 1]
-    uniq, inv, counts = np.unique(keys.ravel(), return_inverse=True, return_counts=True)
+    _, inv, counts = np.unique(_edge_keys(shell).ravel(), return_inverse=True, return_counts=True)
     return (counts[inv] == 1).reshape(-1, 3)
+
+
+def _edge_pairs(shell: ShellMesh):
+    """Every pair of triangles that share an edge (up to four triangles on a junction
+    edge), as ``(i, j, key)`` arrays."""
+    keys = _edge_keys(shell).ravel()
+    owner = np.repeat(np.arange(shell.n_triangles), 3)
+    order = np.argsort(keys, kind="stable")
+    k, o = keys[order], owner[order]
+    for a in range(1, 4):
+        same = k[a:] == k[:-a]
+        yield o[:-a][same], o[a:][same], k[a:][same]
 
 
 def _patches(shell: ShellMesh, walls: np.ndarray) -> np.ndarray:
     """Label of each triangle's patch: triangles of one wall joined through shared edges."""
     from scipy.sparse.csgraph import connected_components
 
-    tri = shell.triangles
-    m = len(tri)
-    edges = np.sort(np.concatenate([tri[:, [1, 2]], tri[:, [2, 0]], tri[:, [0, 1]]]), axis=1)
-    keys = edges[:, 0] * shell.n_nodes + edges[:, 1]
-    owner = np.tile(np.arange(m), 3)
-    order = np.lexsort((owner, keys))
-    k, o = keys[order], owner[order]
-    same = (k[1:] == k[:-1]) & (walls[o[1:]] == walls[o[:-1]])  # consecutive triangles on one edge, one wall
-    graph = sp.coo_matrix((np.ones(int(same.sum())), (o[:-1][same], o[1:][same])), shape=(m, m))
+    links = [(i[walls[i] == walls[j]], j[walls[i] == walls[j]]) for i, j, _ in _edge_pairs(shell)]
+    rows, cols = (np.concatenate(x) for x in zip(*links))
+    m = shell.n_triangles
+    graph = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(m, m))
     return connected_components(graph, directed=False)[1]
 
 
@@ -162,7 +183,9 @@ def narrow_patches(shell: ShellMesh, walls: np.ndarray, ratio: float = NARROW_WI
     shell's group ids). Its width is twice the largest distance from a point of the
     patch (triangle centroids and the midpoints of its inner edges) to the patch's
     boundary (the edges that only one of its triangles has); its thickness is the
-    median of its triangles'.
+    median of its triangles'. A narrow patch that joins other patches smoothly (normals
+    within ``SMOOTH_JOIN_DEG``) along at least ``BEND_SHARE`` of its boundary length is
+    a bend and is not counted.
 
     Returns:
         Boolean mask, True for triangles of narrow patches.
@@ -174,22 +197,44 @@ def narrow_patches(shell: ShellMesh, walls: np.ndarray, ratio: float = NARROW_WI
     if walls.shape != (shell.n_triangles,):
         raise MidSurfError(f"narrow_patches: walls has shape {walls.shape}, expected ({shell.n_triangles},)")
     patch = _patches(shell, walls)
+    keys = _edge_keys(shell)
+    n = shell.n_nodes
     narrow = np.zeros(shell.n_triangles, dtype=bool)
     along = np.linspace(0.0, 1.0, 9)[:, None, None]
+    smooth_edges = _smooth_edges(shell, patch)
     for p in np.unique(patch):
         idx = np.flatnonzero(patch == p)
-        tri = shell.triangles[idx]
-        edges = np.sort(np.concatenate([tri[:, [1, 2]], tri[:, [2, 0]], tri[:, [0, 1]]]), axis=1)
-        uniq, counts = np.unique(edges, axis=0, return_counts=True)
-        ends = shell.nodes[uniq]  # [e, 2, 3]
+        uniq, counts = np.unique(keys[idx].ravel(), return_counts=True)
+        ends = np.stack([shell.nodes[uniq // n], shell.nodes[uniq % n]], axis=1)  # [e, 2, 3]
         boundary = ends[counts == 1]
         if not len(boundary):  # a closed patch (a tube end to end) has no boundary to be narrow between
             continue
         samples = (boundary[None, :, 0] * (1.0 - along) + boundary[None, :, 1] * along).reshape(-1, 3)
-        points = np.concatenate([shell.nodes[tri].mean(axis=1), ends[counts > 1].mean(axis=1)])
+        points = np.concatenate([shell.nodes[shell.triangles[idx]].mean(axis=1), ends[counts > 1].mean(axis=1)])
         width = 2.0 * float(cKDTree(samples).query(points)[0].max())
-        narrow[idx] = width < ratio * float(np.median(shell.thickness[idx]))
+        if width >= ratio * float(np.median(shell.thickness[idx])):
+            continue
+        # a bend (smooth along its long sides) stays a wall
+        length = np.linalg.norm(boundary[:, 1] - boundary[:, 0], axis=1)
+        smooth = np.isin(uniq[counts == 1], smooth_edges.get(int(p), []))
+        narrow[idx] = length[smooth].sum() < BEND_SHARE * length.sum()
     return narrow
+
+
+def _smooth_edges(shell: ShellMesh, patch: np.ndarray) -> dict[int, list[int]]:
+    """For each patch, the keys of its edges shared with another patch's triangle whose
+    normal is within ``SMOOTH_JOIN_DEG`` of its own."""
+    v = shell.nodes[shell.triangles]
+    nrm = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    cos_max = np.cos(np.radians(SMOOTH_JOIN_DEG))
+    out: dict[int, list[int]] = {}
+    for i, j, key in _edge_pairs(shell):
+        smooth = (patch[i] != patch[j]) & (np.abs(np.einsum("mk,mk->m", nrm[i], nrm[j])) > cos_max)
+        for side in (i, j):
+            for pp, kk in zip(patch[side[smooth]].tolist(), key[smooth].tolist()):
+                out.setdefault(pp, []).append(kk)
+    return out
 
 
 def _sub_shell(shell: ShellMesh, keep: np.ndarray) -> ShellMesh:
@@ -338,7 +383,8 @@ def _cut_dofs(tets: TetMesh, keep: np.ndarray, used: np.ndarray, basis) -> np.nd
 
 
 def assemble_mixed(shell_mesh: ShellMesh, tets: TetMesh, material: Material = STEEL,
-                   lateral: np.ndarray | None = None, order: int = 2, walls: np.ndarray | None = None) -> MixedModel:  # fmt: skip
+                   lateral: np.ndarray | None = None, order: int = 2, walls: np.ndarray | None = None,
+                   narrow_width: float = NARROW_WIDTH) -> MixedModel:  # fmt: skip
     """Assemble a shell with its lateral material as tied solid lumps.
 
     Args:
@@ -352,6 +398,7 @@ def assemble_mixed(shell_mesh: ShellMesh, tets: TetMesh, material: Material = ST
             narrower than :data:`NARROW_WIDTH` times their thickness
             (:func:`narrow_patches`) are left out of the shell, so their material is
             lumped (unless every patch is narrow); the model's ``mesh`` is then the rest.
+        narrow_width: the width, in thicknesses, below which a patch is narrow (0: none is).
 
     Returns:
         The reduced model (a plain shell when no tetrahedron is lateral).
@@ -360,8 +407,8 @@ def assemble_mixed(shell_mesh: ShellMesh, tets: TetMesh, material: Material = ST
         MidSurfError: a mask of the wrong shape, or lumps that touch no wall.
     """
     n_narrow = 0
-    if walls is not None:
-        narrow = narrow_patches(shell_mesh, walls)
+    if walls is not None and narrow_width > 0:
+        narrow = narrow_patches(shell_mesh, walls, narrow_width)
         if narrow.any() and not narrow.all():
             shell_mesh, n_narrow = _sub_shell(shell_mesh, ~narrow), int(narrow.sum())
     shell = assemble_shell(shell_mesh, material)
@@ -414,7 +461,8 @@ def _components(shell_mesh: ShellMesh, model: MixedModel) -> int:
 
 
 def mixed_modes(shell_mesh: ShellMesh, tets: TetMesh, material: Material = STEEL, config: FEAConfig | None = None,
-                lateral: np.ndarray | None = None, walls: np.ndarray | None = None) -> ModalResult:  # fmt: skip
+                lateral: np.ndarray | None = None, walls: np.ndarray | None = None,
+                narrow_width: float = NARROW_WIDTH) -> ModalResult:  # fmt: skip
     """Free-free modes of a shell with its lateral material as tied P2 lumps.
 
     Args:
@@ -424,8 +472,8 @@ def mixed_modes(shell_mesh: ShellMesh, tets: TetMesh, material: Material = STEEL
         config: modal settings (``None``: ``FEAConfig()``); ``config.element_order`` is
             the lumps' order.
         lateral: which tetrahedra are lumps (``None``: :func:`lateral_tets`).
-        walls: a wall label per triangle; narrow patches are then lumped
-            (:func:`assemble_mixed`).
+        walls: a wall label per triangle; patches narrower than ``narrow_width``
+            thicknesses are then lumped (:func:`assemble_mixed`).
 
     Returns:
         The modes (mode vectors over the reduced dofs, shell dofs first); ``model`` is
@@ -433,7 +481,8 @@ def mixed_modes(shell_mesh: ShellMesh, tets: TetMesh, material: Material = STEEL
     """
     config = FEAConfig() if config is None else config
     t0 = time.perf_counter()
-    model = assemble_mixed(shell_mesh, tets, material, lateral=lateral, order=config.element_order, walls=walls)
+    model = assemble_mixed(shell_mesh, tets, material, lateral=lateral, order=config.element_order, walls=walls,
+                           narrow_width=narrow_width)  # fmt: skip
     t_assemble = time.perf_counter() - t0
     shell_mesh = model.mesh  # without the narrow patches
     n_lump_tets = 0 if model.lumps is None else model.lumps.mesh.n_tets

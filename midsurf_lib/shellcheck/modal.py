@@ -59,21 +59,24 @@ def _comparison(sres, vres, n_modes: int, out_a: dict, out_b: dict) -> tuple[dic
     return table, mac
 
 
-def _mixed(step_path, shell_mesh, vres, h_fit, cfg, volume_mm3: float, walls=None) -> tuple[dict, object]:
+def _mixed(step_path, shell_mesh, vres, h_fit, cfg, volume_mm3: float, walls=None,
+           narrow_width: float | None = None) -> tuple[dict, object]:  # fmt: skip
     """The shell with its lateral material as tied P2 lumps, on the solid reference's
     tetrahedra when there is one (else a mesh at ``h_fit``); with ``walls`` (the group
-    id of each triangle), narrow patches are lumped too."""
+    id of each triangle), patches narrower than ``narrow_width`` thicknesses (``None``:
+    the default of :mod:`midsurf_lib.fea.mixed`) are lumped too."""
     from midsurf_lib.fea import mesh_step
-    from midsurf_lib.fea.mixed import mixed_modes
+    from midsurf_lib.fea.mixed import NARROW_WIDTH, mixed_modes
 
     t0 = time.perf_counter()
     tets = vres.model.mesh if vres is not None else mesh_step(step_path, h_fit)
-    mres = mixed_modes(shell_mesh, tets, config=cfg, walls=walls)
+    width = NARROW_WIDTH if narrow_width is None else float(narrow_width)
+    mres = mixed_modes(shell_mesh, tets, config=cfg, walls=walls, narrow_width=width)
     info = mres.mesh_info
     return {"frequencies_hz": mres.frequencies.tolist(), "n_dof": int(mres.n_dof), "seconds": time.perf_counter() - t0,
             "mass_kg": float(info["mass_kg"]), "n_lump_tets": info["n_lump_tets"], "n_tets": int(tets.n_tets),
             "lateral_volume_mm3": float(info["lateral_volume_mm3"]), "n_tied_nodes": info["n_tied_nodes"],
-            "n_narrow_triangles": info["n_narrow_triangles"],
+            "n_narrow_triangles": info["n_narrow_triangles"], "narrow_width": width,
             "lump_volume_share": float(info["lateral_volume_mm3"]) / volume_mm3 if volume_mm3 > 0 else None,
             "max_tie_mm": float(info["max_tie_mm"]), "tet_mesh_size_mm": float(tets.mesh_size_mm),
             **_rigid_summary(mres)}, mres  # fmt: skip
@@ -81,7 +84,7 @@ def _mixed(step_path, shell_mesh, vres, h_fit, cfg, volume_mm3: float, walls=Non
 
 def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, shell_only: bool = False,
                 max_solid_dof: int = 500_000, solid_h_factors=(0.5, 1.0, 1.5), eig_tol: float = 1e-8,
-                lumps: bool = False) -> dict:
+                lumps: bool = False, narrow_width: float | None = None) -> dict:
     """Free-free modes of a shell model and (budget permitting) of its solid reference.
 
     Parameters
@@ -105,6 +108,9 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
         flanges) as tied P2 lumps (:mod:`midsurf_lib.fea.mixed`), meshed with the solid
         reference's tetrahedra (or at the reference's size when it is not solved), and
         compare it with the solid as well.
+    narrow_width : float or None
+        With ``lumps``: wall patches narrower than this many thicknesses are lumped
+        too (``None``: :data:`midsurf_lib.fea.mixed.NARROW_WIDTH`; 0: none).
 
     Returns
     -------
@@ -169,7 +175,8 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
                 walls = getattr(shell, "group_id", None)
                 out["mixed"], results["mixed"] = _mixed(step_path, ShellMesh.from_midsurface(shell), vres,
                                                         fits[0] if vres is None else None, cfg, float(model.volume),
-                                                        walls=None if walls is None else np.asarray(walls))  # fmt: skip
+                                                        walls=None if walls is None else np.asarray(walls),
+                                                        narrow_width=narrow_width)  # fmt: skip
             except MidSurfError as exc:
                 out["mixed"] = {"skipped": f"shell with lumps failed: {exc}"}
     if "solid" in results:
