@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from midsurf_lib.brep import model_from_shape, save_step
+from midsurf_lib.errors import MidSurfWarning
 from midsurf_lib.features import (
     CRIT_DIST,
     CRIT_NORMAL,
@@ -357,8 +358,9 @@ def test_cache_roundtrip_and_keys(step_dir, tmp_path):
     assert config_key(other) != config_key(FAST)
     load_or_compute(step, tmp_path, other)
     assert len(list(tmp_path.glob("*.npz"))) == 2
-    files[0].write_bytes(b"truncated")  # a broken entry is recomputed, not trusted
-    f3 = load_or_compute(step, tmp_path, FAST)
+    files[0].write_bytes(b"truncated")  # a broken entry is recomputed, not trusted, and the user is told
+    with pytest.warns(MidSurfWarning, match="not a readable feature bundle.*rebuilding the cache entry"):
+        f3 = load_or_compute(step, tmp_path, FAST)
     assert np.array_equal(f3.criteria, f1.criteria)
 
 
