@@ -93,8 +93,7 @@ def main(argv=None) -> int:
               f"worst mode {100 * c.rel_errors.max():.2f} %, matching {c.matching}")  # fmt: skip
     current = shells["current builder"]
     for label, walls in (("current builder + lumps", None), ("  and narrow patches lumped (as modal --lumps)", current.group_id)):
-        mixed = mixed_modes(ShellMesh.from_midsurface(current), solid.model.mesh, config=cfg,
-                            walls=None if walls is None else np.asarray(walls))  # fmt: skip
+        mixed = mixed_modes(ShellMesh.from_midsurface(current), solid.model.mesh, config=cfg, walls=walls)
         c = compare_modes(mixed, solid, n=5)
         share = mixed.mesh_info["lateral_volume_mm3"] / float(model.volume)
         print(f"  {label}: freq-rel {100 * c.freq_rel:.2f} %, worst mode {100 * c.rel_errors.max():.2f} %, "

@@ -165,14 +165,15 @@ def _edge_pairs(shell: ShellMesh):
         yield o[:-a][same], o[a:][same], k[a:][same]
 
 
-def _patches(shell: ShellMesh, walls: np.ndarray) -> np.ndarray:
-    """Label of each triangle's patch: triangles of one wall joined through shared edges."""
+def _patches(walls: np.ndarray, pairs) -> np.ndarray:
+    """Label of each triangle's patch: triangles of one wall joined through shared edges
+    (``pairs``: the triangle pairs of :func:`_edge_pairs`)."""
     from scipy.sparse.csgraph import connected_components
 
-    links = [(i[walls[i] == walls[j]], j[walls[i] == walls[j]]) for i, j, _ in _edge_pairs(shell)]
-    rows, cols = (np.concatenate(x) for x in zip(*links))
-    m = shell.n_triangles
-    graph = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(m, m))
+    i, j = (np.concatenate(x) for x in zip(*((a, b) for a, b, _ in pairs)))
+    same = walls[i] == walls[j]
+    m = len(walls)
+    graph = sp.coo_matrix((np.ones(int(same.sum())), (i[same], j[same])), shape=(m, m))
     return connected_components(graph, directed=False)[1]
 
 
@@ -196,12 +197,13 @@ def narrow_patches(shell: ShellMesh, walls: np.ndarray, ratio: float = NARROW_WI
     walls = np.asarray(walls)
     if walls.shape != (shell.n_triangles,):
         raise MidSurfError(f"narrow_patches: walls has shape {walls.shape}, expected ({shell.n_triangles},)")
-    patch = _patches(shell, walls)
+    pairs = list(_edge_pairs(shell))
+    patch = _patches(walls, pairs)
+    smooth_patch, smooth_key = _smooth_edges(shell, patch, pairs)
     keys = _edge_keys(shell)
     n = shell.n_nodes
     narrow = np.zeros(shell.n_triangles, dtype=bool)
     along = np.linspace(0.0, 1.0, 9)[:, None, None]
-    smooth_edges = _smooth_edges(shell, patch)
     for p in np.unique(patch):
         idx = np.flatnonzero(patch == p)
         uniq, counts = np.unique(keys[idx].ravel(), return_counts=True)
@@ -216,31 +218,36 @@ def narrow_patches(shell: ShellMesh, walls: np.ndarray, ratio: float = NARROW_WI
             continue
         # a bend (smooth along its long sides) stays a wall
         length = np.linalg.norm(boundary[:, 1] - boundary[:, 0], axis=1)
-        smooth = np.isin(uniq[counts == 1], smooth_edges.get(int(p), []))
+        smooth = np.isin(uniq[counts == 1], smooth_key[smooth_patch == p])
         narrow[idx] = length[smooth].sum() < BEND_SHARE * length.sum()
     return narrow
 
 
-def _smooth_edges(shell: ShellMesh, patch: np.ndarray) -> dict[int, list[int]]:
-    """For each patch, the keys of its edges shared with another patch's triangle whose
-    normal is within ``SMOOTH_JOIN_DEG`` of its own."""
+def _smooth_edges(shell: ShellMesh, patch: np.ndarray, pairs) -> tuple[np.ndarray, np.ndarray]:
+    """The edges where a patch meets another patch's triangle whose normal is within
+    ``SMOOTH_JOIN_DEG`` of its own, as (patch, edge key) rows, one per side of the join.
+
+    Shapes:
+        -> patch [s], key [s].
+    """
     v = shell.nodes[shell.triangles]
     nrm = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
     cos_max = np.cos(np.radians(SMOOTH_JOIN_DEG))
-    out: dict[int, list[int]] = {}
-    for i, j, key in _edge_pairs(shell):
+    patches, keys = [np.zeros(0, dtype=patch.dtype)], [np.zeros(0, dtype=np.int64)]
+    for i, j, key in pairs:
         smooth = (patch[i] != patch[j]) & (np.abs(np.einsum("mk,mk->m", nrm[i], nrm[j])) > cos_max)
-        for side in (i, j):
-            for pp, kk in zip(patch[side[smooth]].tolist(), key[smooth].tolist()):
-                out.setdefault(pp, []).append(kk)
-    return out
+        patches += [patch[i[smooth]], patch[j[smooth]]]
+        keys += [key[smooth], key[smooth]]
+    return np.concatenate(patches), np.concatenate(keys)
 
 
 def _sub_shell(shell: ShellMesh, keep: np.ndarray) -> ShellMesh:
     """The kept triangles as a shell of their own (unused nodes dropped)."""
-    used, inv = np.unique(shell.triangles[keep], return_inverse=True)
-    return ShellMesh(nodes=shell.nodes[used], triangles=inv.reshape(-1, 3), thickness=shell.thickness[keep])
+    from types import SimpleNamespace
+
+    kept = SimpleNamespace(nodes=shell.nodes, triangles=shell.triangles[keep], thickness=shell.thickness[keep])
+    return ShellMesh.from_midsurface(kept)
 
 
 def lateral_tets(tets: TetMesh, shell: ShellMesh, slack: float = SLAB_SLACK) -> np.ndarray:

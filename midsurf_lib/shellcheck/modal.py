@@ -172,10 +172,9 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
             out["mixed"] = {"skipped": "no tetrahedral mesh within the budget" if not shell_only else "--shell-only"}
         else:
             try:
-                walls = getattr(shell, "group_id", None)
                 out["mixed"], results["mixed"] = _mixed(step_path, ShellMesh.from_midsurface(shell), vres,
                                                         fits[0] if vres is None else None, cfg, float(model.volume),
-                                                        walls=None if walls is None else np.asarray(walls),
+                                                        walls=getattr(shell, "group_id", None),
                                                         narrow_width=narrow_width)  # fmt: skip
             except MidSurfError as exc:
                 out["mixed"] = {"skipped": f"shell with lumps failed: {exc}"}
