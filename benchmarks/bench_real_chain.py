@@ -103,6 +103,7 @@ def row(name: str, res: dict) -> dict:
         "lumps": "mixed" in res,
         "mixed_dof": mx.get("n_dof"),
         "narrow": mx.get("n_narrow_triangles"),
+        "mixed_tris": mx.get("n_shell_triangles"),
         "mixed_note": mx.get("skipped", ""),
         "lump_share": mx["lateral_volume_mm3"] / rep["solid_volume_mm3"] if "lateral_volume_mm3" in mx else None,
         "mixed_rigid": mx.get("n_rigid"),
@@ -116,7 +117,7 @@ def row(name: str, res: dict) -> dict:
 def lumps_table(rows) -> str:
     """The shell-with-lumps columns (``--lumps``) beside the shell's error."""
     head = ["part", "shell freq-rel", "shell max err", "lumps DOF / solid DOF", "lump volume / V", "narrow triangles lumped",
-            "rigid modes", "lumps freq-rel", "lumps max err", "MAC-matched"]  # fmt: skip
+            "shell triangles after splitting the tied ones", "rigid modes", "lumps freq-rel", "lumps max err", "MAC-matched"]  # fmt: skip
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     pct = lambda x: "-" if x is None else f"{100 * x:.2f} %"  # noqa: E731
     for r in rows:
@@ -129,7 +130,7 @@ def lumps_table(rows) -> str:
         share = "-" if r["lump_share"] is None else f"{r['lump_share']:.3f}"
         narrow = "-" if r.get("narrow") is None else f"{r['narrow']} of {r['tris']}"
         out.append(f"| {r['part']} | {pct(r['freq_rel'])} | {pct(r['max_err'])} | {r['mixed_dof']} / {r['solid_dof']} | "
-                   f"{share} | {narrow} | {r['mixed_rigid']} | {pct(r['mixed_freq_rel'])} | {pct(r['mixed_max_err'])} | {r['mixed_matching']} |")
+                   f"{share} | {narrow} | {r.get('mixed_tris') or '-'} | {r['mixed_rigid']} | {pct(r['mixed_freq_rel'])} | {pct(r['mixed_max_err'])} | {r['mixed_matching']} |")
     return "\n".join(out)
 
 

@@ -64,7 +64,8 @@ def test_without_lateral_material_the_model_is_the_shell(plate_tets):
 
 def test_half_shell_half_solid_plate_has_six_rigid_modes_and_the_plate_frequencies(plate_tets):
     # the tie crosses the whole section where the first bending mode's moment is largest,
-    # the worst place for the rigid-offset constraint: measured 0.71 % (mode 1) at h 1 mm
+    # the worst place for the rigid-offset constraint: measured 0.43 % (mode 1) at h 1 mm
+    # (0.64 % without splitting the tied triangles)
     _, tets = plate_tets
     mixed = mixed_modes(plate_shell(30.0, 20.0, 2.0, 1.0), tets, config=CFG)
     full = shell_modes(plate_shell(60.0, 20.0, 2.0, 1.0), config=CFG)
@@ -94,7 +95,25 @@ def test_a_rib_the_shell_leaves_out_is_brought_back_by_a_lump(rib_plate):
     assert mixed.n_rigid == 6 and mixed.n_dof < solid.n_dof / 3
     assert 1000.0 < mixed.mesh_info["lateral_volume_mm3"] <= 6 * 6 * W  # most of the rib's 1440 mm^3
     assert alone.rel_errors.max() > 0.10  # the plate alone misses the rib (measured 21 %)
-    assert with_lumps.matching == "mac" and with_lumps.rel_errors.max() < 0.03, with_lumps.rel_errors  # 2.3 %
+    assert with_lumps.matching == "mac" and with_lumps.rel_errors.max() < 0.03, with_lumps.rel_errors  # 0.6 %
+
+
+def test_splitting_the_tied_triangles_takes_out_the_stiffness_of_an_element_wide_tie(rib_plate):
+    # meshed at 4 mm, the plate's triangles under the 6 mm rib reach 4 mm beyond it on each
+    # side, and the tie holds them whole: measured 4.6 % too stiff (worst mode), 2.0 % after
+    # two splits (8.9k DOF against 6.9k); at 2 mm: 2.3 % and 0.6 %
+    solid = rib_plate
+    shell = plate_shell(80.0, 40.0, 2.0, 4.0)
+    runs = {r: mixed_modes(shell, solid.model.mesh, config=CFG, tie_refine=r) for r in (0, 2)}
+    worst = {r: compare_modes(m, solid, n=6).rel_errors.max() for r, m in runs.items()}
+    assert worst[0] > 0.04 and worst[2] < 0.025 and worst[2] < worst[0] / 2, worst
+    assert runs[0].model.tie_refine == 0 and runs[2].mesh_info["tie_refine"] == 2
+    fine = runs[2].model.mesh
+    assert shell.n_triangles < fine.n_triangles < 4 * shell.n_triangles  # only where the rib is tied on
+    assert fine.areas_mm2().sum() == pytest.approx(80.0 * 40.0)
+    tied = np.abs(fine.nodes[fine.triangles].mean(axis=1)[:, 0] - 40.0) < 8.0
+    assert fine.areas_mm2()[tied].mean() < shell.areas_mm2().mean() / 4  # split twice near the rib, not elsewhere
+    assert fine.areas_mm2()[~tied].mean() > shell.areas_mm2().mean() / 2
 
 
 def _plate_and_rib_strip():
@@ -130,14 +149,15 @@ def test_a_narrow_patch_that_continues_its_neighbours_is_a_bend_not_a_rod():
 
 
 def test_a_rib_modelled_as_a_thick_strip_is_lumped_when_the_walls_are_known(rib_plate):
-    # measured: the strip shell alone 9.2 % off, with the usual lumps 3.4 %, with the strip lumped 2.3 %
+    # measured: the strip shell alone 9.2 % off; with the usual lumps 1.6 %, with the strip lumped
+    # 0.6 % (3.4 % and 2.3 % without splitting the tied triangles)
     solid = rib_plate
     shell, walls = _plate_and_rib_strip()
     plain = compare_modes(mixed_modes(shell, solid.model.mesh, config=CFG), solid, n=6)
     mixed = mixed_modes(shell, solid.model.mesh, config=CFG, walls=walls)
     lumped = compare_modes(mixed, solid, n=6)
     assert mixed.mesh_info["n_narrow_triangles"] == int(np.sum(walls == 1)) and mixed.n_rigid == 6
-    assert mixed.model.mesh.n_triangles == int(np.sum(walls == 0))  # the MAC probes the plate only
+    assert mixed.model.mesh.areas_mm2().sum() == pytest.approx(80.0 * 40.0)  # the MAC probes the plate only
     assert mixed.mesh_info["lateral_volume_mm3"] > 1000.0  # the rib is a lump now
     assert lumped.matching == "mac" and lumped.rel_errors.max() < 0.03, lumped.rel_errors
     assert lumped.rel_errors.max() < plain.rel_errors.max(), (lumped.rel_errors, plain.rel_errors)

@@ -484,6 +484,15 @@ def test_bad_numbers_are_usage_errors(argv, capsys):
     assert exc.value.code == 2 and "must be" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("levels", ["-1", "5", "two"])
+def test_tie_refine_takes_zero_to_four_splits(levels, capsys):
+    from midsurf_lib.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["modal", "x.step", "--lumps", "--tie-refine", levels])
+    assert exc.value.code == 2 and "--tie-refine" in capsys.readouterr().err
+
+
 def test_modal_with_lumps_solves_the_shell_with_its_corner_material(l_bracket, tmp_path, capsys):
     step, labels, _ = l_bracket
     rc, text, _ = _run(capsys, "modal", step, "--groups", labels, "--out", tmp_path / "m", "--modes", "4",
@@ -499,10 +508,14 @@ def test_modal_with_lumps_solves_the_shell_with_its_corner_material(l_bracket, t
     assert "shell with lumps:" in text
     # the L-bracket's flanges are plates (many thicknesses across): nothing is narrow, unless the bar is raised
     assert mixed["n_narrow_triangles"] == 0 and mixed["narrow_width"] == 3.0
+    # the triangles the corner lumps are tied to are split twice by default
+    assert mixed["tie_refine"] == 2 and mixed["n_shell_triangles"] > res["shell_report"]["n_triangles"]
+    assert "shell triangles after splitting the tied ones 2 time(s)" in text
     rc, _, _ = _run(capsys, "modal", step, "--groups", labels, "--out", tmp_path / "w", "--modes", "4",
-                    "--mesh-size", "3", "--lumps", "--narrow-width", "1000")  # fmt: skip
+                    "--mesh-size", "3", "--lumps", "--narrow-width", "1000", "--tie-refine", "0")  # fmt: skip
     wide = json.loads((tmp_path / "w" / "modal.json").read_text())["mixed"]
     assert rc == 0 and wide["narrow_width"] == 1000.0
+    assert wide["tie_refine"] == 0 and wide["n_shell_triangles"] == res["shell_report"]["n_triangles"]
     assert wide["n_narrow_triangles"] == 0  # every patch narrow: the shell is kept (nothing to tie lumps to)
 
 

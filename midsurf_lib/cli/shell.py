@@ -248,7 +248,8 @@ def cmd_modal(args) -> int:
         return EXIT_NOT_CONNECTED
     t_wall = min([t for t, w in thick.modes if w >= 0.1] or [rep["thickness_range_mm"][0]])
     res = modal_check(step, model, shell, thickness_mm=t_wall, n_modes=args.modes, shell_only=args.shell_only,
-                      max_solid_dof=args.max_solid_dof, lumps=args.lumps, narrow_width=args.narrow_width)  # fmt: skip
+                      max_solid_dof=args.max_solid_dof, lumps=args.lumps, narrow_width=args.narrow_width,
+                      tie_refine=args.tie_refine)  # fmt: skip
     results = res.pop("_results", {})
     result.update(res)
     md = modal_markdown(res)
@@ -387,6 +388,9 @@ def register(sub) -> None:
                         "tied solid lumps, on the solid reference's tetrahedra, and compare it too")
     p.add_argument("--narrow-width", type=_at_least(0.0, float, strict=False), default=None, metavar="R",
                    help="with --lumps: wall patches less than R thicknesses across (rings, rims) are lumped too "
-                        "(default 3; 0: none)")  # fmt: skip
+                        "(default 3; 0: none)")
+    p.add_argument("--tie-refine", type=int, choices=range(5), default=None, metavar="N",
+                   help="with --lumps: split the shell triangles that lumps are tied to in four, N times, "
+                        "0 to 4 (default 2; 0: none)")  # fmt: skip
     _common(p)
     p.set_defaults(func=cmd_modal)

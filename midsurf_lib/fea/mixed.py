@@ -20,7 +20,10 @@ MAC comparison with a solid reference is the shell's (:mod:`midsurf_lib.fea.comp
 Given the walls (a label per triangle), patches narrower than ``NARROW_WIDTH`` times
 their thickness (:func:`narrow_patches`: rings, rims and stubs that a grouping paired
 across both of their short sides) are left out of the shell first, so that their
-material is a lump too.
+material is a lump too. Then the triangles that carry ties are split in four, twice by
+default (:func:`refine_at_ties`, ``TIE_REFINE``), since a tied node holds its whole
+triangle: on an element-wide band the model is too stiff wherever a lump touches the
+shell along a narrower one.
 
 Units: millimetres in, SI inside (as in :mod:`midsurf_lib.fea.shell`).
 """
@@ -37,11 +40,12 @@ from scipy.spatial import cKDTree
 from midsurf_lib.errors import MidSurfError
 from midsurf_lib.fea.config import STEEL, FEAConfig, Material, mm_to_m
 from midsurf_lib.fea.modal import ModalResult, count_components, modal_result
+from midsurf_lib.fea.refine import edge_keys, refine
 from midsurf_lib.fea.shell import SHELL_DOF, AssembledShell, ShellMesh, assemble_shell
 from midsurf_lib.fea.solid import SolidModel, TetMesh, assemble_solid
 
-__all__ = ["SLAB_SLACK", "NARROW_WIDTH", "BEND_SHARE", "MixedModel", "closest_on_triangles", "narrow_patches", "lateral_tets",
-           "tie_matrix", "assemble_mixed", "mixed_modes"]  # fmt: skip
+__all__ = ["SLAB_SLACK", "NARROW_WIDTH", "BEND_SHARE", "TIE_REFINE", "MixedModel", "closest_on_triangles", "narrow_patches",
+           "lateral_tets", "refine_at_ties", "tie_matrix", "assemble_mixed", "mixed_modes"]  # fmt: skip
 
 #: A tetrahedron belongs to a wall when its centroid lies within ``(1 + SLAB_SLACK) t / 2``
 #: of the wall's mid-surface (the slack absorbs the mid-surface's offset error and the
@@ -57,6 +61,11 @@ NARROW_WIDTH = 3.0
 #: plate's continuation, not a rod.
 BEND_SHARE = 0.5
 SMOOTH_JOIN_DEG = 20.0
+#: Times the shell triangles that carry ties are split in four (:func:`refine_at_ties`):
+#: a tied node follows its whole triangle, so the shell is held over an element's width
+#: even where a lump touches it along a narrower band, and the model is too stiff by an
+#: amount that shrinks with the element size there.
+TIE_REFINE = 2
 #: Nearest triangle centroids searched per point.
 _K_NEAREST = 24
 
@@ -130,18 +139,6 @@ def _nearest_triangle(shell: ShellMesh, points: np.ndarray) -> tuple[np.ndarray,
     return best_tri, best_w, best
 
 
-def _edge_keys(shell: ShellMesh) -> np.ndarray:
-    """Key ``i * n_nodes + j`` (``i < j``) of each triangle's edges; column ``k`` is the
-    edge opposite corner ``k``.
-
-    Shapes:
-        -> [m, 3] int.
-    """
-    tri = shell.triangles
-    edges = np.sort(np.stack([tri[:, [1, 2]], tri[:, [2, 0]], tri[:, [0, 1]]], axis=1), axis=2)  # [m, 3, 2]
-    return edges[..., 0] * shell.n_nodes + edges[..., 1]
-
-
 def _free_edges(shell: ShellMesh) -> np.ndarray:
     """Which edge of each triangle is on the shell's free boundary (one triangle only);
     column ``k`` is the edge opposite corner ``k``.
@@ -149,14 +146,14 @@ def _free_edges(shell: ShellMesh) -> np.ndarray:
     Shapes:
         -> [m, 3] bool.
     """
-    _, inv, counts = np.unique(_edge_keys(shell).ravel(), return_inverse=True, return_counts=True)
+    _, inv, counts = np.unique(edge_keys(shell).ravel(), return_inverse=True, return_counts=True)
     return (counts[inv] == 1).reshape(-1, 3)
 
 
 def _edge_pairs(shell: ShellMesh):
     """Every pair of triangles that share an edge (up to four triangles on a junction
     edge), as ``(i, j, key)`` arrays."""
-    keys = _edge_keys(shell).ravel()
+    keys = edge_keys(shell).ravel()
     owner = np.repeat(np.arange(shell.n_triangles), 3)
     order = np.argsort(keys, kind="stable")
     k, o = keys[order], owner[order]
@@ -200,7 +197,7 @@ def narrow_patches(shell: ShellMesh, walls: np.ndarray, ratio: float = NARROW_WI
     pairs = list(_edge_pairs(shell))
     patch = _patches(walls, pairs)
     smooth_patch, smooth_key = _smooth_edges(shell, patch, pairs)
-    keys = _edge_keys(shell)
+    keys = edge_keys(shell)
     n = shell.n_nodes
     narrow = np.zeros(shell.n_triangles, dtype=bool)
     along = np.linspace(0.0, 1.0, 9)[:, None, None]
@@ -279,6 +276,27 @@ def lateral_tets(tets: TetMesh, shell: ShellMesh, slack: float = SLAB_SLACK) -> 
     return ~inside
 
 
+def refine_at_ties(shell: ShellMesh, tets: TetMesh, lateral: np.ndarray, levels: int = TIE_REFINE) -> ShellMesh:
+    """The shell with the triangles that the lumps' cut vertices are tied to split in
+    four, ``levels`` times (:func:`~midsurf_lib.fea.refine.refine`).
+
+    Args:
+        shell: the mid-surface (mm).
+        tets: the tetrahedral mesh of the whole part; lateral: which tetrahedra are lumps.
+        levels: refinement passes (0: the shell as it is).
+
+    Returns:
+        The refined mesh (the same surface, finer where the lumps are tied on).
+    """
+    removed, kept = np.unique(tets.tets[~lateral]), np.unique(tets.tets[lateral])
+    cut = tets.points[np.intersect1d(kept, removed, assume_unique=True)]
+    for _ in range(int(levels) if len(cut) else 0):
+        marked = np.zeros(shell.n_triangles, dtype=bool)
+        marked[_nearest_triangle(shell, cut)[0]] = True
+        shell = refine(shell, marked)[0]
+    return shell
+
+
 def tie_matrix(shell: ShellMesh, points_mm: np.ndarray) -> tuple[sp.csr_matrix, np.ndarray]:
     """Displacements at points rigidly offset from the shell, as a map of the shell's dofs.
 
@@ -332,6 +350,7 @@ class MixedModel:
         n_tied: lump nodes tied to the shell; max_tie_mm: the largest tie distance.
         lateral_volume_mm3: volume of the lateral tetrahedra.
         n_narrow: triangles of narrow patches left out of the shell (their material is lumped).
+        tie_refine: times the tied triangles were split in four (:func:`refine_at_ties`).
 
     Shapes:
         P: [6n + N_lump, 6n + N_free]; K, M: [6n + N_free, 6n + N_free].
@@ -346,6 +365,7 @@ class MixedModel:
     max_tie_mm: float
     lateral_volume_mm3: float
     n_narrow: int = 0
+    tie_refine: int = 0
 
     @property
     def mesh(self) -> ShellMesh:
@@ -391,7 +411,7 @@ def _cut_dofs(tets: TetMesh, keep: np.ndarray, used: np.ndarray, basis) -> np.nd
 
 def assemble_mixed(shell_mesh: ShellMesh, tets: TetMesh, material: Material = STEEL,
                    lateral: np.ndarray | None = None, order: int = 2, walls: np.ndarray | None = None,
-                   narrow_width: float = NARROW_WIDTH) -> MixedModel:  # fmt: skip
+                   narrow_width: float = NARROW_WIDTH, tie_refine: int = TIE_REFINE) -> MixedModel:  # fmt: skip
     """Assemble a shell with its lateral material as tied solid lumps.
 
     Args:
@@ -406,6 +426,8 @@ def assemble_mixed(shell_mesh: ShellMesh, tets: TetMesh, material: Material = ST
             (:func:`narrow_patches`) are left out of the shell, so their material is
             lumped (unless every patch is narrow); the model's ``mesh`` is then the rest.
         narrow_width: the width, in thicknesses, below which a patch is narrow (0: none is).
+        tie_refine: times the triangles that carry ties are split in four before tying
+            (:func:`refine_at_ties`; 0: none); the model's ``mesh`` is the refined one.
 
     Returns:
         The reduced model (a plain shell when no tetrahedron is lateral).
@@ -418,10 +440,12 @@ def assemble_mixed(shell_mesh: ShellMesh, tets: TetMesh, material: Material = ST
         narrow = narrow_patches(shell_mesh, walls, narrow_width)
         if narrow.any() and not narrow.all():
             shell_mesh, n_narrow = _sub_shell(shell_mesh, ~narrow), int(narrow.sum())
-    shell = assemble_shell(shell_mesh, material)
     keep = lateral_tets(tets, shell_mesh) if lateral is None else np.asarray(lateral, dtype=bool)
     if keep.shape != (tets.n_tets,):
         raise MidSurfError(f"mixed model: the lateral mask has shape {keep.shape}, expected ({tets.n_tets},)")
+    if keep.any() and tie_refine > 0:
+        shell_mesh = refine_at_ties(shell_mesh, tets, keep, tie_refine)
+    shell = assemble_shell(shell_mesh, material)
     ns = shell.n_dof
     if not keep.any():
         return MixedModel(shell=shell, lumps=None, P=sp.identity(ns, format="csr"), K=shell.K, M=shell.M, n_tied=0,
@@ -444,7 +468,7 @@ def assemble_mixed(shell_mesh: ShellMesh, tets: TetMesh, material: Material = ST
     K = (P.T @ sp.block_diag([shell.K, lumps.K], format="csr") @ P).tocsc()
     M = (P.T @ sp.block_diag([shell.M, lumps.M], format="csr") @ P).tocsc()
     return MixedModel(shell=shell, lumps=lumps, P=P, K=K, M=M, n_tied=cut.shape[1], max_tie_mm=float(dist.max()),
-                      lateral_volume_mm3=sub.volume_mm3(), n_narrow=n_narrow)  # fmt: skip
+                      lateral_volume_mm3=sub.volume_mm3(), n_narrow=n_narrow, tie_refine=int(tie_refine))  # fmt: skip
 
 
 def _components(shell_mesh: ShellMesh, model: MixedModel) -> int:
@@ -469,7 +493,7 @@ def _components(shell_mesh: ShellMesh, model: MixedModel) -> int:
 
 def mixed_modes(shell_mesh: ShellMesh, tets: TetMesh, material: Material = STEEL, config: FEAConfig | None = None,
                 lateral: np.ndarray | None = None, walls: np.ndarray | None = None,
-                narrow_width: float = NARROW_WIDTH) -> ModalResult:  # fmt: skip
+                narrow_width: float = NARROW_WIDTH, tie_refine: int = TIE_REFINE) -> ModalResult:  # fmt: skip
     """Free-free modes of a shell with its lateral material as tied P2 lumps.
 
     Args:
@@ -481,6 +505,7 @@ def mixed_modes(shell_mesh: ShellMesh, tets: TetMesh, material: Material = STEEL
         lateral: which tetrahedra are lumps (``None``: :func:`lateral_tets`).
         walls: a wall label per triangle; patches narrower than ``narrow_width``
             thicknesses are then lumped (:func:`assemble_mixed`).
+        tie_refine: times the tied triangles are split in four (:func:`refine_at_ties`).
 
     Returns:
         The modes (mode vectors over the reduced dofs, shell dofs first); ``model`` is
@@ -489,9 +514,9 @@ def mixed_modes(shell_mesh: ShellMesh, tets: TetMesh, material: Material = STEEL
     config = FEAConfig() if config is None else config
     t0 = time.perf_counter()
     model = assemble_mixed(shell_mesh, tets, material, lateral=lateral, order=config.element_order, walls=walls,
-                           narrow_width=narrow_width)  # fmt: skip
+                           narrow_width=narrow_width, tie_refine=tie_refine)  # fmt: skip
     t_assemble = time.perf_counter() - t0
-    shell_mesh = model.mesh  # without the narrow patches
+    shell_mesh = model.mesh  # without the narrow patches, refined where tied
     n_lump_tets = 0 if model.lumps is None else model.lumps.mesh.n_tets
     rho_mm = material.rho * mm_to_m(1.0) ** 3
     info = {
@@ -502,6 +527,7 @@ def mixed_modes(shell_mesh: ShellMesh, tets: TetMesh, material: Material = STEEL
         "n_lump_tets": int(n_lump_tets),
         "n_tied_nodes": int(model.n_tied),
         "n_narrow_triangles": int(model.n_narrow),
+        "tie_refine": int(model.tie_refine),
         "max_tie_mm": model.max_tie_mm,
         "lateral_volume_mm3": model.lateral_volume_mm3,
         "tet_mesh_size_mm": tets.mesh_size_mm,

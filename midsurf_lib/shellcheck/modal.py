@@ -60,23 +60,26 @@ def _comparison(sres, vres, n_modes: int, out_a: dict, out_b: dict) -> tuple[dic
 
 
 def _mixed(step_path, shell_mesh, vres, h_fit, cfg, volume_mm3: float, walls=None,
-           narrow_width: float | None = None) -> tuple[dict, object]:  # fmt: skip
+           narrow_width: float | None = None, tie_refine: int | None = None) -> tuple[dict, object]:  # fmt: skip
     """The shell with its lateral material as tied P2 lumps, on the solid reference's
     tetrahedra when there is one (else a mesh at ``h_fit``); with ``walls`` (the group
     id of each triangle), patches narrower than ``narrow_width`` thicknesses (``None``:
-    the default of :mod:`midsurf_lib.fea.mixed`) are lumped too."""
+    the default of :mod:`midsurf_lib.fea.mixed`) are lumped too; the triangles that carry
+    ties are split in four ``tie_refine`` times (``None``: the default there)."""
     from midsurf_lib.fea import mesh_step
-    from midsurf_lib.fea.mixed import NARROW_WIDTH, mixed_modes
+    from midsurf_lib.fea.mixed import NARROW_WIDTH, TIE_REFINE, mixed_modes
 
     t0 = time.perf_counter()
     tets = vres.model.mesh if vres is not None else mesh_step(step_path, h_fit)
     width = NARROW_WIDTH if narrow_width is None else float(narrow_width)
-    mres = mixed_modes(shell_mesh, tets, config=cfg, walls=walls, narrow_width=width)
+    levels = TIE_REFINE if tie_refine is None else int(tie_refine)
+    mres = mixed_modes(shell_mesh, tets, config=cfg, walls=walls, narrow_width=width, tie_refine=levels)
     info = mres.mesh_info
     return {"frequencies_hz": mres.frequencies.tolist(), "n_dof": int(mres.n_dof), "seconds": time.perf_counter() - t0,
             "mass_kg": float(info["mass_kg"]), "n_lump_tets": info["n_lump_tets"], "n_tets": int(tets.n_tets),
             "lateral_volume_mm3": float(info["lateral_volume_mm3"]), "n_tied_nodes": info["n_tied_nodes"],
-            "n_narrow_triangles": info["n_narrow_triangles"], "narrow_width": width,
+            "n_narrow_triangles": info["n_narrow_triangles"], "narrow_width": width, "tie_refine": info["tie_refine"],
+            "n_shell_triangles": int(info["n_elements"]),
             "lump_volume_share": float(info["lateral_volume_mm3"]) / volume_mm3 if volume_mm3 > 0 else None,
             "max_tie_mm": float(info["max_tie_mm"]), "tet_mesh_size_mm": float(tets.mesh_size_mm),
             **_rigid_summary(mres)}, mres  # fmt: skip
@@ -84,7 +87,7 @@ def _mixed(step_path, shell_mesh, vres, h_fit, cfg, volume_mm3: float, walls=Non
 
 def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, shell_only: bool = False,
                 max_solid_dof: int = 500_000, solid_h_factors=(0.5, 1.0, 1.5), eig_tol: float = 1e-8,
-                lumps: bool = False, narrow_width: float | None = None) -> dict:
+                lumps: bool = False, narrow_width: float | None = None, tie_refine: int | None = None) -> dict:
     """Free-free modes of a shell model and (budget permitting) of its solid reference.
 
     Parameters
@@ -111,6 +114,9 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
     narrow_width : float or None
         With ``lumps``: wall patches narrower than this many thicknesses are lumped
         too (``None``: :data:`midsurf_lib.fea.mixed.NARROW_WIDTH`; 0: none).
+    tie_refine : int or None
+        With ``lumps``: times the shell triangles that carry ties are split in four
+        (``None``: :data:`midsurf_lib.fea.mixed.TIE_REFINE`; 0: none).
 
     Returns
     -------
@@ -175,7 +181,7 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
                 out["mixed"], results["mixed"] = _mixed(step_path, ShellMesh.from_midsurface(shell), vres,
                                                         fits[0] if vres is None else None, cfg, float(model.volume),
                                                         walls=getattr(shell, "group_id", None),
-                                                        narrow_width=narrow_width)  # fmt: skip
+                                                        narrow_width=narrow_width, tie_refine=tie_refine)  # fmt: skip
             except MidSurfError as exc:
                 out["mixed"] = {"skipped": f"shell with lumps failed: {exc}"}
     if "solid" in results:
@@ -230,6 +236,8 @@ def modal_markdown(res: dict) -> str:
                          f"{mx['n_tets']} tetrahedra kept as lumps ({mx['lateral_volume_mm3']:.4g} mm^3"
                          + (f", {100 * mx['lump_volume_share']:.1f} % of the solid" if mx.get("lump_volume_share") else "") + "), "
                          + (f"{mx['n_narrow_triangles']} triangles of narrow patches lumped, " if mx.get("n_narrow_triangles") else "")
+                         + (f"{mx['n_shell_triangles']} shell triangles after splitting the tied ones "
+                            f"{mx['tie_refine']} time(s), " if mx.get("tie_refine") else "")
                          + f"{mx['n_tied_nodes']} nodes tied (up to {mx['max_tie_mm']:.3g} mm from the shell), "
                          f"{mx['n_rigid']} rigid-body modes ({mx['n_components']} component(s))")  # fmt: skip
     lines.append("")
