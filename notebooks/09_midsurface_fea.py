@@ -202,8 +202,13 @@ Image(filename=str(case_png)) if case_png.exists() else None
 # too. A patch that is less than three thicknesses across (a ring or a rim that the
 # grouping paired across both short sides, so two crossed strips stand for one rod) is
 # no plate either: the lumps model leaves it out of the shell and keeps its material as
-# a lump as well. The report gives the lumps' share of the volume and the number of such
-# triangles, so you can see how much of the model is still solid.
+# a lump as well. A tied node follows the whole shell triangle it is tied to, so where a
+# lump touches the shell along a band narrower than an element (a rod on a plate's rim),
+# the tie would hold an element-wide band and the model would come out too stiff: the
+# triangles that carry ties are split in four, twice by default (`--tie-refine N`). The
+# report gives the lumps' share of the volume, the number of narrow triangles and the
+# shell's triangle count after the splits, so you can see how much of the model is still
+# solid.
 
 # %%
 from IPython.display import display
