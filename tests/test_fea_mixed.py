@@ -168,5 +168,7 @@ def test_bad_masks_are_refused(plate_tets):
     shell = plate_shell(30.0, 20.0, 2.0, 2.0)
     with pytest.raises(MidSurfError, match="lateral mask has shape"):
         mixed_modes(shell, tets, config=CFG, lateral=np.ones(3, bool))
+    with pytest.raises(MidSurfError, match="tie_refine must be"):
+        mixed_modes(shell, tets, config=CFG, tie_refine=-1)
     with pytest.raises(MidSurfError, match="touches no wall"):
         mixed_modes(shell, tets, config=CFG, lateral=np.ones(tets.n_tets, bool))

@@ -433,8 +433,11 @@ def assemble_mixed(shell_mesh: ShellMesh, tets: TetMesh, material: Material = ST
         The reduced model (a plain shell when no tetrahedron is lateral).
 
     Raises:
-        MidSurfError: a mask of the wrong shape, or lumps that touch no wall.
+        MidSurfError: a mask of the wrong shape, a negative ``tie_refine``, or lumps that
+            touch no wall.
     """
+    if int(tie_refine) != tie_refine or tie_refine < 0:
+        raise MidSurfError(f"mixed model: tie_refine must be a whole number >= 0, got {tie_refine!r}")
     n_narrow = 0
     if walls is not None and narrow_width > 0:
         narrow = narrow_patches(shell_mesh, walls, narrow_width)
