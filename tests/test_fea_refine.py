@@ -12,7 +12,7 @@ from midsurf_lib.fea.refine import edge_keys, refine
 
 
 def _edge_use(shell: ShellMesh) -> dict[int, int]:
-    """How many triangles use each edge (by geometric key, so that meshes can be compared)."""
+    """How many triangles use each edge, by edge key (node indices of this mesh)."""
     keys, counts = np.unique(edge_keys(shell).ravel(), return_counts=True)
     return dict(zip(keys.tolist(), counts.tolist()))
 
