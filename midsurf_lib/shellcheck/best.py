@@ -1,10 +1,11 @@
 """Label-free ranking of candidate shells (``--pairing best`` and ``best-rule``).
 
 Every candidate pairing source gives groups (:func:`~midsurf_lib.shellcheck.sources.groups_for`),
-a shell (:func:`~midsurf_lib.shellcheck.build.build_shell`) and its report
+ranked first by checks that need no shell (:func:`cheap_key`); the few still in the
+running get a shell (:func:`~midsurf_lib.shellcheck.build.build_shell`) and its report
 (:func:`~midsurf_lib.shellcheck.report.shell_report`); :func:`shell_quality_key` orders
 the reports using only the solid, never labels, and :func:`best_shell` keeps the first
-best.
+best and says why.
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ from midsurf_lib.shellcheck.build import build_shell
 from midsurf_lib.shellcheck.report import shell_report
 from midsurf_lib.shellcheck.sources import groups_for
 
-__all__ = ["BEST_RULE_CANDIDATES", "BEST_CANDIDATES", "BEST_CHOICES", "shell_quality_key", "best_shell", "best_rule_shell"]
+__all__ = ["BEST_RULE_CANDIDATES", "BEST_CANDIDATES", "BEST_CHOICES", "CHEAP_MARGIN", "shell_quality_key", "cheap_key",
+           "format_candidate", "best_shell", "best_rule_shell"]
 
 #: Rule pipelines ``--pairing best-rule`` tries; the shell that checks out best is kept.
 BEST_RULE_CANDIDATES = ("midsurfer", "classical", "woo")
@@ -34,57 +36,177 @@ BEST_CHOICES = {"best": BEST_CANDIDATES, "best-rule": BEST_RULE_CANDIDATES}
 def shell_quality_key(rep: dict) -> tuple:
     """Sort key of a :func:`shell_report`, best first (uses no labels, only the solid).
 
-    In order: one connected component per wall set; ``t * A`` of the shell close to the
-    solid volume (``|1 - ratio|`` in steps of 0.05, so walls left out weigh more than a
-    small difference); no group held by only one or two nodes (a mechanism, see
-    ``weak_groups``); fewer open junctions; then the exact volume deviation.
+    In order: one connected component per wall set; one piece (``midsurf modal`` solves
+    nothing else); ``t * A`` of the shell close to the solid volume (``|1 - ratio|`` in
+    steps of 0.05, so walls left out weigh more than a small difference); no group held
+    by only one or two nodes (a mechanism, see ``weak_groups``); fewer open junctions; no
+    crack inside a wall; then the exact volume deviation.
     """
     vr = rep.get("volume_ratio")
     dev = abs(1.0 - vr) if vr is not None else math.inf
-    return (not rep["connected_as_walls"], round(dev / 0.05) if math.isfinite(dev) else math.inf,
-            len(rep.get("weak_groups", [])) > 0, len(rep["open_junctions"]), dev)  # fmt: skip
+    return (not rep["connected_as_walls"], rep["n_components"] > 1,
+            round(dev / 0.05) if math.isfinite(dev) else math.inf, len(rep.get("weak_groups", [])) > 0,
+            len(rep["open_junctions"]), len(rep.get("cracks", [])) > 0, dev)  # fmt: skip
+
+
+def cheap_key(chk: dict) -> tuple:
+    """Sort key of :func:`~midsurf_lib.shellcheck.quality.cheap_checks`, best first: the
+    groups' face graph in one wall set, the estimated ``t * A / V`` close to 1 (steps of
+    0.05), fewer wall sets, fewer thickness classes."""
+    vr = chk.get("volume_ratio_est")
+    dev = abs(1.0 - vr) if vr is not None else math.inf
+    return (chk["n_wall_sets"] != 1, round(dev / 0.05) if math.isfinite(dev) else math.inf, chk["n_wall_sets"],
+            chk["n_thickness_classes"], dev)  # fmt: skip
+
+
+#: A candidate whose estimated ``|1 - t*A/V|`` is this much worse than that of a good
+#: shell already built is not built (``best`` without ``exhaustive``).
+CHEAP_MARGIN = 0.05
+
+
+def _good(rep: dict) -> bool:
+    """A shell nothing can beat by much: one piece, t*A/V in the band, no weak group."""
+    from midsurf_lib.shellcheck.quality import VOLUME_BAND
+
+    vr = rep.get("volume_ratio")
+    return bool(rep["n_components"] == 1 and vr is not None and VOLUME_BAND[0] <= vr <= VOLUME_BAND[1]
+                and not rep.get("weak_groups"))  # fmt: skip
+
+
+def format_candidate(c: dict) -> str:
+    """One candidate of ``best`` in the text report: built, ranked out, or failed with the reason."""
+    if c.get("status") == "failed":
+        return f"{c['source']}: failed ({c['error']})"
+    if c.get("status") == "same":
+        return f"{c['source']}: the same groups as {c['same_as']}"
+    est = c.get("volume_ratio_est")
+    cheap = f"est. tA/V {'-' if est is None else format(est, '.3f')}, {c.get('n_wall_sets', '?')} wall set(s)"
+    if c.get("status") != "built":
+        return f"{c['source']}: not built ({cheap}; {c.get('reason', 'ranked below the built ones')})"
+    vr = c.get("volume_ratio")
+    conn = "one piece" if c["n_components"] == 1 else (
+        f"{c['n_components']} pieces" + ("" if c["connected_as_walls"] else " NOT per wall set"))  # fmt: skip
+    return (f"{c['source']}: built, {conn}, tA/V {'-' if vr is None else format(vr, '.3f')}, {c.get('weak_groups', 0)} weak, "
+            f"{c['open_junctions']} open, {c.get('cracks', 0)} crack(s)")
+
+
+def _why(win: dict, others: list) -> str:
+    """Why the winner was chosen over the runner-up among the built candidates (and a
+    warning when another candidate covers clearly more of the solid)."""
+    name = win["source"]
+    built = [c for c in others if c.get("status") == "built"]
+    if not built:
+        text = f"{name}: the only shell built"
+        rest = [c for c in others if c.get("status") != "failed"]
+        if rest:
+            text += " (the other candidates rank below it by the cheap checks: t*A estimate and wall sets)"
+    else:
+        run = min(built, key=lambda c: c["key"])
+        kw, kr = win["key"], run["key"]
+        i = next((k for k, (a, b) in enumerate(zip(kw, kr)) if a != b), None)
+        r = run["source"]
+        reasons = {
+            0: f"one component per wall set ({r}: not)",
+            1: f"one piece ({r}: {run['n_components']} pieces)",
+            2: f"t*A/V {win['volume_ratio']:.3f} against {run['volume_ratio']:.3f} ({r})",
+            3: f"no group held by one or two nodes ({r}: {run['weak_groups']})",
+            4: f"{win['open_junctions']} open junction(s) against {run['open_junctions']} ({r})",
+            5: f"no crack inside a wall ({r}: {run['cracks']})",
+            6: f"t*A/V {win['volume_ratio']:.4f} against {run['volume_ratio']:.4f} ({r})",
+        }
+        text = f"{name}: " + (reasons[i] if i in reasons else f"ties with {r} on every check; the earlier candidate kept")
+    vw = win.get("volume_ratio") or 0.0
+    more = [(c.get("volume_ratio") or c.get("volume_ratio_est") or 0.0, c["source"]) for c in others
+            if c.get("status") not in ("failed", "same")]  # fmt: skip
+    more = [(v, s) for v, s in more if v <= 1.15 and v > vw + 0.1]
+    if more:
+        v, s = max(more)
+        text += f"; WARNING: {s} covers more of the solid (t*A/V {v:.3f} against {vw:.3f}) but checks out worse"
+    return text
 
 
 def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, theta=None, complete: bool = False,
-               **build_kw):
-    """Groups from every candidate source, a shell for each, the best by :func:`shell_quality_key`.
+               exhaustive: bool = False, **build_kw):
+    """Groups from every candidate source, ranked by cheap checks, shells for the few in
+    the running, the best by :func:`shell_quality_key`.
 
     The candidates are pairing sources (:data:`PAIRING_SOURCES`); all are judged by the
-    same label-free checks of their shells, so the model's grouping competes with the
-    rule pipelines on equal terms (``checkpoint`` and ``theta`` are for ``"model"`` only,
-    ``"model-real"`` keeps the real-part variant and its threshold;
-    ``complete`` as in :func:`groups_for`, for every candidate). Ties keep the earlier
-    candidate.
+    same label-free checks, so the model's grouping competes with the rule pipelines on
+    equal terms (``checkpoint`` and ``theta`` are for ``"model"`` only, ``"model-real"``
+    keeps the real-part variant and its threshold; ``complete`` as in
+    :func:`groups_for`, for every candidate). Every grouping is first ranked by
+    :func:`cheap_key` (:func:`~midsurf_lib.shellcheck.quality.cheap_checks`: no shell
+    needed); shells are built in that order until one is good (one piece, t*A/V within
+    :data:`~midsurf_lib.shellcheck.quality.VOLUME_BAND`, no weak group) and the next
+    candidate's estimated ``|1 - t*A/V|`` is more than :data:`CHEAP_MARGIN` worse than
+    the good one's; ``exhaustive`` builds every shell (the behaviour before the cheap
+    ranking). Ties of the full key keep the earlier candidate.
 
     Returns
     -------
     (Composition, ShellModel, dict report)
-        The report's ``pairing`` names the winner and lists every candidate
-        (connected, open junctions, weak groups, volume ratio, or the error).
+        The report's ``pairing`` names the winner, says ``why`` it was chosen, lists
+        every candidate (its cheap checks; built or not; the full checks of the built
+        ones, or the error) and ``built`` (the candidates whose shell was built).
     """
-    tried, best = [], None
+    from midsurf_lib.shellcheck.quality import cheap_checks
+
+    tried, ranked = [], []
     t0 = time.perf_counter()
-    for name in candidates:
+    for idx, name in enumerate(candidates):
         label = name if name.startswith("model") else f"rules:{name}"
         try:
             own = name == "model"  # checkpoint and theta are the user's, for the "model" candidate only
             comp, info = groups_for(model, name, checkpoint=checkpoint if own else None, theta=theta if own else None,
                                     features=features, complete=complete)  # fmt: skip
+            if not comp.groups:
+                raise MidSurfError(f"no face groups ({len(comp.non_bipartite)} non-bipartite component(s))")
+        except MidSurfError as exc:
+            tried.append({"source": label, "status": "failed", "error": str(exc)[:200]})
+            continue
+        same = next((r for r in ranked if r[2].groups == comp.groups), None)
+        if same is not None:  # the same groups as an earlier candidate: one shell for both
+            tried.append({"source": label, "status": "same", "same_as": same[4]["source"], **same[4]["checks"]})
+            continue
+        entry = {"source": label, "status": "ranked", **cheap_checks(model, comp)}
+        entry["checks"] = {k: entry[k] for k in ("n_groups", "volume_ratio_est", "n_wall_sets", "n_thickness_classes")}
+        tried.append(entry)
+        ranked.append((cheap_key(entry), idx, comp, info, entry))
+    ranked.sort(key=lambda r: (r[0], r[1]))
+    best, built = None, []
+    for ck, idx, comp, info, entry in ranked:
+        if not exhaustive and best is not None and _good(best[2]):
+            lead = best[4]
+            if ck[-1] > lead["cheap_dev"] + CHEAP_MARGIN or ck[0] > lead["cheap_key"][0]:
+                entry["reason"] = f"ranked below {lead['source']}, whose shell checks out"
+                continue
+        entry["cheap_dev"], entry["cheap_key"] = ck[-1], ck
+        try:
             shell = build_shell(model, comp, **build_kw)
         except MidSurfError as exc:
-            tried.append({"source": label, "error": str(exc)[:200]})
+            entry.update(status="failed", error=str(exc)[:200])
             continue
         rep = shell_report(model, shell, comp, info)
-        tried.append({"source": label, "n_groups": rep["n_groups"], "connected_as_walls": rep["connected_as_walls"],
-                      "open_junctions": len(rep["open_junctions"]), "weak_groups": len(rep["weak_groups"]),
-                      "volume_ratio": rep["volume_ratio"], "completed_faces": len(info.get("completed_faces", []))})  # fmt: skip
-        if best is None or shell_quality_key(rep) < shell_quality_key(best[2]):
-            best = (comp, shell, rep)
+        built.append(entry["source"])
+        entry.update(status="built", n_components=rep["n_components"], connected_as_walls=rep["connected_as_walls"],
+                     open_junctions=len(rep["open_junctions"]), weak_groups=len(rep["weak_groups"]),
+                     cracks=len(rep["cracks"]), volume_ratio=rep["volume_ratio"], n_triangles=rep["n_triangles"],
+                     completed_faces=len(info.get("completed_faces", [])), key=shell_quality_key(rep) + (idx,))  # fmt: skip
+        if best is None or entry["key"] < best[4]["key"]:
+            best = (comp, shell, rep, idx, entry)
     if best is None:
-        raise MidSurfError(f"{model.name}: no pairing source gave a shell (" + "; ".join(t["error"] for t in tried) + ")")
-    comp, shell, rep = best
+        raise MidSurfError(f"{model.name}: no pairing source gave a shell ("
+                           + "; ".join(f"{t['source']}: {t['error']}" for t in tried if "error" in t) + ")")  # fmt: skip
+    comp, shell, rep, _, win = best
+    why = _why(win, [t for t in tried if t is not win])
+    for t in tried:
+        for k in ("key", "cheap_key", "cheap_dev", "checks"):
+            t.pop(k, None)
     rep["pairing"] = {**rep["pairing"], "source": rep["pairing"]["source"] + " (best of " + ", ".join(candidates) + ")",
-                      "candidates": tried, "seconds": time.perf_counter() - t0}  # fmt: skip
+                      "candidates": tried, "built": built, "why": why, "seconds": time.perf_counter() - t0}  # fmt: skip
+    from midsurf_lib.shellcheck.quality import shell_verdict
+
+    rep["verdict"] = shell_verdict(rep)
     return comp, shell, rep
 
 

@@ -154,8 +154,11 @@ def shell_report(model, shell, comp=None, pairing: dict | None = None) -> dict:
     share = np.bincount(cls, weights=areas, minlength=len(values)) / max(areas.sum(), 1e-300)
     order = np.argsort(-share)
     vol = float(getattr(model, "volume", math.nan))
+    from midsurf_lib.shellcheck.quality import wall_cracks
+
+    cracks = wall_cracks(model, shell)
     n_lat = len(comp.lateral_faces(model.n_faces)) if comp is not None else None
-    return {
+    rep = {
         "model": model.name,
         "n_faces": int(model.n_faces),
         "pairing": pairing or {},
@@ -174,6 +177,7 @@ def shell_report(model, shell, comp=None, pairing: dict | None = None) -> dict:
         "components": comp_groups,
         "open_junctions": open_j,
         "weak_groups": weak,
+        "cracks": cracks,
         "area_mm2": float(areas.sum()),
         "shell_volume_mm3": float(shell.volume()),
         "solid_volume_mm3": vol,
@@ -183,28 +187,31 @@ def shell_report(model, shell, comp=None, pairing: dict | None = None) -> dict:
         "unmeshed_faces": list(shell.unmeshed_faces),
         "timings_s": {k: round(float(v), 3) for k, v in shell.timings.items()},
     }
+    from midsurf_lib.shellcheck.quality import shell_verdict
+
+    rep["verdict"] = shell_verdict(rep)
+    return rep
 
 
 def format_report(rep: dict, max_classes: int = 6, max_junctions: int = 12) -> str:
     """Human-readable form of :func:`shell_report`."""
+    from midsurf_lib.shellcheck.quality import shell_verdict
+
     src = rep.get("pairing", {}).get("source", "?")
+    verdict = rep.get("verdict") or shell_verdict(rep)
     lines = [
         f"{rep['model']}: {rep['n_faces']} faces, groups from {src}: {rep['n_groups']} groups "
         f"({rep['n_groups_built']} built), {rep.get('n_lateral_faces')} lateral faces, {rep['n_non_bipartite']} non-bipartite",
         f"  shell: {rep['n_nodes']} nodes, {rep['n_triangles']} triangles, element size {rep['element_size_mm']:.3g} mm",
-        f"  components: {rep['n_components']} (wall sets: {rep['n_wall_sets']}) -> "
-        + ("connected" if rep["connected_as_walls"] and rep["n_components"] == 1 else
-           "one component per wall set" if rep["connected_as_walls"] else "NOT CONNECTED"),
+        f"  components: {rep['n_components']} (wall sets: {rep['n_wall_sets']}) -> {verdict['status']}",
     ]
     cands = rep.get("pairing", {}).get("candidates")
     if cands:
-        def _cand(c):
-            if "error" in c:
-                return f"{c['source']}: failed"
-            vr = c.get("volume_ratio")
-            return (f"{c['source']}: {'connected' if c['connected_as_walls'] else 'NOT connected'}, tA/V "
-                    f"{'-' if vr is None else format(vr, '.3f')}, {c.get('weak_groups', 0)} weak, {c['open_junctions']} open")
-        lines.append("  candidates: " + "; ".join(_cand(c) for c in cands))
+        from midsurf_lib.shellcheck.best import format_candidate
+
+        lines.append("  candidates: " + "; ".join(format_candidate(c) for c in cands))
+        if rep["pairing"].get("why"):
+            lines.append(f"  chosen: {rep['pairing']['why']}")
     done = rep.get("pairing", {}).get("completed_faces")
     if done:
         lines.insert(1, f"  completed: {len(done)} lateral face(s) added to the side they continue: "
@@ -235,4 +242,5 @@ def format_report(rep: dict, max_classes: int = 6, max_junctions: int = 12) -> s
                      f"({x:.1f}, {y:.1f}, {z:.1f}) mm (a mechanism in a modal check)")  # fmt: skip
     if rep["unmeshed_faces"]:
         lines.append(f"  faces gmsh did not mesh: {rep['unmeshed_faces']}")
+    lines += [f"  WARNING: {w}" for w in verdict["warnings"] if "one or two nodes" not in w]  # weak: listed above
     return "\n".join(lines)
