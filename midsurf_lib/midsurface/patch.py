@@ -155,7 +155,8 @@ class _Gmsh:
         self.gmsh = gmsh
         self._own = not gmsh.isInitialized()
         if self._own:
-            gmsh.initialize(readConfigFiles=False)
+            # interruptible=False keeps Python's SIGINT handler: gmsh would set SIG_DFL and never restore it
+            gmsh.initialize(readConfigFiles=False, interruptible=False)
         self._prev_model = None
         try:
             self._prev_model = gmsh.model.getCurrent()
