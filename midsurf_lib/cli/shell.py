@@ -204,7 +204,8 @@ def cmd_midsurface(args) -> int:
             print(f"{step.name}: error: {exc}", file=sys.stderr)
             continue
         rows.append(rep)
-        text = format_report(rep) + f"\n  wrote {mesh_path} ({fmt}), {js}" + "".join(f", {p}" for p in rep["pictures"])
+        text = (format_report(rep) + f"\n  wrote {mesh_path} ({fmt}), {js}" + "".join(f", {p}" for p in rep["pictures"])
+                + f" ({rep['timings_s']['total_cli']:.1f} s wall time)")
         if batch and not args.quiet:
             from tqdm import tqdm
 
@@ -221,27 +222,40 @@ def cmd_midsurface(args) -> int:
 
 def cmd_modal(args) -> int:
     from midsurf_lib import io
-    from midsurf_lib.shellcheck import format_report, modal_check, modal_figure, modal_markdown
+    from midsurf_lib.shellcheck import format_report, modal_check, modal_figure, modal_markdown, shell_verdict
 
+    t_start = time.perf_counter()
     steps = expand_steps([args.step])
     if len(steps) != 1:
         raise MidSurfError(f"{args.step}: `midsurf modal` takes one STEP file ({len(steps)} found)")
     step = steps[0]
-    out = Path(args.out) if args.out else Path(f"{step.stem}_modal")
+    out = Path(args.out) if args.out else step.parent / f"{step.stem}_modal"  # beside the input, not the current folder
     io.check_output_dir(out)
-    model, comp, shell, rep, thick = _prepare(step, args, _groups_file_for(args.groups, step, False))
+    note = (lambda msg: None) if args.quiet else (lambda msg: print(f"midsurf modal: {msg} ...", file=sys.stderr, flush=True))
+    if args.from_json:
+        from midsurf_lib.brep import load_step
+        from midsurf_lib.shellcheck import read_shell, wall_thickness
+
+        note(f"reading the shell of {args.from_json}")
+        model = load_step(step, solid_index=args.solid)
+        shell, rep = read_shell(args.from_json, step, model)
+        thick = wall_thickness(model)
+    else:
+        note("pairing and building the shell")
+        model, comp, shell, rep, thick = _prepare(step, args, _groups_file_for(args.groups, step, False))
     print(format_report(rep))
     result = {"shell_report": rep}
-    if rep["n_components"] > 1 and not args.allow_open:
+    verdict = rep.get("verdict") or shell_verdict(rep)
+    if not verdict["solvable"] and not args.allow_open:
         # the solid is one body: a shell in several pieces is compared with nothing it models
         names = "; ".join(f"groups {j['groups'][0]}-{j['groups'][1]} ({j['size_mm']:.3g} mm at "
                           f"({', '.join(f'{x:.1f}' for x in j['location_mm'])}))" for j in rep["open_junctions"])  # fmt: skip
         sets = "" if rep["n_wall_sets"] == 1 else (
             f" The groups form {rep['n_wall_sets']} wall sets that no grouped wall links "
             f"({'; '.join(str(w) for w in rep['wall_sets'][:6])}): walls between them are missing from the grouping.")  # fmt: skip
-        msg = (f"{model.name}: the shell has {rep['n_components']} components for {rep['n_wall_sets']} wall set(s); "
-               f"open junction(s): {names or 'none'}.{sets} "
-               "Not solving a loose shell (it would show extra rigid-body modes); fix the groups or pass --allow-open.")  # fmt: skip
+        msg = (f"{model.name}: {verdict['status']}; open junction(s): {names or 'none'}.{sets} "
+               "Not solving a loose shell (it would show extra rigid-body modes); fix the groups, or pass "
+               "--allow-open to solve each piece on its own.")  # fmt: skip
         result["error"] = msg
         io.write_json(out / "modal.json", result)
         print(f"midsurf: {msg}", file=sys.stderr)
@@ -249,7 +263,7 @@ def cmd_modal(args) -> int:
     t_wall = min([t for t, w in thick.modes if w >= 0.1] or [rep["thickness_range_mm"][0]])
     res = modal_check(step, model, shell, thickness_mm=t_wall, n_modes=args.modes, shell_only=args.shell_only,
                       max_solid_dof=args.max_solid_dof, lumps=args.lumps, narrow_width=args.narrow_width,
-                      tie_refine=args.tie_refine)  # fmt: skip
+                      tie_refine=args.tie_refine, progress=note)  # fmt: skip
     results = res.pop("_results", {})
     result.update(res)
     md = modal_markdown(res)
@@ -269,7 +283,7 @@ def cmd_modal(args) -> int:
         lfig = lumps_figure(results["mixed"], model.name)
         io.write_with(out / "lumps.png", lambda tmp: lfig.savefig(tmp, format="png", dpi=110), suffix=".png")
         written.append(out / "lumps.png")
-    print("wrote " + ", ".join(str(p) for p in written))
+    print("wrote " + ", ".join(str(p) for p in written) + f" ({time.perf_counter() - t_start:.1f} s wall time)")
     return 0
 
 
@@ -379,10 +393,17 @@ def register(sub) -> None:
     p.add_argument("step", help="STEP file")
     p.add_argument("--modes", type=_at_least(1), default=6, help="elastic modes to compare (default 6)")
     p.add_argument("--shell-only", action="store_true", help="no solid reference")
-    p.add_argument("--out", default=None, help="folder for modal.json, modal.md, modal.png (and lumps.png with --lumps; default NAME_modal)")
+    p.add_argument("--out", default=None, help="folder for modal.json, modal.md, modal.png (and lumps.png with --lumps; "
+                   "default NAME_modal beside the STEP file)")
+    p.add_argument("--from-json", default=None, metavar="REPORT",
+                   help="reuse the shell of `midsurf midsurface` (its JSON report and the .vtu/.inp mesh it names) "
+                        "instead of pairing and meshing again")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.add_argument("--max-solid-dof", type=_at_least(0), default=500_000,
                    help="skip the solid reference when its estimated P2 DOF count exceeds this (default 500000)")
-    p.add_argument("--allow-open", action="store_true", help="solve even when the shell is not connected")
+    p.add_argument("--allow-open", action="store_true",
+                   help="when the shell is in several pieces, solve each piece on its own (six rigid-body modes "
+                        "each; no comparison with the solid)")
     p.add_argument("--lumps", action="store_true",
                    help="also solve the shell with the material it leaves out (bosses, blocks, lateral flanges) as "
                         "tied solid lumps, on the solid reference's tetrahedra, and compare it too")

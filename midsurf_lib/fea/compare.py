@@ -22,13 +22,16 @@ from midsurf_lib.fea.modal import ModalResult
 from midsurf_lib.fea.shell import SHELL_DOF, AssembledShell, shell_element_energy, shell_translations
 from midsurf_lib.fea.solid import SolidModel, probe_solid_modes, solid_element_energy
 
-__all__ = ["MAC_MIN", "MAC_MARGIN", "ModeComparison", "mac_matrix", "shell_solid_translations", "compare_modes",
+__all__ = ["MAC_MIN", "MAC_MARGIN", "SPURIOUS_MAC", "ModeComparison", "mac_matrix", "shell_solid_translations", "compare_modes",
            "freq_rel", "modal_strain_energy"]  # fmt: skip
 
 #: A MAC match is trusted only if every matched pair has at least this MAC ...
 MAC_MIN = 0.7
 #: ... and beats the runner-up of its row by at least this margin.
 MAC_MARGIN = 0.1
+#: A shell mode whose MAC with every solid mode is below this looks like no solid mode at
+#: all (a near-mechanism, a loose flap): it is excluded and the next shell mode compared.
+SPURIOUS_MAC = 0.3
 
 
 def mac_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -63,6 +66,9 @@ class ModeComparison:
         mac: MAC of each matched pair (NaN where it could not be computed).
         matching: ``"mac"`` or ``"sorted"`` (the fallback) .
         reason: why the fallback was used (empty for MAC matching).
+        shell_index: index of each compared shell flexible mode (``0..n-1`` unless
+            modes were excluded).
+        excluded: shell modes left out as spurious, ``(index, Hz, best MAC)`` each.
 
     Shapes:
         all arrays: [n].
@@ -75,6 +81,8 @@ class ModeComparison:
     mac: np.ndarray
     matching: str
     reason: str = ""
+    shell_index: np.ndarray | None = None
+    excluded: tuple = ()
 
     @property
     def freq_rel(self) -> float:
@@ -111,7 +119,11 @@ def compare_modes(shell: ModalResult, solid: ModalResult, n: int = 5) -> ModeCom
     assigned one-to-one (Hungarian algorithm, maximum total MAC). The MAC matching is
     used when every matched pair has ``MAC >= MAC_MIN`` and beats the second-best
     solid mode of its row by ``MAC_MARGIN``; otherwise (close or repeated
-    frequencies, mode shapes that cannot be probed) the sorted order is used.
+    frequencies, mode shapes that cannot be probed) the sorted order is used, and
+    ``reason`` says why. Shell modes whose MAC with every solid mode is below
+    :data:`SPURIOUS_MAC` (a near-mechanism the solid does not have) are excluded before
+    the matching when enough modes are left (they are listed in ``excluded``; the
+    comparison then holds the next shell modes).
 
     Args:
         shell: shell modal result (from :func:`~midsurf_lib.fea.shell.shell_modes`).
@@ -129,10 +141,10 @@ def compare_modes(shell: ModalResult, solid: ModalResult, n: int = 5) -> ModeCom
             f"mode comparison: need {n} flexible modes, shell has {len(shell.frequencies)}, "
             f"solid has {len(solid.frequencies)}"
         )
-    fs = shell.frequencies[:n]
+    keep = np.arange(n)
     index = np.arange(n)
     mac_pairs = np.full(n, np.nan)
-    matching, reason = "sorted", ""
+    matching, reason, excluded = "sorted", "", ()
     if shell.model is None or solid.model is None:
         reason = "mode shapes not comparable: a result carries no model"
     else:
@@ -142,7 +154,14 @@ def compare_modes(shell: ModalResult, solid: ModalResult, n: int = 5) -> ModeCom
             ts = tv = None
             reason = f"mode shapes not comparable: {err}"
         if ts is not None:
-            mac = mac_matrix(ts[:, :n], tv)
+            full = mac_matrix(ts, tv)  # every computed shell mode against every solid mode
+            best = full.max(axis=1)
+            spurious = np.flatnonzero(best < SPURIOUS_MAC)
+            good = np.flatnonzero(best >= SPURIOUS_MAC)
+            if len(spurious) and len(good) >= n and spurious[0] < good[n - 1]:
+                keep = good[:n]
+                excluded = tuple((int(i), float(shell.frequencies[i]), float(best[i])) for i in spurious if i < keep[-1])
+            mac = full[keep]
             rows, cols = linear_sum_assignment(-mac)
             matched = mac[rows, cols]
             others = mac.copy()
@@ -151,11 +170,14 @@ def compare_modes(shell: ModalResult, solid: ModalResult, n: int = 5) -> ModeCom
             if np.all(matched >= MAC_MIN) and np.all(matched - runner_up >= MAC_MARGIN):
                 matching, index = "mac", cols
             else:
+                if excluded:  # the fallback compares the first n modes in order, nothing excluded
+                    keep, excluded, mac = np.arange(n), (), full[:n]
                 reason = (
                     f"ambiguous MAC: matched {np.round(matched, 2).tolist()}, "
                     f"runner-up {np.round(runner_up, 2).tolist()}"
                 )
             mac_pairs = mac[np.arange(n), index]
+    fs = shell.frequencies[keep]
     fv = solid.frequencies[index]
     return ModeComparison(
         shell_hz=fs,
@@ -165,6 +187,8 @@ def compare_modes(shell: ModalResult, solid: ModalResult, n: int = 5) -> ModeCom
         mac=mac_pairs,
         matching=matching,
         reason=reason,
+        shell_index=np.asarray(keep),
+        excluded=excluded,
     )
 
 

@@ -74,7 +74,7 @@ Examples
 from midsurf_lib.midsurface.build import build_midsurface
 from midsurf_lib.midsurface.complete import complete_groups
 from midsurf_lib.midsurface.config import MidSurfaceConfig
-from midsurf_lib.midsurface.result import Gap, GroupInfo, ShellModel, thickness_classes
+from midsurf_lib.midsurface.result import Gap, GroupInfo, ShellModel, cluster_thickness, thickness_classes
 
 __all__ = [
     "complete_groups",
@@ -84,4 +84,5 @@ __all__ = [
     "ShellModel",
     "build_midsurface",
     "thickness_classes",
+    "cluster_thickness",
 ]

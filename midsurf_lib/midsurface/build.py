@@ -28,7 +28,7 @@ from midsurf_lib.midsurface.patch import (
     _Rays,
     _see,
 )
-from midsurf_lib.midsurface.result import GroupInfo, ShellModel, _compact, _ro
+from midsurf_lib.midsurface.result import GroupInfo, ShellModel, _compact, _ro, cluster_thickness
 
 __all__ = ["build_midsurface"]
 
@@ -254,6 +254,8 @@ def build_midsurface(
     junctions = _junction_gaps(nodes, tris, tri_piece, pieces, piece_t, pairs, config, h)
     gaps = tuple(g for g in junctions if not g.connected or g.size > config.gap_tol * g.thickness)
     nodes, tris = _compact(nodes, tris)
+    tri_area = 0.5 * np.linalg.norm(np.cross(nodes[tris[:, 1]] - nodes[tris[:, 0]], nodes[tris[:, 2]] - nodes[tris[:, 0]]), axis=1)
+    thick = cluster_thickness(thick, tri_area, config.thickness_tol, config.thickness_rel_tol, config.max_thickness_classes)
     group_id = np.array([pieces[p].group for p in tri_piece], dtype=np.int64)
     n_comp = int(connected_components(_node_graph(tris, len(nodes)), directed=False)[0])
     lap("gaps")

@@ -50,6 +50,11 @@ class MidSurfaceConfig:
     thickness_tol : float
         Thickness classes of the exports (``*SHELL SECTION``, ``PSHELL``) round the
         element thickness to this absolute tolerance [mm].
+    thickness_rel_tol, max_thickness_classes : float, int
+        Element thicknesses within ``thickness_rel_tol`` of a class's smallest are
+        merged into it (area-weighted mean), the tolerance growing until at most
+        ``max_thickness_classes`` remain (tapered walls get bands; the solver and the
+        exports use the same merged thicknesses).
     youngs_modulus, poisson_ratio, density : float
         Material written to the ``.inp`` and ``.bdf`` files, in mm-N-s units
         (MPa, -, t/mm^3; steel by default).
@@ -66,6 +71,8 @@ class MidSurfaceConfig:
     gap_window: float = 4.0
     gap_tol: float = 0.01
     thickness_tol: float = 0.01
+    thickness_rel_tol: float = 0.04
+    max_thickness_classes: int = 20
     youngs_modulus: float = 210_000.0
     poisson_ratio: float = 0.3
     density: float = 7.85e-9
@@ -80,6 +87,7 @@ class MidSurfaceConfig:
             "gap_window",
             "gap_tol",
             "thickness_tol",
+            "thickness_rel_tol",
             "youngs_modulus",
             "density",
         ):
@@ -92,5 +100,7 @@ class MidSurfaceConfig:
             raise MidSurfError("MidSurfaceConfig.coverage_tie must be finite and >= 0")
         if not (-1.0 < self.poisson_ratio < 0.5):
             raise MidSurfError("MidSurfaceConfig.poisson_ratio must lie in (-1, 0.5)")
+        if int(self.max_thickness_classes) < 1:
+            raise MidSurfError("MidSurfaceConfig.max_thickness_classes must be at least 1")
         if int(self.max_elements) < 10:
             raise MidSurfError("MidSurfaceConfig.max_elements must be at least 10")

@@ -15,7 +15,7 @@ import numpy as np
 from midsurf_lib.errors import MidSurfError
 from midsurf_lib.midsurface.config import MidSurfaceConfig
 
-__all__ = ["Gap", "GroupInfo", "ShellModel", "thickness_classes"]
+__all__ = ["Gap", "GroupInfo", "ShellModel", "thickness_classes", "cluster_thickness"]
 
 
 def _ro(a: np.ndarray) -> np.ndarray:
@@ -285,6 +285,47 @@ def thickness_classes(thickness: np.ndarray, tol: float) -> tuple[np.ndarray, np
     rounded = np.round(t / tol) * tol
     values, cls = np.unique(np.round(rounded, 12), return_inverse=True)
     return cls.reshape(-1), values
+
+
+def cluster_thickness(thickness: np.ndarray, weights: np.ndarray, tol: float, rel_tol: float = 0.04,
+                      max_classes: int = 20) -> np.ndarray:
+    """Element thicknesses merged into a few classes: tapered walls get bands.
+
+    The thicknesses, rounded to ``tol``, are swept in increasing order and a new class
+    starts where one exceeds the class's smallest by more than ``rel_tol``; each class
+    takes the ``weights``-weighted mean (the element areas: ``t * A`` of every class is
+    kept), rounded to ``tol``. While there are more than ``max_classes`` classes,
+    ``rel_tol`` grows by half.
+
+    >>> cluster_thickness(np.array([2.0, 2.02, 2.05, 4.0]), np.ones(4), 0.01).tolist()
+    [2.02, 2.02, 2.02, 4.0]
+    >>> len(set(cluster_thickness(np.linspace(1, 3, 400), np.ones(400), 0.01, max_classes=8))) <= 8
+    True
+    """
+    t = np.asarray(thickness, float)
+    if t.size == 0:
+        return t.copy()
+    w = np.asarray(weights, float)
+    rounded = np.round(np.round(t / tol) * tol, 12)
+    values, inv = np.unique(rounded, return_inverse=True)
+    inv = inv.reshape(-1)
+    vw = np.bincount(inv, weights=w, minlength=len(values))
+    r = float(rel_tol)
+    while True:
+        cls = np.zeros(len(values), np.int64)
+        start = values[0]
+        for i, v in enumerate(values[1:], 1):
+            if v > start * (1.0 + r) + 1e-12:
+                cls[i], start = cls[i - 1] + 1, v
+            else:
+                cls[i] = cls[i - 1]
+        if cls[-1] + 1 <= max(int(max_classes), 1):
+            break
+        r *= 1.5
+    tw = np.bincount(cls, weights=vw * values)
+    ws = np.bincount(cls, weights=vw)
+    rep = np.where(ws > 0, tw / np.maximum(ws, 1e-300), np.bincount(cls, weights=values) / np.bincount(cls))
+    return np.round(np.round(rep / tol) * tol, 12)[cls[inv]]
 
 
 def _f16(v: float) -> str:

@@ -31,6 +31,8 @@ Modules
 :mod:`~midsurf_lib.shellcheck.thickness` (wall-thickness histogram),
 :mod:`~midsurf_lib.shellcheck.build` (element size, the joined shell),
 :mod:`~midsurf_lib.shellcheck.report` (components, wall sets, open junctions, text report),
+:mod:`~midsurf_lib.shellcheck.quality` (the verdict both commands give, t*A/V band, cracks
+inside a wall, the cheap checks ``best`` ranks by),
 :mod:`~midsurf_lib.shellcheck.best` (label-free ranking of candidate shells) and
 :mod:`~midsurf_lib.shellcheck.modal` (shell against solid, free-free).
 
@@ -46,15 +48,17 @@ from midsurf_lib.shellcheck.best import (
     best_shell,
     shell_quality_key,
 )
-from midsurf_lib.shellcheck.build import DEFAULT_MAX_ELEMENTS, build_shell, default_element_size
+from midsurf_lib.shellcheck.build import DEFAULT_MAX_ELEMENTS, ReadShell, build_shell, default_element_size, read_shell
 from midsurf_lib.shellcheck.modal import (
     SOLID_DOF_PER_VOLUME,
     estimate_solid_dof,
+    near_mechanisms,
     lumps_figure,
     modal_check,
     modal_figure,
     modal_markdown,
 )
+from midsurf_lib.shellcheck.quality import VOLUME_BAND, cheap_checks, shell_verdict, wall_cracks
 from midsurf_lib.shellcheck.report import format_report, shell_report, wall_sets
 from midsurf_lib.shellcheck.sources import PAIRING_SOURCES, groups_for, read_groups_file
 from midsurf_lib.shellcheck.thickness import ThicknessSummary, print_thickness, wall_thickness
@@ -75,6 +79,13 @@ __all__ = [
     "print_thickness",
     "default_element_size",
     "build_shell",
+    "ReadShell",
+    "read_shell",
+    "VOLUME_BAND",
+    "cheap_checks",
+    "shell_verdict",
+    "wall_cracks",
+    "near_mechanisms",
     "wall_sets",
     "shell_report",
     "format_report",

@@ -168,7 +168,10 @@ def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, the
         if same is not None:  # the same groups as an earlier candidate: one shell for both
             tried.append({"source": label, "status": "same", "same_as": same[4]["source"], **same[4]["checks"]})
             continue
-        entry = {"source": label, "status": "ranked", **cheap_checks(model, comp)}
+        t1 = time.perf_counter()
+        entry = {"source": label, "status": "ranked", **cheap_checks(model, comp),
+                 "pairing_s": round(info["seconds"], 3), "checks_s": 0.0}  # fmt: skip
+        entry["checks_s"] = round(time.perf_counter() - t1, 3)
         entry["checks"] = {k: entry[k] for k in ("n_groups", "volume_ratio_est", "n_wall_sets", "n_thickness_classes")}
         tried.append(entry)
         ranked.append((cheap_key(entry), idx, comp, info, entry))
@@ -181,12 +184,14 @@ def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, the
                 entry["reason"] = f"ranked below {lead['source']}, whose shell checks out"
                 continue
         entry["cheap_dev"], entry["cheap_key"] = ck[-1], ck
+        t1 = time.perf_counter()
         try:
             shell = build_shell(model, comp, **build_kw)
         except MidSurfError as exc:
             entry.update(status="failed", error=str(exc)[:200])
             continue
         rep = shell_report(model, shell, comp, info)
+        entry["shell_s"] = round(time.perf_counter() - t1, 3)
         built.append(entry["source"])
         entry.update(status="built", n_components=rep["n_components"], connected_as_walls=rep["connected_as_walls"],
                      open_junctions=len(rep["open_junctions"]), weak_groups=len(rep["weak_groups"]),

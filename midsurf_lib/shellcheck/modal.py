@@ -13,7 +13,8 @@ import numpy as np
 
 from midsurf_lib.errors import MidSurfError
 
-__all__ = ["SOLID_DOF_PER_VOLUME", "estimate_solid_dof", "modal_check", "modal_markdown", "modal_figure", "lumps_figure"]
+__all__ = ["SOLID_DOF_PER_VOLUME", "MECHANISM_ENERGY_SHARE", "MECHANISM_GAP", "estimate_solid_dof", "near_mechanisms",
+           "modal_check", "matching_text", "modal_markdown", "modal_figure", "lumps_figure"]
 
 #: P2 solid degrees of freedom per ``V / h^3`` (measured on gmsh meshes of real parts:
 #: 48-49 at one element through the thickness, 31 at two); used to skip solids that do
@@ -41,22 +42,101 @@ def _comparison(sres, vres, n_modes: int, out_a: dict, out_b: dict) -> tuple[dic
         return None, None
     cmp = compare_modes(sres, vres, n=n)
     table = {
-        "modes": [{"mode": k + 1, "shell_hz": float(cmp.shell_hz[k]), "solid_hz": float(cmp.solid_hz[k]),
+        "modes": [{"mode": k + 1, "shell_mode": int(cmp.shell_index[k]) + 1, "shell_hz": float(cmp.shell_hz[k]),
+                   "solid_hz": float(cmp.solid_hz[k]),
                    "solid_mode": int(cmp.solid_index[k]) + 1, "rel_error": float(cmp.rel_errors[k]),
                    "mac": float(cmp.mac[k])} for k in range(n)],  # fmt: skip
         "freq_rel": cmp.freq_rel,
         "max_rel_error": float(np.max(cmp.rel_errors)),
         "matching": cmp.matching,
         "reason": cmp.reason,
+        "excluded": [{"shell_mode": i + 1, "hz": hz, "best_mac": round(m, 3)} for i, hz, m in cmp.excluded],
         "dof_ratio": out_b["n_dof"] / out_a["n_dof"],
         "time_ratio": out_b["seconds"] / max(out_a["seconds"], 1e-9),
     }
     try:
         ts, tv = shell_solid_translations(sres, vres)
-        mac = mac_matrix(ts[:, :n], tv[:, : max(n, min(tv.shape[1], n + 2))]).tolist()
+        rows = int(cmp.shell_index[-1]) + 1  # the compared modes and any excluded below them
+        mac = mac_matrix(ts[:, :rows], tv[:, : max(n, min(tv.shape[1], n + 2))]).tolist()
     except MidSurfError:
         mac = None
     return table, mac
+
+
+#: A shell mode with more than this share of its strain energy in 1 % of the elements
+#: (at least three) is a near-mechanism: a flap or a piece held by a few elements.
+MECHANISM_ENERGY_SHARE = 0.5
+#: ... or the first elastic mode below this fraction of the second.
+MECHANISM_GAP = 0.25
+
+
+def near_mechanisms(sres, n_modes: int) -> list:
+    """Shell modes that look like near-mechanisms (no labels, no solid needed).
+
+    A mode is flagged when more than :data:`MECHANISM_ENERGY_SHARE` of its strain energy
+    lies in the 1 % of the elements (at least three) that carry the most, or, for the
+    first elastic mode, when it is below :data:`MECHANISM_GAP` times the second.
+
+    Returns
+    -------
+    list of dict
+        ``mode`` (1-based elastic mode), ``hz``, ``energy_share`` (in the top 1 %),
+        ``ratio_next`` (this frequency over the next one), ``why``.
+    """
+    from midsurf_lib.fea import modal_strain_energy
+
+    f = np.asarray(sres.frequencies, float)
+    k = min(int(n_modes) + 2, len(f))
+    if k == 0:
+        return []
+    try:
+        energy = modal_strain_energy(sres)[:, :k]
+    except MidSurfError:
+        return []
+    top = max(3, int(round(0.01 * energy.shape[0])))
+    share = np.sort(energy, axis=0)[-top:].sum(axis=0)
+    out = []
+    for i in range(k):
+        ratio = float(f[i] / f[i + 1]) if i + 1 < len(f) and f[i + 1] > 0 else None
+        why = []
+        if share[i] > MECHANISM_ENERGY_SHARE:
+            why.append(f"{100 * share[i]:.0f} % of its strain energy in {top} elements")
+        if i == 0 and ratio is not None and ratio < MECHANISM_GAP:
+            why.append(f"{ratio:.2f} times the next mode")
+        if why:
+            out.append({"mode": i + 1, "hz": float(f[i]), "energy_share": round(float(share[i]), 3),
+                        "ratio_next": None if ratio is None else round(ratio, 4), "why": "; ".join(why)})  # fmt: skip
+    return out
+
+
+def _per_component(shell, cfg, note) -> dict:
+    """Free-free modes of each connected piece of the shell on its own (``--allow-open``):
+    six rigid-body modes per piece, and its first elastic frequencies."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from midsurf_lib.fea import ShellMesh, shell_modes
+
+    mesh = ShellMesh.from_midsurface(shell)
+    tris, n = mesh.triangles, len(mesh.nodes)
+    r, c = np.concatenate([tris[:, 0], tris[:, 1]]), np.concatenate([tris[:, 1], tris[:, 2]])
+    _, lab = connected_components(coo_matrix((np.ones(len(r)), (r, c)), shape=(n, n)), directed=False)
+    tri_lab = lab[tris[:, 0]]
+    pieces = []
+    for k in np.unique(tri_lab):
+        sel = tri_lab == k
+        used, inv = np.unique(tris[sel], return_inverse=True)
+        note(f"solving piece {len(pieces) + 1} ({int(sel.sum())} triangles)")
+        try:
+            res = shell_modes(ShellMesh(mesh.nodes[used], inv.reshape(-1, 3), mesh.thickness[sel]), config=cfg)
+        except MidSurfError as exc:
+            pieces.append({"piece": len(pieces) + 1, "n_triangles": int(sel.sum()), "error": str(exc)[:200]})
+            continue
+        pieces.append({"piece": len(pieces) + 1, "n_triangles": int(sel.sum()), "n_rigid": int(res.n_rigid),
+                       "n_dof": int(res.n_dof), "frequencies_hz": res.frequencies.tolist()})  # fmt: skip
+    return {"pieces": pieces, "n_rigid": sum(p.get("n_rigid", 0) for p in pieces), "n_components": len(pieces),
+            "n_dof": sum(p.get("n_dof", 0) for p in pieces), "rigid_ok": all(p.get("n_rigid") == 6 for p in pieces),
+            "frequencies_hz": sorted(f for p in pieces for f in p.get("frequencies_hz", []))}  # fmt: skip
 
 
 def _mixed(step_path, shell_mesh, vres, h_fit, cfg, volume_mm3: float, walls=None,
@@ -87,7 +167,8 @@ def _mixed(step_path, shell_mesh, vres, h_fit, cfg, volume_mm3: float, walls=Non
 
 def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, shell_only: bool = False,
                 max_solid_dof: int = 500_000, solid_h_factors=(0.5, 1.0, 1.5), eig_tol: float = 1e-8,
-                lumps: bool = False, narrow_width: float | None = None, tie_refine: int | None = None) -> dict:
+                lumps: bool = False, narrow_width: float | None = None, tie_refine: int | None = None,
+                progress=None) -> dict:
     """Free-free modes of a shell model and (budget permitting) of its solid reference.
 
     Parameters
@@ -117,6 +198,14 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
     tie_refine : int or None
         With ``lumps``: times the shell triangles that carry ties are split in four
         (``None``: :data:`midsurf_lib.fea.mixed.TIE_REFINE`; 0: none).
+    progress : callable or None
+        Called with a one-line message as each long stage starts (the CLI prints them on
+        stderr).
+
+    A shell in several pieces is solved piece by piece (six rigid-body modes each, the
+    count under ``shell["pieces"]``) and not compared with the solid, which is one body.
+    Shell modes that look like near-mechanisms are listed under
+    ``shell["near_mechanisms"]`` (:func:`near_mechanisms`).
 
     Returns
     -------
@@ -129,12 +218,23 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
     """
     from midsurf_lib.fea import FEAConfig, ShellMesh, shell_modes, solid_modes
 
-    cfg = FEAConfig(n_modes=int(n_modes) + 2, strict_rigid=False, eig_tol=eig_tol)
+    # four modes beyond those compared: room to exclude spurious ones (fea.compare.SPURIOUS_MAC)
+    cfg = FEAConfig(n_modes=int(n_modes) + 4, strict_rigid=False, eig_tol=eig_tol)
+    note = progress or (lambda msg: None)
     out: dict = {"model": model.name, "n_modes": int(n_modes)}
     t0 = time.perf_counter()
-    sres = shell_modes(ShellMesh.from_midsurface(shell), config=cfg)
+    smesh = ShellMesh.from_midsurface(shell)
+    if int(getattr(shell, "n_components", 1)) > 1:
+        note(f"shell in {shell.n_components} pieces: solving each piece on its own (no comparison with the solid)")
+        out["shell"] = {**_per_component(shell, cfg, note), "seconds": time.perf_counter() - t0}
+        out["solid"] = {"skipped": f"the shell is in {shell.n_components} pieces; the solid is one body"}
+        out["_results"] = {}
+        return out
+    note(f"solving the shell ({6 * smesh.n_nodes} DOF)")
+    sres = shell_modes(smesh, config=cfg)
     out["shell"] = {"frequencies_hz": sres.frequencies.tolist(), "n_dof": int(sres.n_dof),
-                    "seconds": time.perf_counter() - t0, "mass_kg": float(sres.mesh_info["mass_kg"]), **_rigid_summary(sres)}  # fmt: skip
+                    "seconds": time.perf_counter() - t0, "mass_kg": float(sres.mesh_info["mass_kg"]), **_rigid_summary(sres),
+                    "near_mechanisms": near_mechanisms(sres, n_modes)}  # fmt: skip
     results = {"shell": sres}
     fits: list = []
     if shell_only:
@@ -153,6 +253,8 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
             # facets) and not at a slightly smaller one: try 0.85 h, then the next size
             tries = [x for h0 in fits[:2] for x in (h0, 0.85 * h0)]
             for h in tries:
+                note(f"meshing and solving the solid reference (P2 tetrahedra, h {h:.3g} mm, "
+                     f"about {estimate_solid_dof(vol, h)} DOF)")  # fmt: skip
                 try:
                     # solid_modes meshes at thickness_mm / 2: pass 2 h to get elements of size h
                     vres = solid_modes(step_path, thickness_mm=2.0 * h, config=cfg)
@@ -177,6 +279,7 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
         if vres is None and (shell_only or not fits):
             out["mixed"] = {"skipped": "no tetrahedral mesh within the budget" if not shell_only else "--shell-only"}
         else:
+            note("solving the shell with lumps")
             try:
                 out["mixed"], results["mixed"] = _mixed(step_path, ShellMesh.from_midsurface(shell), vres,
                                                         fits[0] if vres is None else None, cfg, float(model.volume),
@@ -185,6 +288,7 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
             except MidSurfError as exc:
                 out["mixed"] = {"skipped": f"shell with lumps failed: {exc}"}
     if "solid" in results:
+        note("matching the modes by MAC")
         for key, res_key in (("comparison", "shell"), ("comparison_mixed", "mixed")):
             if res_key in results:
                 table, mac = _comparison(results[res_key], results["solid"], n_modes, out[res_key], out["solid"])
@@ -195,19 +299,32 @@ def modal_check(step_path, model, shell, thickness_mm: float, n_modes: int = 6, 
     return out
 
 
+def matching_text(cmp: dict) -> str:
+    """How the modes of a comparison were matched, in one line (report and figure)."""
+    if cmp["matching"] == "mac":
+        text = "matched by MAC (every pair's MAC in the table)"
+    else:
+        text = f"NOT matched by MAC: sorted order used instead ({cmp['reason']})"
+    ex = cmp.get("excluded") or []
+    if ex:
+        text += "; spurious shell mode(s) excluded: " + ", ".join(
+            f"{e['shell_mode']} ({e['hz']:.3g} Hz, best MAC {e['best_mac']:.2f})" for e in ex)  # fmt: skip
+    return text
+
+
 def _mode_table(res: dict, cmp: dict | None, label: str) -> list:
     """Markdown lines: one row per compared mode and the freq-rel summary (or the shell's
     frequencies alone when there is no comparison)."""
     if not cmp:
         lines = [f"| mode | {label} [Hz] |", "|---:|---:|"]
         return lines + [f"| {k + 1} | {f:.2f} |" for k, f in enumerate(res["shell"]["frequencies_hz"][: res["n_modes"]])]
-    lines = [f"| mode | {label} [Hz] | solid [Hz] | solid mode | rel. error | MAC |", "|---:|---:|---:|---:|---:|---:|"]
+    lines = [f"| mode | {label} mode | {label} [Hz] | solid [Hz] | solid mode | rel. error | MAC |",
+             "|---:|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
     for m in cmp["modes"]:
-        lines.append(f"| {m['mode']} | {m['shell_hz']:.2f} | {m['solid_hz']:.2f} | {m['solid_mode']} | "
-                     f"{100 * m['rel_error']:.2f} % | {m['mac']:.3f} |")
+        lines.append(f"| {m['mode']} | {m.get('shell_mode', m['mode'])} | {m['shell_hz']:.2f} | {m['solid_hz']:.2f} | "
+                     f"{m['solid_mode']} | {100 * m['rel_error']:.2f} % | {m['mac']:.3f} |")
     return lines + ["", f"freq-rel (mean of {len(cmp['modes'])} modes) = {100 * cmp['freq_rel']:.2f} %, "
-                        f"max {100 * cmp['max_rel_error']:.2f} %; matching by {cmp['matching']}"
-                        f"{' (' + cmp['reason'] + ')' if cmp['reason'] else ''}; DOF ratio solid/{label} "
+                        f"max {100 * cmp['max_rel_error']:.2f} %; {matching_text(cmp)}; DOF ratio solid/{label} "
                         f"{cmp['dof_ratio']:.1f}, time ratio {cmp['time_ratio']:.1f}"]  # fmt: skip
 
 
@@ -217,6 +334,12 @@ def modal_markdown(res: dict) -> str:
     lines = [f"### Free-free modes: {res['model']}", ""]
     lines.append(f"- shell: {sh['n_dof']} DOF, {sh['seconds']:.1f} s, {sh['n_rigid']} rigid-body modes "
                  f"({sh['n_components']} component(s))")
+    for p in sh.get("pieces", []):
+        lines.append(f"  - piece {p['piece']}: {p['n_triangles']} triangles, " + (
+            f"error: {p['error']}" if "error" in p else
+            f"{p['n_rigid']} rigid-body modes, first elastic " + ", ".join(f"{f:.4g}" for f in p["frequencies_hz"][:3]) + " Hz"))  # fmt: skip
+    for m in sh.get("near_mechanisms", []):
+        lines.append(f"- NEAR-MECHANISM: shell mode {m['mode']} ({m['hz']:.4g} Hz): {m['why']}")
     if sh["n_rigid"] != 6 * sh["n_components"]:
         lines.append(f"- WARNING: {sh['n_rigid']} rigid-body modes for {sh['n_components']} component(s), expected "
                      f"{6 * sh['n_components']}: a mechanism (pieces held together at a few nodes) or a "
@@ -275,7 +398,10 @@ def modal_figure(res: dict):
             for xi, m in zip(xs, c["modes"]):
                 ax.annotate(f"{100 * m['rel_error']:.1f}%", (xi, m["shell_hz"]), ha="center", va="bottom", fontsize=6)
         extra = f", with lumps {100 * mcmp['freq_rel']:.2f} %" if mcmp else ""
-        ax.set_title(f"{res['model']}: freq-rel {100 * cmp['freq_rel']:.2f} %{extra}", fontsize=9)
+        how = "MAC-matched" if cmp["matching"] == "mac" else "NOT MAC-matched: sorted order"
+        if cmp.get("excluded"):
+            how += f"; shell mode(s) {', '.join(str(e['shell_mode']) for e in cmp['excluded'])} excluded as spurious"
+        ax.set_title(f"{res['model']}: freq-rel {100 * cmp['freq_rel']:.2f} %{extra}\n({how})", fontsize=8)
     else:
         ax.bar(x, fs, 0.6, label="shell (mid-surface)", color="#3060c0")
         ax.set_title(f"{res['model']}: shell modes (no solid reference)", fontsize=9)
@@ -290,7 +416,7 @@ def modal_figure(res: dict):
         ax2.set_xticks(range(m.shape[1]), [str(k + 1) for k in range(m.shape[1])])
         ax2.set_yticks(range(m.shape[0]), [str(k + 1) for k in range(m.shape[0])])
         ax2.set_xlabel("solid mode")
-        ax2.set_ylabel("shell mode")
+        ax2.set_ylabel("shell elastic mode")
         ax2.set_title("MAC (translations at shell nodes)", fontsize=9)
         fig.colorbar(im, ax=ax2, label="MAC")
     return fig

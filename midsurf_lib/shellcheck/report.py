@@ -154,6 +154,7 @@ def shell_report(model, shell, comp=None, pairing: dict | None = None) -> dict:
     share = np.bincount(cls, weights=areas, minlength=len(values)) / max(areas.sum(), 1e-300)
     order = np.argsort(-share)
     vol = float(getattr(model, "volume", math.nan))
+    from midsurf_lib.shellcheck.build import group_runs
     from midsurf_lib.shellcheck.quality import wall_cracks
 
     cracks = wall_cracks(model, shell)
@@ -178,6 +179,7 @@ def shell_report(model, shell, comp=None, pairing: dict | None = None) -> dict:
         "open_junctions": open_j,
         "weak_groups": weak,
         "cracks": cracks,
+        "group_runs": group_runs(gid),
         "area_mm2": float(areas.sum()),
         "shell_volume_mm3": float(shell.volume()),
         "solid_volume_mm3": vol,
