@@ -13,6 +13,10 @@ __all__ = ["ABLATIONS", "ScorerConfig"]
 
 _ACTIVATIONS = {"silu": nn.SiLU, "relu": nn.ReLU, "gelu": nn.GELU}
 
+#: Neighbourhood aggregations of :class:`~midsurf_lib.scorer.layers.FaceConv`
+#: (``ScorerConfig.gnn_aggr``); the names and formulas are PyTorch Geometric's (``add`` is ``sum``).
+AGGREGATIONS = ("sum", "add", "mean", "min", "max", "var", "std")
+
 #: Columns of :func:`~midsurf_lib.scorer.inputs.pair_gauge` (``ScorerConfig.use_gauge``).
 GAUGE_COLUMNS = 7
 
@@ -34,7 +38,8 @@ class ScorerConfig:
     gnn_layers : int
         Message-passing layers (3 in the paper).
     gnn_aggr : tuple of str
-        Neighbourhood aggregations of :class:`FaceConv`, concatenated.
+        Neighbourhood aggregations of :class:`FaceConv`, concatenated: ``sum`` (``add``),
+        ``mean``, ``min``, ``max``, ``var``, ``std`` (PyTorch Geometric's names and formulas).
     crit_hidden, shape_hidden, cond_hidden, topo_hidden, gate_hidden : tuple of int
         Hidden widths of :math:`\\Phi_\\mathrm{crit}`, :math:`\\Phi_\\mathrm{shape}`,
         :math:`\\Phi_\\mathrm{cond}`, the Topo-Pair Scorer and :math:`\\Phi_\\mathrm{gate}`.
@@ -148,6 +153,10 @@ class ScorerConfig:
             raise MidSurfError("ScorerConfig: the geometry stream needs the criterion or the shape head")
         if self.topology_stream and not (self.use_endpoint or self.use_route or self.use_eta):
             raise MidSurfError("ScorerConfig: the topo-pair feature would be empty")
+        if self.topology_stream and self.topology_encoder == "gnn" and (
+            not self.gnn_aggr or any(a not in AGGREGATIONS for a in self.gnn_aggr)
+        ):
+            raise MidSurfError(f"ScorerConfig: gnn_aggr must be some of {', '.join(AGGREGATIONS)}, got {list(self.gnn_aggr)}")
         if self.topology_encoder not in ("gnn", "mlp"):
             raise MidSurfError(f"ScorerConfig: topology_encoder must be 'gnn' or 'mlp', got {self.topology_encoder!r}")
         if self.fusion not in ("pair", "global"):

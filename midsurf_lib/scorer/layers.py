@@ -1,16 +1,24 @@
-"""Building blocks of the streams: MLP stacks, the edge-conditioned ``FaceConv`` and the token MLP block."""
+"""Building blocks of the streams: MLP stacks, the edge-conditioned ``FaceConv`` and the token MLP block.
+
+``FaceConv`` is plain torch: the gather of neighbour tokens and the scatter aggregations
+(:func:`scatter_aggregate`) are the few PyTorch Geometric operations it used, written with
+the same torch kernels (``index_select``, ``scatter_add_``, ``scatter_reduce_``) in the same
+order, so it gives the outputs of the PyG ``MessagePassing`` layer it replaces bit for bit
+(``tests/scorer/test_layers_pyg.py``) with the same state-dict keys, and the scorer loads
+without importing ``torch_geometric`` (and the ``torch._dynamo`` it pulls in, about 1.4 s).
+"""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import torch
 from torch import Tensor, nn
-from torch_geometric.nn import MessagePassing
 
-from midsurf_lib.scorer.config import _ACTIVATIONS
+from midsurf_lib.scorer.config import _ACTIVATIONS, AGGREGATIONS
 
-__all__ = ["FaceConv", "PiecewiseLinearEncoding"]
+__all__ = ["AGGREGATIONS", "FaceConv", "PiecewiseLinearEncoding", "scatter_aggregate"]
 
 
 def _mlp(in_dim: int, hidden: Sequence[int], out_dim: int, act: str, norm: bool = False) -> nn.Sequential:
@@ -96,7 +104,53 @@ class PiecewiseLinearEncoding(nn.Module):
             self.edges[k] = q.to(self.edges)
 
 
-class FaceConv(MessagePassing):
+def scatter_aggregate(src: Tensor, index: Tensor, n: int, reduce: str) -> Tensor:
+    r"""Aggregate the rows of ``src`` into ``n`` rows by ``index`` (PyG's ``scatter`` semantics).
+
+    .. math::
+
+        \mathrm{out}_i = \operatorname{reduce}_{e:\, \mathrm{index}_e = i} \mathrm{src}_e,
+
+    with ``sum`` (``add``), ``mean`` (sum over ``max(count, 1)``), ``min``, ``max``,
+    ``var`` (mean of squares minus squared mean) or ``std`` (``sqrt(max(var, 1e-5))``, zero
+    where that is the floor). Rows no index points at are zero for every reduction.
+
+    Args:
+        src (Tensor): Values per edge.
+        index (Tensor): Target row per edge, int64, values in ``[0, n)``.
+        n (int): Output rows.
+        reduce (str): One of :data:`AGGREGATIONS`.
+
+    Shapes:
+        - **input:** src :math:`(E, C)`, index :math:`(E,)`
+        - **output:** :math:`(n, C)`
+
+    Example:
+        >>> scatter_aggregate(torch.tensor([[1.0], [3.0], [5.0]]), torch.tensor([0, 0, 2]), 4, "mean").flatten().tolist()
+        [2.0, 0.0, 5.0, 0.0]
+    """
+    size = (n, src.shape[1])
+    idx = index.view(-1, 1).expand_as(src)
+    if reduce in ("sum", "add"):
+        return src.new_zeros(size).scatter_add_(0, idx, src)
+    if reduce in ("min", "max"):
+        return src.new_zeros(size).scatter_reduce_(0, idx, src, reduce="a" + reduce, include_self=False)
+    if reduce not in AGGREGATIONS:
+        from midsurf_lib.errors import MidSurfError
+
+        raise MidSurfError(f"unknown aggregation {reduce!r}; use one of {', '.join(AGGREGATIONS)}")
+    count = src.new_zeros(n).scatter_add_(0, index, src.new_ones(src.shape[0])).clamp_(min=1).view(-1, 1)
+    mean = src.new_zeros(size).scatter_add_(0, idx, src) / count
+    if reduce == "mean":
+        return mean
+    var = src.new_zeros(size).scatter_add_(0, idx, src * src) / count - mean * mean
+    if reduce == "var":
+        return var
+    out = var.clamp(min=1e-5).sqrt()
+    return out.masked_fill(out <= math.sqrt(1e-5), 0.0)
+
+
+class FaceConv(nn.Module):
     r"""Edge-conditioned message passing on the face-adjacency graph.
 
     .. math::
@@ -107,36 +161,54 @@ class FaceConv(MessagePassing):
         \mathbf t_i' = \operatorname{LN}\big(\mathbf t_i +
         \mathbf W_2\,\mathrm{SiLU}(\mathbf W_1 [\mathbf t_i \,\|\, \mathbf h_i])\big).
 
-    Isolated faces aggregate zeros. Permutation-equivariant in the faces.
+    Isolated faces aggregate zeros. Permutation-equivariant in the faces. Edge ``e``
+    carries a message from ``edge_index[0, e]`` (``j``) to ``edge_index[1, e]`` (``i``),
+    PyG's ``source_to_target`` flow; the layer computes what the PyG ``MessagePassing``
+    version did, with the same parameter names (``lin_msg``, ``update_mlp``, ``norm``).
 
     Args:
         dim (int): Token width ``d``.
         edge_dim (int): Edge-attribute width.
-        aggr (tuple of str): Aggregations, concatenated (default mean and max).
+        aggr (tuple of str): Aggregations (:data:`AGGREGATIONS`), concatenated in this
+            order (default mean and max).
         act (str): Activation.
 
     Shapes:
         - **input:** tokens :math:`(N, d)`, edge_index :math:`(2, 2E)`,
           edge_attr :math:`(2E, \text{edge\_dim})`
         - **output:** :math:`(N, d)`
+
+    Example:
+        >>> conv = FaceConv(8, 4)
+        >>> conv(torch.randn(3, 8), torch.tensor([[0, 1], [1, 0]]), torch.randn(2, 4)).shape
+        torch.Size([3, 8])
     """
 
     def __init__(self, dim: int, edge_dim: int, aggr: Sequence[str] = ("mean", "max"), act: str = "silu"):
-        super().__init__(aggr=list(aggr) if len(aggr) > 1 else aggr[0])
+        super().__init__()
+        aggr = (aggr,) if isinstance(aggr, str) else tuple(aggr)
+        bad = [a for a in aggr if a not in AGGREGATIONS]
+        if not aggr or bad:
+            from midsurf_lib.errors import MidSurfError
+
+            raise MidSurfError(f"FaceConv: aggregations must be some of {', '.join(AGGREGATIONS)}, got {list(aggr)}")
         self.dim = dim
+        self.aggr = aggr
         self.lin_msg = nn.Linear(dim + edge_dim, dim)
         self.update_mlp = _mlp(dim + dim * len(aggr), (dim,), dim, act)
         self.norm = nn.LayerNorm(dim)
         self.reset_parameters()
 
     def reset_parameters(self):
-        super().reset_parameters()
         self.lin_msg.reset_parameters()
         _reset_all(self.update_mlp)
         self.norm.reset_parameters()
 
     def forward(self, x: Tensor, edge_index: Tensor, edge_attr: Tensor) -> Tensor:
-        h = self.propagate(edge_index, x=x, edge_attr=edge_attr, size=(x.size(0), x.size(0)))
+        msg = self.message(x.index_select(0, edge_index[0]), edge_attr)
+        target = edge_index[1]
+        hs = [scatter_aggregate(msg, target, x.size(0), a) for a in self.aggr]
+        h = torch.cat(hs, dim=-1) if len(hs) > 1 else hs[0]
         return self.norm(x + self.update_mlp(torch.cat([x, h], dim=-1)))
 
     def message(self, x_j: Tensor, edge_attr: Tensor) -> Tensor:
