@@ -74,7 +74,7 @@ from midsurf_lib.features.shape import face_widths, patch_widths
 __all__ = ["LabellerConfig", "Proposal", "candidate_pairs", "face_widths", "opposing_hits", "propose_relations", "LABELLER_VERSION"]
 
 #: Bump when the procedure changes; label files record it.
-LABELLER_VERSION = "ray-gauge-3"
+LABELLER_VERSION = "ray-gauge-4"
 
 
 @dataclass(frozen=True)
@@ -94,6 +94,21 @@ class LabellerConfig:
     #: ``gauge_tol``), so a skin split into several faces opposite one face counts as one
     #: (``benchmarks/labeller_union_probe.py``).
     union_coverage: bool = True
+    #: Since ``ray-gauge-4`` (``docs/convention.md``; all three off reproduce ``ray-gauge-3``):
+    #: at least one face that covers itself must be backed at the pair's thickness over this
+    #: share of its area (its coverage summed over its partners of that thickness), so an
+    #: edge round, a third of whose rays reach the skin opposite, no longer pairs with it
+    #: (rule R5). 0 turns the test off.
+    full_coverage: float = 0.5
+    #: The thinness test also accepts a pair that is thin against its *wall's* extent: the
+    #: faces on each side that are joined to it by an edge and face the other side at the
+    #: same thickness, grown until no face is added; ``w = 2 A / P`` of each side's union,
+    #: the smaller of the two (rule R1: a small face of a skin is as thin as its skin).
+    wall_extent: bool = True
+    #: Of two accepted walls that close each other's edges (a face of each meets both skins
+    #: of the other: the sides of a slat between two slots against the plate's skins), the
+    #: one of smaller area is dropped: its faces are lateral (rules R5, R6).
+    closing_faces: bool = True
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -119,6 +134,11 @@ class Proposal:
         Edges removed to make the composition bipartite (audit hints).
     rejected_thick : int
         Candidate pairs rejected by the thinness test.
+    rejected_partial : int
+        Candidate pairs rejected because no covering face is backed at the pair's
+        thickness over ``full_coverage`` of its area (edge rounds against a skin).
+    closing : tuple of int
+        Faces of walls dropped because they close a larger wall's edges (rules R5, R6).
     """
 
     relations: np.ndarray
@@ -129,6 +149,8 @@ class Proposal:
     dropped: tuple
     rejected_thick: int
     config: LabellerConfig = field(default_factory=LabellerConfig)
+    rejected_partial: int = 0
+    closing: tuple = ()
 
     def category(self, rel_tol: float = 0.05) -> tuple[str, bool]:
         """``(category, multi_wall)`` in the MidSurf-format sense.
@@ -211,6 +233,100 @@ def _union_coverage(cand: list, tol: float) -> dict:
     return {(a, b): (total(a, d), total(b, d)) for a, b, fab, fba, d in cand}
 
 
+
+def _set_width(model, faces: set, perim: np.ndarray, edge_len: dict) -> float:
+    """``2 A / P`` of a set of faces (edges shared inside the set leave ``P``)."""
+    fs = sorted(faces)
+    area = float(np.sum(np.asarray(model.area, float)[fs]))
+    inner = sum(edge_len.get((a, b), 0.0) for k, a in enumerate(fs) for b in fs[k + 1 :])
+    return 2.0 * area / max(float(np.sum(perim[fs])) - 2.0 * inner, 1e-12)
+
+
+def _neighbours(model) -> tuple[dict, dict]:
+    """Face adjacency as ``{face: set}`` and the shared edge length of each pair ``(i < j)``."""
+    nb: dict = {}
+    length: dict = {}
+    edges = np.asarray(model.adj_edges, np.int64).reshape(-1, 2)
+    for (a, b), w in zip(edges.tolist(), np.asarray(model.adj_length, float).reshape(-1).tolist()):
+        if a == b:
+            continue
+        nb.setdefault(a, set()).add(b)
+        nb.setdefault(b, set()).add(a)
+        key = (min(a, b), max(a, b))
+        length[key] = length.get(key, 0.0) + w
+    return nb, length
+
+
+def _wall_widths(model, pairs: list, tol: float) -> dict:
+    """``{(a, b): w}``: the width of the wall each candidate pair bounds (rule R1).
+
+    Each side starts as the pair's face; a face joins a side when it shares an edge with
+    that side and has a candidate of the pair's thickness (within ``tol``) with a face of
+    the other side. Grown until nothing joins; ``w`` is the smaller ``2 A / P`` of the two
+    sides' unions.
+    """
+    from midsurf_lib.features.shape import face_perimeters
+
+    nb, edge_len = _neighbours(model)
+    perim = face_perimeters(model)
+    partners: dict = {}
+    for a, b, _, _, d in pairs:
+        partners.setdefault(a, []).append((b, d))
+        partners.setdefault(b, []).append((a, d))
+    out = {}
+    for a, b, _, _, d in pairs:
+        side_a, side_b = {a}, {b}
+        grown = True
+        while grown:
+            grown = False
+            for mine, other in ((side_a, side_b), (side_b, side_a)):
+                ring = set().union(*(nb.get(f, ()) for f in mine)) - side_a - side_b
+                for f in sorted(ring):
+                    if any(g in other and abs(d2 - d) <= tol * d for g, d2 in partners.get(f, ())):
+                        mine.add(f)
+                        grown = True
+        out[(a, b)] = min(_set_width(model, side_a, perim, edge_len), _set_width(model, side_b, perim, edge_len))
+    return out
+
+
+def closing_faces(model, relations) -> dict:
+    """``{face: relations}``: faces that share an edge with both skins of a relation.
+
+    Such a face closes a wall's edge: a side face, a bore or a slot side through the wall,
+    the side of a slat between two cut-outs, and also the skin a rib stands on (it meets
+    both of the rib's sides along the rib's root).
+    """
+    nb, _ = _neighbours(model)
+    out: dict = {}
+    for a, b in relations:
+        for f in nb.get(int(a), set()) & nb.get(int(b), set()):
+            out.setdefault(f, []).append((int(a), int(b)))
+    return out
+
+
+def _drop_closing(model, rel: list) -> tuple[list, set]:
+    """Step 4c: of two walls that close each other's edges, drop the smaller (rules R5, R6).
+
+    Wall ``(f, g)`` and wall ``(a, b)`` close each other when ``f`` (or ``g``) meets both
+    ``a`` and ``b`` and ``a`` (or ``b``) meets both ``f`` and ``g``: the two sides of a slat
+    between two slots, or two bores with a ligament between them, against the plate's
+    skins. A rib on a plate is no such case: the plate's skin meets both of the rib's
+    sides, but no rib side meets both of the plate's skins. Of a mutual pair the one of
+    smaller face area is a pair of lateral faces and is dropped. Returns the relations
+    kept and the faces of the dropped ones.
+    """
+    area = np.asarray(model.area, float)
+    closes = closing_faces(model, rel)
+    drop = set()
+    for e in rel:
+        for f in e:
+            for w in closes.get(f, ()):
+                if w != e and any(e in closes.get(x, ()) for x in w):
+                    drop.add(min((e, w), key=lambda p: (area[list(p)].sum(), p)))
+    kept = [e for e in rel if e not in drop]
+    return kept, {f for e in drop for f in e}
+
+
 def opposing_hits(model, config: LabellerConfig = LabellerConfig()) -> tuple:
     """Steps 1-3: the opposing through-ray hits of a model and the coverage they give.
 
@@ -245,9 +361,12 @@ def candidate_pairs(model, config: LabellerConfig = LabellerConfig(), hits: tupl
 
     Returns ``(short, cand)``. ``short`` maps the pairs that fail the coverage test to
     ``max(f_ab, f_ba) / min_coverage`` (below 1). ``cand`` maps the others, in sorted
-    order, to ``(f_ab, f_ba, d, ratio)``: ``d`` the pair's thickness and ``ratio`` the
-    thinness test as ``min(d / (max_aspect * w), d / (patch_aspect * w_patch))`` over
-    the widths step 4 picks; the pair passes when ``ratio <= 1``.
+    order, to ``(f_ab, f_ba, d, ratio, backing)``: ``d`` the pair's thickness, ``ratio``
+    the thinness test as ``min(d / (max_aspect * w), d / (patch_aspect * w_patch),
+    d / (max_aspect * w_wall))`` over the widths step 4 picks (the wall's width only with
+    ``wall_extent``), and ``backing`` the largest share of a covering face's area backed
+    at the pair's thickness over ``full_coverage`` (1 when the test is off). The pair
+    passes when ``ratio <= 1`` and ``backing >= 1``.
     """
     i_o, j_o, w_o, d_o, frac = hits if hits is not None else opposing_hits(model, config)
     short, pairs, cand_thick = {}, [], {}
@@ -262,18 +381,26 @@ def candidate_pairs(model, config: LabellerConfig = LabellerConfig(), hits: tupl
         for f in (a, b):
             cand_thick.setdefault(f, []).append(d)
     face_w, patch_w = face_widths(model), _patch_widths(model, cand_thick, config.gauge_tol)
-    union = _union_coverage(pairs, config.gauge_tol) if config.union_coverage else None
+    need_union = config.union_coverage or config.full_coverage > 0
+    union = _union_coverage(pairs, config.gauge_tol) if need_union else None
+    wall_w = _wall_widths(model, pairs, config.gauge_tol) if config.wall_extent else None
     cand = {}
     for a, b, fab, fba, d in pairs:
         covering = [f for f, c in ((a, fab), (b, fba)) if c >= config.min_coverage]
         # the union sums include the pair's own coverages, so they are never smaller
-        mutual = min(union[(a, b)] if union is not None else (fab, fba)) >= config.mutual_coverage
+        mutual = min(union[(a, b)] if config.union_coverage else (fab, fba)) >= config.mutual_coverage
 
         def width(w):
             return max(w[a], w[b]) if mutual else min(w[f] for f in covering)
 
         ratio = min(d / max(config.max_aspect * width(face_w), 1e-300), d / max(config.patch_aspect * width(patch_w), 1e-300))
-        cand[(a, b)] = (fab, fba, d, ratio)
+        if wall_w is not None:
+            ratio = min(ratio, d / max(config.max_aspect * wall_w[(a, b)], 1e-300))
+        backing = 1.0
+        if config.full_coverage > 0:
+            back = dict(zip((a, b), union[(a, b)]))
+            backing = max(back[f] for f in covering) / config.full_coverage
+        cand[(a, b)] = (fab, fba, d, ratio, backing)
     return short, cand
 
 
@@ -284,15 +411,21 @@ def propose_relations(model, config: LabellerConfig = LabellerConfig(), hits: tu
     caller already cast the rays.
     """
     _, cand = candidate_pairs(model, config, hits)
-    rel, thick, cov, rejected = [], [], {}, 0
-    for (a, b), (fab, fba, d, ratio) in cand.items():
+    rel, thick, cov, rejected, partial = [], [], {}, 0, 0
+    for (a, b), (fab, fba, d, ratio, backing) in cand.items():
         if ratio > 1.0:
             rejected += 1
+            continue
+        if backing < 1.0:
+            partial += 1
             continue
         rel.append((a, b))
         thick.append(d)
         cov[(a, b)] = (fab, fba)
     tmap = dict(zip(rel, thick))
+    closing: set = set()
+    if config.closing_faces:
+        rel, closing = _drop_closing(model, rel)
     rel, dropped = _make_bipartite(rel, cov)
     thickness = np.array([tmap[e] for e in rel], float)
     weight = np.array([max(cov[e][0] * model.area[e[0]], cov[e][1] * model.area[e[1]]) for e in rel], float)
@@ -316,4 +449,6 @@ def propose_relations(model, config: LabellerConfig = LabellerConfig(), hits: tu
         dropped=tuple(dropped),
         rejected_thick=rejected,
         config=config,
+        rejected_partial=partial,
+        closing=tuple(sorted(closing)),
     )
