@@ -21,7 +21,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "midsurf_lib"
 #: flow of DESIGN.md: geometry, datasets, features, scorers, decisions, shells, checks,
 #: pictures, the experiment suite, the command line.
 LAYERS = (
-    ("", "errors", "io", "paths", "decision"),  # foundations: no kit imports but these
+    ("", "errors", "io", "paths", "decision", "parallel"),  # foundations: no kit imports but these
     ("compose",),  # Algorithm 1 on edge lists
     ("brep",),  # STEP, OCP objects -> Model
     ("dataset",),  # the MidSurf format

@@ -2,12 +2,14 @@
 
 ::
 
-    midsurf features build DIR [--jobs 2] [--cache CACHE] [--scheduler tcp://host:8786]
+    midsurf features build DIR [--jobs N] [--cache CACHE] [--scheduler tcp://host:8786]
 
 Every ``*.step`` / ``*.stp`` file directly in ``DIR`` is processed (a progress bar shows
-the count); with ``--scheduler`` the files are mapped over a Dask cluster instead of a
-local process pool. Files that cannot be processed are listed at the end and make the
-exit status 1.
+the count) on ``--jobs`` local worker processes (default: every core this process may
+use; :mod:`midsurf_lib.parallel`); with ``--scheduler`` the files are mapped over a Dask
+cluster instead. Files that cannot be processed (an error, or a worker that crashed on
+them) are listed at the end and make the exit status 1; Ctrl-C or SIGTERM stops the
+workers, and the entries written so far stay.
 """
 
 from __future__ import annotations
@@ -37,9 +39,12 @@ def cmd_build(args) -> int:
         raise MidSurfError(f"{args.dir}: no STEP files found")
     config = FeatureConfig(rays_per_face=args.rays_per_face)
     cache = Path(args.cache)
-    where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.jobs} local job(s)"
+    if args.jobs is None:
+        from midsurf_lib.parallel import default_jobs
+
+        args.jobs = default_jobs()
+    where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{min(args.jobs, len(files))} local job(s)"
     print(f"building features of {len(files)} model(s) into {cache} (key {config_key(config)}) on {where}")
-    _exit_on_sigterm()  # a SIGTERM unwinds build_cache, which stops its workers; entries written so far stay
     results = build_cache(files, cache, config, jobs=args.jobs, scheduler=args.scheduler, progress=not args.quiet)
     failed = [r for r in results if r.error]
     done = [r for r in results if not r.error]
@@ -50,24 +55,14 @@ def cmd_build(args) -> int:
     return 1 if failed else 0
 
 
-def _exit_on_sigterm() -> None:
-    import signal
-    import threading
-
-    def stop(signum, frame):
-        raise SystemExit(128 + signum)
-
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, stop)
-
-
 def register(subparsers) -> None:
     """Add the ``features`` command group to the top-level ``midsurf`` parser."""
     p = subparsers.add_parser("features", help="pair-feature cache")
     sub = p.add_subparsers(dest="features_cmd", required=True)
     b = sub.add_parser("build", help="compute and cache the features of every STEP file in DIR")
     b.add_argument("dir", help="dataset folder with STEP files")
-    b.add_argument("--jobs", type=positive_int, default=2, help="local worker processes (default 2)")
+    b.add_argument("--jobs", type=positive_int, default=None,
+                   help="local worker processes (default: all cores; 1 runs in this process)")  # fmt: skip
     b.add_argument("--cache", default=DEFAULT_CACHE, help=f"cache folder (default {DEFAULT_CACHE})")
     b.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
     b.add_argument("--rays-per-face", type=positive_int, default=512, help="inward rays per face (default 512)")

@@ -11,21 +11,20 @@ interrupted runs never leave a half-written file; an entry that does not decode 
 bit-flipped, foreign) is a miss: :func:`read_entry` warns and the entry is recomputed.
 
 :func:`build_cache` runs :func:`load_or_compute` over many files on a local process
-pool or, given a scheduler address or a ``dask.distributed.Client``, on a Dask cluster
-(the same code path scales to a corpus too big for one machine).
+pool (:mod:`midsurf_lib.parallel`) or, given a scheduler address or a
+``dask.distributed.Client``, on a Dask cluster (the same code path scales to a corpus too
+big for one machine).
 """
 
 from __future__ import annotations
 
 import logging
-import os
-import sys
 import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-from midsurf_lib.errors import MidSurfError, MidSurfWarning, one_line_warnings
+from midsurf_lib.errors import MidSurfError, MidSurfWarning
 from midsurf_lib.features.config import FEATURE_VERSION, config_key
 
 __all__ = ["FEATURE_VERSION", "config_key", "cache_path", "read_entry", "load_or_compute", "build_cache", "BuildResult"]
@@ -124,7 +123,9 @@ def build_cache(paths, cache_dir, config=None, jobs: int = 2, scheduler=None, pr
     cache_dir : path
     config : FeatureConfig, optional
     jobs : int
-        Local worker processes (ignored with a scheduler); 1 runs in this process.
+        Local worker processes (ignored with a scheduler); 1 runs in this process. The
+        workers die with this process and are stopped on Ctrl-C or SIGTERM
+        (:func:`midsurf_lib.parallel.map_items`).
     scheduler : str or dask.distributed.Client, optional
         Dask scheduler address (``tcp://host:8786``) or an existing client: the files
         are mapped over the cluster's workers, which must see ``paths`` and
@@ -135,7 +136,7 @@ def build_cache(paths, cache_dir, config=None, jobs: int = 2, scheduler=None, pr
     Returns
     -------
     list of BuildResult, in the order of ``paths``. Files that fail (e.g. a surface
-    model, several solids) are reported, not raised.
+    model, several solids, or a worker that crashed on them) are reported, not raised.
     """
     from tqdm.auto import tqdm
 
@@ -154,69 +155,18 @@ def build_cache(paths, cache_dir, config=None, jobs: int = 2, scheduler=None, pr
     try:
         if scheduler is not None:
             _run_dask(paths, cache_dir, config, scheduler, results, bar)
-        elif jobs <= 1 or len(paths) <= 1:
-            for k, p in enumerate(paths):
-                results[k] = _build_one(p, cache_dir, config)
-                bar.update(1)
-        else:
-            _run_pool(paths, cache_dir, config, jobs, results, bar)
+        else:  # a local process pool (midsurf_lib.parallel), or this process when jobs is 1
+            from functools import partial
+
+            from midsurf_lib.parallel import Failure, map_items
+
+            out = map_items(partial(_build_one, cache_dir=cache_dir, config=config), paths, jobs=jobs,
+                            on_result=lambda k, r: bar.update(1))  # fmt: skip
+            for k, r in enumerate(out):  # an unexpected exception or a dead worker fails its file only
+                results[k] = BuildResult(paths[k], "", 0, r.seconds, str(r)) if isinstance(r, Failure) else r
     finally:
         bar.close()
     return [results[k] for k in range(len(paths))]
-
-
-def _run_pool(paths, cache_dir, config, jobs, results, bar) -> None:
-    """Local worker processes that never outlive this one.
-
-    Each worker (:func:`_worker_init`) asks the kernel for SIGKILL when its parent dies
-    (Linux ``PR_SET_PDEATHSIG``; elsewhere a watchdog thread polls the parent id), so a
-    SIGKILL or SIGTERM of ``midsurf features build`` stops them too instead of leaving
-    them writing the cache. Any exception here (Ctrl-C included) terminates the workers
-    at once rather than waiting for their queued files. Workers ignore SIGINT: Ctrl-C
-    reaches the whole foreground process group, and the parent does the cleanup.
-    """
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    ctx = mp.get_context("spawn")  # OCP and Embree are not fork-safe
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),))
-    try:
-        futs = {pool.submit(_build_one, p, cache_dir, config): k for k, p in enumerate(paths)}
-        for fut in as_completed(futs):
-            results[futs[fut]] = fut.result()
-            bar.update(1)
-    except BaseException:
-        for proc in list((getattr(pool, "_processes", None) or {}).values()):
-            proc.terminate()
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise
-    pool.shutdown(wait=True)
-
-
-def _worker_init(parent_pid: int) -> None:
-    """Tie a feature-build worker's life to its parent's (see :func:`_run_pool`)."""
-    import signal
-    import threading
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    one_line_warnings()
-    if sys.platform.startswith("linux"):
-        try:
-            import ctypes
-
-            PR_SET_PDEATHSIG = 1
-            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
-        except (OSError, AttributeError):
-            pass
-    if os.getppid() != parent_pid:  # the parent died before the request above took effect
-        os._exit(1)
-
-    def watch() -> None:
-        while os.getppid() == parent_pid:
-            time.sleep(0.5)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
 def _run_dask(paths, cache_dir, config, scheduler, results, bar) -> None:
