@@ -8,9 +8,10 @@ loading, features and the thickness histogram (shared by every path):
 - ``alone``: the chosen candidate alone (its pairing, shell and report);
 - ``common``: loading, features and the thickness histogram, which ``midsurface`` does
   on either path (the ratio "with the common part" is the whole command's);
-- ``exhaustive``: every candidate's shell built (``exhaustive=True``), and the choice the
-  key before issue 34 makes among them (connected per wall set, t*A/V bucket, weak
-  groups, open junctions, exact deviation), i.e. today's ``best`` before this change.
+- the choice of ``best`` before this change: :data:`RECORDED`, or with ``--exhaustive``
+  every candidate's shell built (``exhaustive=True``) and the choice the key before
+  issue 34 makes among them (connected per wall set, t*A/V bucket, weak groups, open
+  junctions, exact deviation).
 
 Prints one row per part (times, ratio best / alone, shells built, the two choices) and
 the totals::
@@ -30,6 +31,33 @@ REPO = Path(__file__).resolve().parent.parent
 REALDATA = REPO.parent / "shared" / "realdata"
 
 
+#: The choice of ``best`` before this change on the 20 parts of ``../shared/realdata``, as
+#: recorded in benchmarks/RESULTS.md ("The whole chain again, default pairing, both
+#: models", bench_real_chain.py --lumps); ``--exhaustive`` recomputes it instead.
+RECORDED = {
+    "framework_desktop_blank_tile": "rules:midsurfer",
+    "framework_expansion_card_plate": "rules:midsurfer",
+    "framework_expansion_card_shell": "rules:midsurfer",
+    "framework_l13_hinge_part0": "model",
+    "framework_l13_hinge_part4": "rules:classical",
+    "framework_l13_top_cover_full": "rules:midsurfer",
+    "openamr_back_panel": "rules:midsurfer",
+    "openamr_base": "rules:midsurfer",
+    "openamr_bracket_pt242": "model",
+    "openamr_camera_upper_body": "model",
+    "openamr_cover": "model",
+    "openamr_cover_pt243": "model",
+    "openamr_front_panel": "rules:midsurfer",
+    "openamr_lidar_support": "rules:midsurfer",
+    "openamr_motor_bracket": "rules:midsurfer",
+    "openamr_plastic_cover": "rules:midsurfer",
+    "openamr_side_panel": "rules:midsurfer",
+    "openamr_support": "model",
+    "openamr_wheel_bracket_inner": "rules:midsurfer",
+    "openamr_wheel_bracket_outer": "model",
+}
+
+
 def old_key(c: dict, idx: int) -> tuple:
     """The ``shell_quality_key`` before issue 34 (no one-piece or crack terms), on a built candidate."""
     vr = c.get("volume_ratio")
@@ -45,7 +73,7 @@ def old_choice(cands: list) -> str:
     return min(built)[1] if built else "-"
 
 
-def run_part(step: Path) -> dict:
+def run_part(step: Path, exhaustive: bool = False) -> dict:
     from midsurf_lib.brep import load_step
     from midsurf_lib.features import FeatureConfig, compute_features
     from midsurf_lib.shellcheck import best_shell, build_shell, groups_for, shell_report, wall_thickness
@@ -65,21 +93,25 @@ def run_part(step: Path) -> dict:
     shell = build_shell(model, comp, thickness_mm=t_dom)
     alone = shell_report(model, shell, comp, info)
     t_alone = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    _, _, rex = best_shell(model, feats, thickness_mm=t_dom, exhaustive=True)
-    t_exh = time.perf_counter() - t0
+    t_exh, old = math.nan, RECORDED.get(step.stem, "-")
+    if exhaustive:
+        t0 = time.perf_counter()
+        _, _, rex = best_shell(model, feats, thickness_mm=t_dom, exhaustive=True)
+        t_exh, old = time.perf_counter() - t0, old_choice(rex["pairing"]["candidates"])
     return {"part": step.stem, "common_s": t_common, "best_s": t_best, "alone_s": t_alone, "exhaustive_s": t_exh, "chosen": chosen,
-            "built": rep["pairing"]["built"], "old": old_choice(rex["pairing"]["candidates"]),
+            "built": rep["pairing"]["built"], "old": old,
             "why": rep["pairing"]["why"], "vr": rep["volume_ratio"], "vr_alone": alone["volume_ratio"],
-            "pieces": rep["n_components"],
+            "pieces": rep["n_components"], "n_cands": len(rep["pairing"]["candidates"]),
             "stages": {c["source"]: {k: c[k] for k in ("pairing_s", "checks_s", "shell_s") if k in c}
-                       for c in rep["pairing"]["candidates"]}, "old_cands": rex["pairing"]["candidates"]}  # fmt: skip
+                       for c in rep["pairing"]["candidates"]}, }  # fmt: skip
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--parts", default=str(REALDATA))
     ap.add_argument("--only", nargs="*", default=None)
+    ap.add_argument("--exhaustive", action="store_true", help="also build every candidate's shell and take the old "
+                    "key's choice among them (instead of the recorded choices)")
     args = ap.parse_args(argv)
     root = Path(args.parts)
     if not root.is_dir():
@@ -95,7 +127,7 @@ def main(argv=None) -> int:
     run_part(steps[0])  # warm-up: the scorer, gmsh and the first-call imports, paid once by any path
     for step in steps:
         try:
-            r = run_part(step)
+            r = run_part(step, args.exhaustive)
         except Exception as exc:  # noqa: BLE001 - a benchmark row, not a library path
             print(f"| {step.stem} | error: {str(exc)[:120]} |")
             continue
@@ -115,7 +147,7 @@ def main(argv=None) -> int:
           f"at most 1.5); with load, features and thickness ({tc:.1f} s) on both paths: {(tc + tb) / (tc + ta):.2f}, "
           f"{sum((r['common_s'] + r['best_s']) / (r['common_s'] + r['alone_s']) <= 1.5 for r in rows)} of {len(rows)} parts "
           f"at most 1.5; every shell built {te:.1f} s ({te / tb:.2f} x best); "
-          f"{sum(len(r['built']) for r in rows)} shells built of {sum(len(r['old_cands']) for r in rows)} candidates; "
+          f"{sum(len(r['built']) for r in rows)} shells built of {sum(r['n_cands'] for r in rows)} candidates; "
           f"{len(rows) - len(diff)} of {len(rows)} with the old best's choice")  # fmt: skip
     for r in rows:
         print(f"  {r['part']} stages [s]: {r['stages']}")

@@ -217,6 +217,23 @@ def test_comparison_falls_back_to_sorted_order(plate_shell_result, plate_solid_r
         compare_modes(plate_shell_result, plate_solid_result, n=50)
 
 
+def test_a_spurious_shell_mode_is_excluded_not_sorted(plate_shell_result, plate_solid_result):
+    from midsurf_lib.shellcheck import near_mechanisms
+
+    rng = np.random.default_rng(0)
+    noise = rng.standard_normal((plate_shell_result.mode_shapes.shape[0], 1))  # like no solid mode at all
+    fake = dataclasses.replace(plate_shell_result, frequencies=np.r_[1.46, plate_shell_result.frequencies],
+                               mode_shapes=np.c_[noise, plate_shell_result.mode_shapes])  # fmt: skip
+    cmp = compare_modes(fake, plate_solid_result, n=5)
+    ref = compare_modes(plate_shell_result, plate_solid_result, n=5)
+    assert cmp.matching == "mac" and cmp.excluded[0][:2] == (0, 1.46) and cmp.excluded[0][2] < 0.3
+    np.testing.assert_array_equal(cmp.shell_index, np.arange(1, 6))
+    np.testing.assert_allclose(cmp.rel_errors, ref.rel_errors)
+    assert ref.excluded == () and list(ref.shell_index) == list(range(5))
+    assert near_mechanisms(fake, 5)[0]["mode"] == 1  # far below the next mode
+    assert near_mechanisms(plate_shell_result, 5) == []
+
+
 def test_thin_square_plate_matches_leissa():
     # Free-free square plate, nu = 0.3: omega a^2 sqrt(rho h / D) = 13.468, 19.596, 24.270
     # (Leissa, Vibration of Plates, NASA SP-160, Table 4.67).

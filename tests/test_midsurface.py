@@ -584,3 +584,19 @@ def test_no_strip_is_built_through_empty_space(cq):
     assert len(comp.groups) == 2
     shell = build_midsurface(m, comp)
     assert len(_outside_samples(m, shell, 0.1 * T)) == 0  # measured 329 sample points in air before
+
+
+
+def test_tapered_walls_get_a_few_thickness_classes():
+    from midsurf_lib.midsurface import cluster_thickness
+
+    rng = np.random.default_rng(0)
+    t = np.concatenate([np.linspace(1.2, 3.8, 383), np.full(50, 2.0)])  # a tapered wall and a plain one
+    w = rng.uniform(0.5, 2.0, len(t))
+    out = cluster_thickness(t, w, 0.01)
+    assert len(np.unique(t)) > 300 and len(np.unique(out)) <= 20
+    assert np.sum(out * w) == pytest.approx(np.sum(t * w), rel=2e-3)  # t * A kept
+    assert np.max(np.abs(out - t) / t) < 0.05  # every element within a band of a few per cent
+    assert np.all(out[-50:] == out[-1]) and out[-1] == pytest.approx(2.0, abs=0.03)
+    np.testing.assert_array_equal(cluster_thickness(np.full(7, 2.0), np.ones(7), 0.01), np.full(7, 2.0))
+    assert len(np.unique(cluster_thickness(t, w, 0.01, max_classes=4))) <= 4

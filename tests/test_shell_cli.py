@@ -201,6 +201,12 @@ def test_modal_refuses_a_loose_shell_and_names_the_junction(l_bracket, tmp_path,
     assert rc == EXIT_NOT_CONNECTED
     assert "open junction(s): groups 0-1 (1.41 mm" in err and "--allow-open" in err
     assert "error" in json.loads((tmp_path / "m" / "modal.json").read_text())
+    assert "NOT ONE PIECE" in err or "NOT CONNECTED" in err  # the verdict midsurface prints, word for word
+    # --allow-open: each piece solved on its own, six rigid-body modes each, no comparison
+    rc, text, _ = _run(capsys, "modal", step, "--groups", labels, "--out", tmp_path / "m2", "--allow-open", "--quiet")
+    res = json.loads((tmp_path / "m2" / "modal.json").read_text())
+    assert rc == 0 and [p["n_rigid"] for p in res["shell"]["pieces"]] == [6, 6]
+    assert "comparison" not in res and "the shell is in 2 pieces" in res["solid"]["skipped"]
     monkeypatch.setattr(sc, "build_shell", real)
 
 
@@ -214,7 +220,8 @@ def test_modal_shell_and_solid_of_an_l_bracket(l_bracket, tmp_path, capsys):
     cmp = res["comparison"]
     assert len(cmp["modes"]) == 4 and cmp["matching"] == "mac"
     assert cmp["freq_rel"] < 0.03, cmp  # the shell of an L-bracket is within a few % of the solid
-    assert "| mode | shell [Hz] | solid [Hz]" in (tmp_path / "m" / "modal.md").read_text()
+    md = (tmp_path / "m" / "modal.md").read_text()
+    assert "| mode | shell mode | shell [Hz] | solid [Hz]" in md and "matched by MAC" in md
     assert (tmp_path / "m" / "modal.png").stat().st_size > 5000
     assert "rigid-body modes: shell 6, solid 6" in text
 
@@ -260,6 +267,7 @@ def test_pictures_have_legend_views_and_work_offline(l_bracket, tmp_path):
     assert "group 0 side A (1 faces)" in labels_ and any(lab.startswith("lateral faces") for lab in labels_)
     html = export_shell_html(model, comp, shell, tmp_path / "v.html").read_text(errors="replace")
     assert not re.search(r"<(script|link|img)[^>]+(src|href)=[\"']https?://", html)
+    assert "kitware.github.io/vtk-js/icon" not in html  # the favicon vtk.js would fetch when the page opens
     assert 'id="midsurf-legend"' in html and "group 0 side A (1 faces)" in html and "wall thickness 2-2 mm" in html
 
 
@@ -525,3 +533,96 @@ def test_modal_with_lumps_and_no_mesh_in_the_budget_says_so(l_bracket, tmp_path,
                        "--lumps")  # fmt: skip
     assert rc == 0 and "shell with lumps: skipped (no tetrahedral mesh within the budget)" in text
     assert "comparison_mixed" not in json.loads((tmp_path / "m" / "modal.json").read_text())
+
+
+# ------------------------------------------------------------------- shell quality (issue 34)
+
+
+def test_cracks_inside_a_wall_are_found_and_free_edges_are_not(l_bracket):
+    import dataclasses
+
+    from midsurf_lib.midsurface import build_midsurface
+    from midsurf_lib.shellcheck import cheap_checks, read_groups_file, shell_report, wall_cracks
+
+    _, labels, model = l_bracket
+    comp = read_groups_file(labels, model.n_faces)
+    shell = build_midsurface(model, comp)
+    assert wall_cracks(model, shell) == []  # the free edges and the joined corner are edges of the part
+    # a slit across the middle of the 50 mm flange, 20 mm long, well inside its faces
+    cen = shell.nodes[shell.triangles].mean(axis=1)
+    g = int(np.argmax(np.ptp(shell.nodes, axis=0)))  # the long direction
+    flange = shell.group_id == shell.group_id[np.argmax(cen[:, g])]
+    other = [a for a in range(3) if a != g and np.ptp(cen[flange, a]) > 5][0]
+    mid = np.median(cen[flange, other])
+    slit = flange & (np.abs(cen[:, g] - 25.0) < 1.2) & (np.abs(cen[:, other] - mid) < 10.0)
+    cut = dataclasses.replace(shell, triangles=shell.triangles[~slit], thickness=shell.thickness[~slit],
+                              group_id=shell.group_id[~slit])  # fmt: skip
+    cracks = wall_cracks(model, cut)
+    assert len(cracks) == 1 and cracks[0]["length_mm"] > 30, cracks  # both lips of the slit, about 2 x 20 mm
+    rep = shell_report(model, cut, comp)
+    assert any("crack" in w for w in rep["verdict"]["warnings"])
+    chk = cheap_checks(model, comp)
+    assert chk["n_wall_sets"] == 1 and chk["n_thickness_classes"] == 1
+    assert chk["volume_ratio_est"] == pytest.approx(shell_report(model, shell, comp)["volume_ratio"], abs=0.06)
+
+
+def test_one_verdict_for_midsurface_and_modal():
+    from midsurf_lib.shellcheck import shell_verdict
+    from midsurf_lib.shellcheck.quality import volume_warning
+
+    base = {"n_components": 1, "n_wall_sets": 1, "connected_as_walls": True, "volume_ratio": 0.98}
+    assert shell_verdict(base) == {"solvable": True, "status": "connected", "warnings": []}
+    split = shell_verdict({**base, "n_components": 5, "n_wall_sets": 5})
+    assert not split["solvable"] and split["status"].startswith("NOT ONE PIECE") and "modal` refuses" in split["status"]
+    low = shell_verdict({**base, "volume_ratio": 0.625})
+    assert low["solvable"] and low["warnings"] == [volume_warning(0.625)] and "missing" in low["warnings"][0]
+
+
+def test_best_says_why_and_every_failure(l_bracket):
+    from midsurf_lib.shellcheck.best import _why, format_candidate
+
+    win = {"source": "rules:midsurfer", "status": "built", "key": (False, False, 0, False, 0, False, 0.001, 1),
+           "volume_ratio": 0.999, "n_components": 1}
+    run = {"source": "model", "status": "built", "key": (False, True, 3, False, 0, False, 0.2, 0), "volume_ratio": 0.8,
+           "n_components": 3}
+    assert _why(win, [run]) == "rules:midsurfer: one piece (model: 3 pieces)"
+    worse = {**run, "n_components": 1, "volume_ratio": 1.0, "key": (False, False, 0, True, 0, False, 0.0, 0), "weak_groups": 1}
+    cover = _why({**win, "volume_ratio": 0.7}, [worse])
+    assert "no group held by one or two nodes" in cover and "WARNING: model covers more of the solid" in cover
+    assert format_candidate({"source": "rules:woo", "status": "failed", "error": "no groups"}) == "rules:woo: failed (no groups)"
+    assert "not built" in format_candidate({"source": "model", "status": "ranked", "volume_ratio_est": 0.5, "n_wall_sets": 2})
+
+
+def test_modal_reuses_the_midsurface_result(l_bracket, tmp_path, capsys):
+    step, labels, _ = l_bracket
+    for suffix in (".vtu", ".inp"):
+        mesh = tmp_path / f"lb{suffix}"
+        rc, _, _ = _run(capsys, "midsurface", step, "--groups", labels, "--out", mesh, "--json", tmp_path / f"lb{suffix}.json")
+        assert rc == 0
+        rc, _, err = _run(capsys, "modal", step, "--from-json", tmp_path / f"lb{suffix}.json", "--shell-only", "--out",
+                          tmp_path / f"re{suffix}")  # fmt: skip
+        assert rc == 0 and "reading the shell of" in err and "pairing and building" not in err
+    rc, _, err = _run(capsys, "modal", step, "--groups", labels, "--shell-only", "--out", tmp_path / "fresh")
+    assert rc == 0 and "pairing and building the shell" in err and "solving the shell" in err  # progress on stderr
+    fresh = json.loads((tmp_path / "fresh" / "modal.json").read_text())["shell"]["frequencies_hz"]
+    for suffix in (".vtu", ".inp"):
+        again = json.loads((tmp_path / f"re{suffix}" / "modal.json").read_text())["shell"]["frequencies_hz"]
+        np.testing.assert_allclose(again, fresh, rtol=1e-6)
+    other = SAMPLES / "synth_00009.step"
+    rc, _, err = _run(capsys, "modal", other, "--from-json", tmp_path / "lb.vtu.json", "--shell-only", "--out", tmp_path / "x")
+    assert rc == 2 and "report of l_bracket" in err and "not of synth_00009" in err
+    (tmp_path / "lb.vtu").unlink()
+    rc, _, err = _run(capsys, "modal", step, "--from-json", tmp_path / "lb.vtu.json", "--shell-only", "--out", tmp_path / "y")
+    assert rc == 2 and "mesh file" in err and "missing" in err
+
+
+def test_modal_writes_beside_the_step_file_by_default(l_bracket, tmp_path, capsys, monkeypatch):
+    import shutil
+
+    step, labels, _ = l_bracket
+    part = tmp_path / "in" / step.name
+    part.parent.mkdir()
+    shutil.copy(step, part)
+    monkeypatch.chdir(tmp_path)
+    rc, _, _ = _run(capsys, "modal", part, "--groups", labels, "--shell-only", "--quiet")
+    assert rc == 0 and (part.parent / "l_bracket_modal" / "modal.json").is_file() and not (tmp_path / "l_bracket_modal").exists()

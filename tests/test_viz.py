@@ -335,3 +335,43 @@ def test_learning_curves_read_the_training_log_layout():
     left, right = ([line.get_label() for line in ax.lines] for ax in fig.axes[:2])
     assert left[:2] == ["loss", "loss_s"]
     assert right[:2] == ["val_ap", "val_f1"] and "theta" not in right and right[-1] == "selected (epoch 3)"
+
+
+@pytest.fixture
+def no_network(monkeypatch):
+    """Every attempt to reach another host (DNS or connect) is recorded and refused."""
+    import socket
+
+    attempts = []
+
+    def refuse(*args, **kwargs):
+        attempts.append(args[1:] if args and isinstance(args[0], socket.socket) else args)
+        raise OSError("network blocked by the test")
+
+    real_connect = socket.socket.connect
+
+    def connect(sock, address):
+        if sock.family == getattr(socket, "AF_UNIX", None) or (isinstance(address, tuple) and address[0] in ("127.0.0.1", "::1", "localhost")):
+            return real_connect(sock, address)
+        return refuse(sock, address)
+
+    monkeypatch.setattr(socket.socket, "connect", connect)
+    monkeypatch.setattr(socket, "create_connection", refuse)
+    monkeypatch.setattr(socket, "getaddrinfo", refuse)
+    return attempts
+
+
+def test_html_pages_fetch_nothing_and_try_no_network(example, tmp_path, no_network, capsys):
+    import re
+
+    from midsurf_lib.viz.backend import offline_html
+    from midsurf_lib.viz.scene import export_html
+
+    out = export_html(example.model, example.reference, tmp_path / "scene.html", window_size=(200, 150))
+    text = out.read_text(errors="replace")
+    assert no_network == [], f"network attempts while exporting: {no_network}"
+    assert "kitware.github.io/vtk-js/icon" not in text and '<link rel="icon" href="data:,">' in text
+    assert not re.search(r"<(script|link|img)[^>]+(src|href)=[\"']https?://", text)
+    assert "Traceback" not in capsys.readouterr().err
+    # the favicon template vtk.js writes at run time is what the page would fetch
+    assert offline_html('<head></head>"https://kitware.github.io/vtk-js/icon/favicon-${t}x${t}.png"').count("https") == 0

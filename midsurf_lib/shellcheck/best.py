@@ -125,6 +125,17 @@ def _why(win: dict, others: list) -> str:
     return text
 
 
+def _isolated(model):
+    """``model`` with a copy of its Open CASCADE shape: the woo pipeline's cell splitter
+    changes the shape it is given, and a shell built after it from the same model then
+    fails to match gmsh's surfaces to the face ids (framework_expansion_card_plate)."""
+    import dataclasses
+
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_Copy
+
+    return dataclasses.replace(model, shape=BRepBuilderAPI_Copy(model.shape).Shape())
+
+
 def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, theta=None, complete: bool = False,
                exhaustive: bool = False, **build_kw):
     """Groups from every candidate source, ranked by cheap checks, shells for the few in
@@ -157,8 +168,8 @@ def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, the
         label = name if name.startswith("model") else f"rules:{name}"
         try:
             own = name == "model"  # checkpoint and theta are the user's, for the "model" candidate only
-            comp, info = groups_for(model, name, checkpoint=checkpoint if own else None, theta=theta if own else None,
-                                    features=features, complete=complete)  # fmt: skip
+            comp, info = groups_for(_isolated(model) if name == "woo" else model, name, checkpoint=checkpoint if own else None,
+                                    theta=theta if own else None, features=features, complete=complete)  # fmt: skip
             if not comp.groups:
                 raise MidSurfError(f"no face groups ({len(comp.non_bipartite)} non-bipartite component(s))")
         except MidSurfError as exc:

@@ -31,6 +31,7 @@ import contextlib
 import importlib.util
 import io
 import os
+import re
 import sys
 import tempfile
 import warnings
@@ -43,6 +44,8 @@ __all__ = [
     "fast_mode",
     "headless_vtk",
     "local_assets_only",
+    "offline_html",
+    "export_offline_html",
     "quiet_wasm_notice",
     "resolve",
     "trame_available",
@@ -101,6 +104,39 @@ def local_assets_only() -> Path:
     folder.mkdir(exist_ok=True)
     os.environ["VTK_WASM_DIR_OVERRIDE"] = str(folder)
     return folder
+
+
+#: Remote URLs vtk.js writes into an exported page (its favicon, fetched when the page
+#: opens); :func:`offline_html` replaces them with an empty ``data:`` URL.
+_REMOTE_ASSET = re.compile(r"https?://kitware\.github\.io/vtk-js/icon/favicon-[^`\"' )]*")
+
+
+def offline_html(text: str) -> str:
+    """An exported vtk.js page that fetches nothing: the remote favicon template replaced
+    by ``data:,`` and an empty icon declared in ``<head>`` (so a browser does not ask for
+    ``/favicon.ico`` either).
+
+    >>> offline_html('<head></head>x="https://kitware.github.io/vtk-js/icon/favicon-16x16.png"')
+    '<head><link rel="icon" href="data:,"></head>x="data:,"'
+    """
+    text = _REMOTE_ASSET.sub("data:,", text)
+    if "<head>" in text and 'rel="icon"' not in text:
+        text = text.replace("<head>", '<head><link rel="icon" href="data:,">', 1)
+    return text
+
+
+def export_offline_html(plotter, path) -> Path:
+    """Write ``plotter``'s interactive page (vtk.js) to ``path`` with no network access,
+    whatever the backend: trame-vtklocal is pointed at a local folder first
+    (:func:`local_assets_only`) and the page is made :func:`offline_html`."""
+    local_assets_only()
+    trame = getattr(plotter, "trame", None)
+    with quiet_wasm_notice():
+        (trame.export_html if trame is not None else plotter.export_html)(str(path))
+    p = Path(path)
+    p.write_text(offline_html(p.read_text(encoding="utf-8", errors="surrogateescape")), encoding="utf-8",
+                 errors="surrogateescape")  # fmt: skip
+    return p
 
 
 #: Start of the line trame-vtklocal prints (with ``print``, no logger) for a local bundle.

@@ -372,9 +372,9 @@ def export_html(model, composition: Composition | None, path: str | os.PathLike,
     try:
         for name, on in layers.items():
             scene.set_layer(name, on, render=False)
-        trame = getattr(scene.plotter, "trame", None)
-        return write_with(path, lambda tmp: (trame.export_html if trame is not None else scene.plotter.export_html)(str(tmp)),
-                          suffix=".html")  # fmt: skip
+        from midsurf_lib.viz.backend import export_offline_html
+
+        return write_with(path, lambda tmp: export_offline_html(scene.plotter, tmp), suffix=".html")
     finally:
         scene.close()
 

@@ -1,8 +1,9 @@
 """Pictures of a part's face groups and its mid-surface shell, readable without the code.
 
 :func:`render_shell_png` draws a 2 x 3 grid off-screen: the solid coloured by group
-(top row) and the shell coloured by wall thickness with a colour bar (bottom row), each
-seen from three angles (isometric, top, front). The groups panel has a legend (group
+(top row, group numbers ``gK`` in the first view) and the shell coloured by wall
+thickness with a colour bar (bottom row), each seen from three angles (isometric, top,
+front). The groups panel has a legend (group
 colours, side A light and side B dark, lateral faces grey, non-bipartite red); open
 junctions of the shell are marked with red dots and named in the legend. Face ids can
 be drawn at the face centroids.
@@ -22,7 +23,7 @@ import numpy as np
 
 from midsurf_lib.viz.scene import LATERAL_RGB, NON_BIPARTITE_RGB, face_colors, group_hue, _shade
 
-__all__ = ["VIEWS", "render_shell_png", "export_shell_html", "legend_entries", "legend_html"]
+__all__ = ["VIEWS", "render_shell_png", "export_shell_html", "legend_entries", "legend_html", "group_label_points"]
 
 #: Camera views of the PNG grid (name, pyvista view call).
 VIEWS = (("isometric", "view_isometric"), ("top (+z)", "view_xy"), ("front (-y)", "view_xz"))
@@ -72,6 +73,26 @@ def _add_groups(p, model, comp, face_ids: bool = False, opacity: float = 1.0) ->
                            always_visible=True)  # fmt: skip
 
 
+def group_label_points(model, comp) -> tuple[np.ndarray, list]:
+    """Where to write each group's number: the centroid of side A's face nearest to the
+    side's area-weighted centroid (a point on the part, not in the air of a bent group)."""
+    pts, labels = [], []
+    cen, area = np.asarray(model.centroid, float), np.asarray(model.area, float)
+    for k, (a, _) in enumerate(comp.groups):
+        a = list(a)
+        c = np.average(cen[a], axis=0, weights=np.maximum(area[a], 1e-30))
+        pts.append(cen[a][int(np.argmin(np.linalg.norm(cen[a] - c, axis=1)))])
+        labels.append(f"g{k}")
+    return np.asarray(pts, float).reshape(-1, 3), labels
+
+
+def _add_group_numbers(p, model, comp) -> None:
+    pts, labels = group_label_points(model, comp)
+    if len(pts):
+        p.add_point_labels(pts, labels, font_size=11, point_size=1, shape_opacity=0.6, always_visible=True,
+                           text_color="black", bold=True)  # fmt: skip
+
+
 def _add_shell(p, model, shell, report, bar: bool) -> None:
     import pyvista as pv
 
@@ -83,8 +104,11 @@ def _add_shell(p, model, shell, report, bar: bool) -> None:
     lo, hi = float(t.min()), float(t.max())
     if hi - lo < 1e-6 * max(hi, 1.0):
         lo, hi = lo * 0.95, hi * 1.05 + 1e-9
-    args = {"title": "wall thickness [mm]", "vertical": False, "position_x": 0.2, "position_y": 0.04,
-            "width": 0.6, "height": 0.08, "fmt": "%.3g", "color": "black"}  # fmt: skip
+    # near-uniform thickness: two labels (five gave repeated ticks such as 1.99 1.99 2 2 2.01);
+    # the title sits above the bar with room for the tick labels under it
+    args = {"title": "wall thickness [mm]", "vertical": False, "position_x": 0.2, "position_y": 0.02,
+            "width": 0.6, "height": 0.1, "fmt": "%.3g", "color": "black", "title_font_size": 12,
+            "label_font_size": 10, "n_labels": 2 if hi - lo < 0.2 * hi else 5}  # fmt: skip
     p.add_mesh(mesh, scalars="thickness", cmap="plasma", clim=[lo, hi], show_edges=mesh.n_cells < 4000,
                edge_color="#4d4d4d", line_width=0.3, show_scalar_bar=bar, scalar_bar_args=args)  # fmt: skip
     pts = _open_points(shell, report)
@@ -117,6 +141,8 @@ def render_shell_png(model, comp, shell, path: str | os.PathLike, *, report=None
     for c, (name, view) in enumerate(views):
         p.subplot(0, c)
         _add_groups(p, model, comp, face_ids and c == 0)
+        if c == 0 and not face_ids:
+            _add_group_numbers(p, model, comp)
         p.add_text(f"{model.name}: {len(comp.groups)} groups - {name}" if c == 0 else name, font_size=9, color="black",
                    position="upper_left")  # fmt: skip
         getattr(p, view)()
@@ -162,7 +188,7 @@ def export_shell_html(model, comp, shell, path: str | os.PathLike, *, report=Non
     import pyvista as pv
 
     from midsurf_lib import io
-    from midsurf_lib.viz.backend import headless_vtk
+    from midsurf_lib.viz.backend import export_offline_html, headless_vtk
 
     headless_vtk()
     if report is None:
@@ -184,8 +210,7 @@ def export_shell_html(model, comp, shell, path: str | os.PathLike, *, report=Non
              f"{t.min():.3g}-{t.max():.3g} mm, {shell.n_triangles} triangles, {report['n_components']} component(s)")  # fmt: skip
 
     def put(tmp):
-        trame = getattr(p, "trame", None)
-        (trame.export_html if trame is not None else p.export_html)(str(tmp))
+        export_offline_html(p, tmp)
         text = Path(tmp).read_text(encoding="utf-8", errors="surrogateescape")
         overlay = legend_html(title, entries)
         text = text.replace("</body>", overlay + "</body>", 1) if "</body>" in text else text + overlay
