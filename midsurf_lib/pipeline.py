@@ -18,7 +18,7 @@ from typing import Callable
 
 import numpy as np
 
-from midsurf_lib.brep import Model, SampleConfig, load_step
+from midsurf_lib.brep import Model, SampleConfig
 from midsurf_lib.compose import Composition, compose
 from midsurf_lib.decision import support_edges
 from midsurf_lib.errors import MidSurfError, check_probability
@@ -254,6 +254,8 @@ def pair_step(
     >>> res.lateral_faces[:5]                                        # doctest: +SKIP
     (1, 2, 3, 6, 8)
     """
+    from midsurf_lib.brep import load_step  # OCP: imported on the first STEP file, not with this module
+
     t0 = time.perf_counter()
     model = load_step(path, solid_index=solid_index, config=sample_config)
     t_load = time.perf_counter() - t0

@@ -33,12 +33,46 @@ Modules
 :mod:`~midsurf_lib.brep.adjacency` (shared edges, convexity, dihedral angles),
 :mod:`~midsurf_lib.brep.build` (``load_step``, ``model_from_shape``) and
 :mod:`~midsurf_lib.brep.timing` (the OCCT-only reference time).
+
+Imports
+-------
+Only :mod:`~midsurf_lib.brep.model` (no OCP) is imported with the package; the names
+that need Open CASCADE (``load_step``, ``save_step``, ``file_hash``, ...) import their
+module on first use, so code that only needs ``Model``, ``SURFACE_TYPES`` or
+``SampleConfig`` (the features of a cached model, the scorer) does not load OCP's
+bindings (0.8-1.7 s of start-up on the development machine, ``python -X importtime``).
 """
 
-from midsurf_lib.brep.build import iter_step_solids, load_step, model_from_shape
+import importlib
+
 from midsurf_lib.brep.model import CONVEXITY, CURVE_TYPES, SURFACE_TYPES, Model, SampleConfig
-from midsurf_lib.brep.step import face_map, file_hash, read_step_shape, save_step, select_solid
-from midsurf_lib.brep.timing import occt_baseline_seconds
+
+#: Public names of the OCP modules, imported on first use (PEP 562).
+_LAZY = {
+    "load_step": "build",
+    "iter_step_solids": "build",
+    "model_from_shape": "build",
+    "save_step": "step",
+    "read_step_shape": "step",
+    "face_map": "step",
+    "select_solid": "step",
+    "file_hash": "step",
+    "occt_baseline_seconds": "timing",
+}
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "SURFACE_TYPES",
