@@ -313,12 +313,14 @@ def test_solid_bbox_check_tolerates_a_mesh_slightly_inside_the_step_box():
 def test_shell_quality_key_prefers_connected_then_volume_then_fewer_gaps():
     from midsurf_lib.shellcheck import shell_quality_key
 
-    def rep(connected, ratio, n_open):
-        return {"connected_as_walls": connected, "volume_ratio": ratio, "open_junctions": [{}] * n_open}
+    def rep(connected, ratio, n_open, pieces=1):
+        return {"connected_as_walls": connected, "volume_ratio": ratio, "open_junctions": [{}] * n_open,
+                "n_components": pieces}  # fmt: skip
 
-    ranked = sorted([rep(False, 1.0, 0), rep(True, 0.47, 0), rep(True, 0.83, 0), rep(True, 1.002, 1), rep(True, 1.001, 0)],
-                    key=shell_quality_key)  # fmt: skip
-    assert [(r["volume_ratio"], len(r["open_junctions"])) for r in ranked] == [(1.001, 0), (1.002, 1), (0.83, 0), (0.47, 0), (1.0, 0)]
+    ranked = sorted([rep(False, 1.0, 0), rep(True, 0.47, 0), rep(True, 0.83, 0), rep(True, 1.002, 1), rep(True, 1.001, 0),
+                     rep(True, 1.0, 0, pieces=3)], key=shell_quality_key)  # fmt: skip
+    assert [(r["volume_ratio"], len(r["open_junctions"]), r["n_components"]) for r in ranked] == [
+        (1.001, 0, 1), (1.002, 1, 1), (0.83, 0, 1), (0.47, 0, 1), (1.0, 0, 3), (1.0, 0, 1)]  # one piece before coverage
 
 
 def test_best_rule_pairing_tries_every_rule_pipeline(l_bracket, tmp_path, capsys):
@@ -332,8 +334,9 @@ def test_best_rule_pairing_tries_every_rule_pipeline(l_bracket, tmp_path, capsys
 
 @pytest.mark.parametrize("good", ["model", "classical"])
 def test_best_pairing_ranks_the_model_with_the_rules(l_bracket, tmp_path, capsys, monkeypatch, good):
-    """``--pairing best`` builds the model's and every rule pipeline's shell and keeps the
-    one that accounts for both flanges, whichever source gave it."""
+    """``--pairing best`` pairs with the model and every rule pipeline, builds the shell of
+    the grouping that the cheap checks rank first (it accounts for both flanges) and keeps
+    it, whichever source gave it; the rest are not built."""
     import midsurf_lib.shellcheck as sc
     from midsurf_lib.compose import Composition
 
@@ -351,12 +354,13 @@ def test_best_pairing_ranks_the_model_with_the_rules(l_bracket, tmp_path, capsys
     pairing = ["--pairing", "best"] if good == "model" else []  # best is the default
     rc, text, _ = _run(capsys, "midsurface", step, *pairing, "--out", tmp_path / "b.vtu")
     rep = json.loads((tmp_path / "b.json").read_text())
-    assert rc == 0 and calls == ["model", "midsurfer", "classical", "woo"]
+    assert rc == 0 and calls == ["model", "midsurfer", "classical"]  # woo (slow) only when the others give no good shell
     assert rep["pairing"]["source"] == f"fake:{good} (best of model, midsurfer, classical, woo)"
-    ratios = {c["source"]: c["volume_ratio"] for c in rep["pairing"]["candidates"]}
+    cands = {c["source"]: c for c in rep["pairing"]["candidates"]}
     label = "model" if good == "model" else f"rules:{good}"
-    assert ratios[label] == pytest.approx(1.0, abs=0.03)
-    assert all(r < 0.7 for s, r in ratios.items() if s != label)
+    assert cands[label]["volume_ratio"] == pytest.approx(1.0, abs=0.03) and rep["pairing"]["built"] == [label]
+    assert all(c["volume_ratio_est"] < 0.7 for s, c in cands.items() if s != label)
+    assert "not built" in text and "chosen: " in text and cands["rules:woo"]["status"] == "not paired"
 
 
 def test_model_real_source_loads_the_real_part_variant(l_bracket, tmp_path, capsys):

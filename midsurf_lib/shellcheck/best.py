@@ -29,6 +29,11 @@ BEST_RULE_CANDIDATES = ("midsurfer", "classical", "woo")
 #: body with a shell 13 % off (8.7 % after the junction fixes) instead of 3.8 %;
 #: benchmarks/RESULTS.md, issue 17.)
 BEST_CANDIDATES = ("model",) + BEST_RULE_CANDIDATES
+#: Candidates paired only when the others give no good shell: woo's Open CASCADE cell
+#: split takes minutes on curved parts (over 4 min on framework_expansion_card_shell on
+#: this shared machine) where the others take a second; on the 20 parts of
+#: ``../shared/realdata`` it was never ``best``'s choice (benchmarks/RESULTS.md).
+DEFERRED = ("woo",)
 #: ``--pairing`` choices that build several shells and keep the best (:func:`best_shell`).
 BEST_CHOICES = {"best": BEST_CANDIDATES, "best-rule": BEST_RULE_CANDIDATES}
 
@@ -44,7 +49,7 @@ def shell_quality_key(rep: dict) -> tuple:
     """
     vr = rep.get("volume_ratio")
     dev = abs(1.0 - vr) if vr is not None else math.inf
-    return (not rep["connected_as_walls"], rep["n_components"] > 1,
+    return (not rep["connected_as_walls"], rep.get("n_components", 1) > 1,
             round(dev / 0.05) if math.isfinite(dev) else math.inf, len(rep.get("weak_groups", [])) > 0,
             len(rep["open_junctions"]), len(rep.get("cracks", [])) > 0, dev)  # fmt: skip
 
@@ -59,18 +64,20 @@ def cheap_key(chk: dict) -> tuple:
             chk["n_thickness_classes"], dev)  # fmt: skip
 
 
-#: A candidate whose estimated ``|1 - t*A/V|`` is this much worse than that of a good
-#: shell already built is not built (``best`` without ``exhaustive``).
-CHEAP_MARGIN = 0.05
+#: Once a good shell is built, another candidate is built only when its estimated
+#: ``|1 - t*A/V|`` is better than the good one's by more than this (it may cover more of
+#: the solid); ``best`` without ``exhaustive``.
+CHEAP_MARGIN = 0.01
 
 
 def _good(rep: dict) -> bool:
-    """A shell nothing can beat by much: one piece, t*A/V in the band, no weak group."""
+    """A shell that a candidate estimated to cover no more of the solid cannot beat by the
+    key: one piece, t*A/V in the band, no weak group, no open junction."""
     from midsurf_lib.shellcheck.quality import VOLUME_BAND
 
     vr = rep.get("volume_ratio")
     return bool(rep["n_components"] == 1 and vr is not None and VOLUME_BAND[0] <= vr <= VOLUME_BAND[1]
-                and not rep.get("weak_groups"))  # fmt: skip
+                and not rep.get("weak_groups") and not rep["open_junctions"])  # fmt: skip
 
 
 def format_candidate(c: dict) -> str:
@@ -79,6 +86,8 @@ def format_candidate(c: dict) -> str:
         return f"{c['source']}: failed ({c['error']})"
     if c.get("status") == "same":
         return f"{c['source']}: the same groups as {c['same_as']}"
+    if c.get("status") == "not paired":
+        return f"{c['source']}: not paired ({c['reason']})"
     est = c.get("volume_ratio_est")
     cheap = f"est. tA/V {'-' if est is None else format(est, '.3f')}, {c.get('n_wall_sets', '?')} wall set(s)"
     if c.get("status") != "built":
@@ -97,7 +106,7 @@ def _why(win: dict, others: list) -> str:
     built = [c for c in others if c.get("status") == "built"]
     if not built:
         text = f"{name}: the only shell built"
-        rest = [c for c in others if c.get("status") != "failed"]
+        rest = [c for c in others if c.get("status") not in ("failed", "not paired")]
         if rest:
             text += " (the other candidates rank below it by the cheap checks: t*A estimate and wall sets)"
     else:
@@ -109,15 +118,15 @@ def _why(win: dict, others: list) -> str:
             0: f"one component per wall set ({r}: not)",
             1: f"one piece ({r}: {run['n_components']} pieces)",
             2: f"t*A/V {win['volume_ratio']:.3f} against {run['volume_ratio']:.3f} ({r})",
-            3: f"no group held by one or two nodes ({r}: {run['weak_groups']})",
-            4: f"{win['open_junctions']} open junction(s) against {run['open_junctions']} ({r})",
-            5: f"no crack inside a wall ({r}: {run['cracks']})",
+            3: f"no group held by one or two nodes ({r}: {run.get('weak_groups')})",
+            4: f"{win.get('open_junctions')} open junction(s) against {run.get('open_junctions')} ({r})",
+            5: f"no crack inside a wall ({r}: {run.get('cracks')})",
             6: f"t*A/V {win['volume_ratio']:.4f} against {run['volume_ratio']:.4f} ({r})",
         }
         text = f"{name}: " + (reasons[i] if i in reasons else f"ties with {r} on every check; the earlier candidate kept")
     vw = win.get("volume_ratio") or 0.0
     more = [(c.get("volume_ratio") or c.get("volume_ratio_est") or 0.0, c["source"]) for c in others
-            if c.get("status") not in ("failed", "same")]  # fmt: skip
+            if c.get("status") not in ("failed", "same", "not paired")]  # fmt: skip
     more = [(v, s) for v, s in more if v <= 1.15 and v > vw + 0.1]
     if more:
         v, s = max(more)
@@ -136,35 +145,15 @@ def _isolated(model):
     return dataclasses.replace(model, shape=BRepBuilderAPI_Copy(model.shape).Shape())
 
 
-def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, theta=None, complete: bool = False,
-               exhaustive: bool = False, **build_kw):
-    """Groups from every candidate source, ranked by cheap checks, shells for the few in
-    the running, the best by :func:`shell_quality_key`.
-
-    The candidates are pairing sources (:data:`PAIRING_SOURCES`); all are judged by the
-    same label-free checks, so the model's grouping competes with the rule pipelines on
-    equal terms (``checkpoint`` and ``theta`` are for ``"model"`` only, ``"model-real"``
-    keeps the real-part variant and its threshold; ``complete`` as in
-    :func:`groups_for`, for every candidate). Every grouping is first ranked by
-    :func:`cheap_key` (:func:`~midsurf_lib.shellcheck.quality.cheap_checks`: no shell
-    needed); shells are built in that order until one is good (one piece, t*A/V within
-    :data:`~midsurf_lib.shellcheck.quality.VOLUME_BAND`, no weak group) and the next
-    candidate's estimated ``|1 - t*A/V|`` is more than :data:`CHEAP_MARGIN` worse than
-    the good one's; ``exhaustive`` builds every shell (the behaviour before the cheap
-    ranking). Ties of the full key keep the earlier candidate.
-
-    Returns
-    -------
-    (Composition, ShellModel, dict report)
-        The report's ``pairing`` names the winner, says ``why`` it was chosen, lists
-        every candidate (its cheap checks; built or not; the full checks of the built
-        ones, or the error) and ``built`` (the candidates whose shell was built).
-    """
+def _rank_and_build(model, features, names, order, tried, ranked, state, checkpoint, theta, complete, exhaustive,
+                    build_kw) -> None:
+    """Pair ``names``, rank every grouping so far by :func:`cheap_key`, build the shells
+    still in the running (see :func:`best_shell`); updates ``tried``, ``ranked``, ``state``."""
     from midsurf_lib.shellcheck.quality import cheap_checks
 
-    tried, ranked = [], []
-    t0 = time.perf_counter()
-    for idx, name in enumerate(candidates):
+    new = []
+    for name in names:
+        idx = order[name]
         label = name if name.startswith("model") else f"rules:{name}"
         try:
             own = name == "model"  # checkpoint and theta are the user's, for the "model" candidate only
@@ -180,19 +169,20 @@ def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, the
             tried.append({"source": label, "status": "same", "same_as": same[4]["source"], **same[4]["checks"]})
             continue
         t1 = time.perf_counter()
-        entry = {"source": label, "status": "ranked", **cheap_checks(model, comp),
-                 "pairing_s": round(info["seconds"], 3), "checks_s": 0.0}  # fmt: skip
+        entry = {"source": label, "status": "ranked", **cheap_checks(model, comp), "pairing_s": round(info["seconds"], 3)}
         entry["checks_s"] = round(time.perf_counter() - t1, 3)
         entry["checks"] = {k: entry[k] for k in ("n_groups", "volume_ratio_est", "n_wall_sets", "n_thickness_classes")}
         tried.append(entry)
-        ranked.append((cheap_key(entry), idx, comp, info, entry))
-    ranked.sort(key=lambda r: (r[0], r[1]))
-    best, built = None, []
-    for ck, idx, comp, info, entry in ranked:
+        row = (cheap_key(entry), idx, comp, info, entry)
+        ranked.append(row)
+        new.append(row)
+    new.sort(key=lambda r: (r[0], r[1]))
+    for ck, idx, comp, info, entry in new:
+        best = state["best"]
         if not exhaustive and best is not None and _good(best[2]):
             lead = best[4]
-            if ck[-1] > lead["cheap_dev"] + CHEAP_MARGIN or ck[0] > lead["cheap_key"][0]:
-                entry["reason"] = f"ranked below {lead['source']}, whose shell checks out"
+            if ck[-1] > lead["cheap_dev"] - CHEAP_MARGIN or ck[0] > lead["cheap_key"][0]:
+                entry["reason"] = f"estimated to cover no more of the solid than {lead['source']}, whose shell checks out"
                 continue
         entry["cheap_dev"], entry["cheap_key"] = ck[-1], ck
         t1 = time.perf_counter()
@@ -203,13 +193,57 @@ def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, the
             continue
         rep = shell_report(model, shell, comp, info)
         entry["shell_s"] = round(time.perf_counter() - t1, 3)
-        built.append(entry["source"])
+        state["built"].append(entry["source"])
         entry.update(status="built", n_components=rep["n_components"], connected_as_walls=rep["connected_as_walls"],
                      open_junctions=len(rep["open_junctions"]), weak_groups=len(rep["weak_groups"]),
                      cracks=len(rep["cracks"]), volume_ratio=rep["volume_ratio"], n_triangles=rep["n_triangles"],
                      completed_faces=len(info.get("completed_faces", [])), key=shell_quality_key(rep) + (idx,))  # fmt: skip
         if best is None or entry["key"] < best[4]["key"]:
-            best = (comp, shell, rep, idx, entry)
+            state["best"] = (comp, shell, rep, idx, entry)
+
+
+def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, theta=None, complete: bool = False,
+               exhaustive: bool = False, **build_kw):
+    """Groups from every candidate source, ranked by cheap checks, shells for the few in
+    the running, the best by :func:`shell_quality_key`.
+
+    The candidates are pairing sources (:data:`PAIRING_SOURCES`); all are judged by the
+    same label-free checks, so the model's grouping competes with the rule pipelines on
+    equal terms (``checkpoint`` and ``theta`` are for ``"model"`` only, ``"model-real"``
+    keeps the real-part variant and its threshold; ``complete`` as in
+    :func:`groups_for`, for every candidate). Every grouping is first ranked by
+    :func:`cheap_key` (:func:`~midsurf_lib.shellcheck.quality.cheap_checks`: no shell
+    needed); shells are built in that order until one is good (one piece, t*A/V within
+    :data:`~midsurf_lib.shellcheck.quality.VOLUME_BAND`, no weak group, no open
+    junction); after it only candidates whose estimated ``|1 - t*A/V|`` is better than
+    the good one's by more than :data:`CHEAP_MARGIN` are built. The :data:`DEFERRED`
+    candidates are paired only when the others give no good shell. ``exhaustive`` pairs
+    and builds every candidate (the behaviour before the cheap
+    ranking). Ties of the full key keep the earlier candidate.
+
+    Returns
+    -------
+    (Composition, ShellModel, dict report)
+        The report's ``pairing`` names the winner, says ``why`` it was chosen, lists
+        every candidate (its cheap checks; built or not; the full checks of the built
+        ones, or the error) and ``built`` (the candidates whose shell was built).
+    """
+    t0 = time.perf_counter()
+    tried, ranked = [], []
+    state = {"best": None, "built": []}
+    first = [c for c in candidates if c not in DEFERRED or exhaustive]
+    later = [c for c in candidates if c in DEFERRED and not exhaustive]
+    order = {name: i for i, name in enumerate(candidates)}
+    _rank_and_build(model, features, first, order, tried, ranked, state, checkpoint, theta, complete, exhaustive, build_kw)
+    if later and (state["best"] is None or not _good(state["best"][2])):
+        _rank_and_build(model, features, later, order, tried, ranked, state, checkpoint, theta, complete, exhaustive,
+                        build_kw)  # fmt: skip
+    else:
+        for name in later:
+            tried.append({"source": f"rules:{name}", "status": "not paired",
+                          "reason": "the slowest pipeline is paired only when the others give no good shell"})  # fmt: skip
+    tried.sort(key=lambda t: order.get(t["source"].replace("rules:", ""), len(order)))
+    best, built = state["best"], state["built"]
     if best is None:
         raise MidSurfError(f"{model.name}: no pairing source gave a shell ("
                            + "; ".join(f"{t['source']}: {t['error']}" for t in tried if "error" in t) + ")")  # fmt: skip

@@ -33,7 +33,7 @@ __all__ = ["VOLUME_BAND", "CRACK_MIN_LENGTH", "wall_cracks", "volume_warning", "
 VOLUME_BAND = (0.85, 1.15)
 #: A run of crack edges shorter than this many thicknesses is not reported (a corner
 #: of a weld, not a slit).
-CRACK_MIN_LENGTH = 2.0
+CRACK_MIN_LENGTH = 3.0
 
 
 def _boundary_edges(tris: np.ndarray):
@@ -89,8 +89,8 @@ def wall_cracks(model, shell, min_length_t: float = CRACK_MIN_LENGTH) -> list:
     for a, b in shell.groups:
         grouped[list(a) + list(b)] = True
     v, f, fid = np.asarray(model.tri_vertices, float), np.asarray(model.tri_faces), np.asarray(model.tri_face_id)
-    hit_a, da = first_hits(v, f, q, tri_n)
-    hit_b, db = first_hits(v, f, q, -tri_n)
+    hit, dist = first_hits(v, f, np.concatenate([q, q]), np.concatenate([tri_n, -tri_n]))  # one cast, both ways
+    hit_a, hit_b, da, db = hit[: len(q)], hit[len(q) :], dist[: len(q)], dist[len(q) :]
     ok = (hit_a >= 0) & (hit_b >= 0)
     on_groups = np.zeros(len(q), bool)
     on_groups[ok] = grouped[fid[hit_a[ok]]] & grouped[fid[hit_b[ok]]]
@@ -173,28 +173,37 @@ def shell_verdict(rep: dict) -> dict:
     return {"solvable": nc == 1, "status": status, "warnings": warn}
 
 
-def _group_estimate(model, a, b, rays) -> tuple[float, float, float]:
-    """``(t * A, A, t)`` of one group without a shell: a ray from every sample point of
-    each side, inwards along the normal; the samples whose ray first meets the other
-    side are opposed, and their hit distance is the thickness there (both sides
-    averaged)."""
-    v, f, fid = rays
-    other_of = np.zeros(model.n_faces, np.int8)
-    vols, areas, ts = [], [], []
-    for own, other in ((a, b), (b, a)):
-        other_of[:] = 0
-        other_of[list(other)] = 1
-        pts = model.sample_points[list(own)]  # [k, S, 3]
-        nrm = model.sample_normals[list(own)]
-        eps = 1e-6 * float(model.diag)
-        hit, d = first_hits(v, f, (pts - eps * nrm).reshape(-1, 3), -nrm.reshape(-1, 3))
-        opp = np.zeros(len(hit), bool)
-        opp[hit >= 0] = other_of[fid[hit[hit >= 0]]] == 1
-        w = np.repeat(model.area[list(own)] / pts.shape[1], pts.shape[1])
-        areas.append(float(np.sum(w[opp])))
-        vols.append(float(np.sum(w[opp] * d[opp])))
-        ts.append(float(np.median(d[opp])) if opp.any() else 0.0)
-    return 0.5 * (vols[0] + vols[1]), 0.5 * (areas[0] + areas[1]), 0.5 * (ts[0] + ts[1])
+def _group_estimates(model, groups) -> list:
+    """``(t * A, A, t)`` of every group without a shell: a ray from every sample point of
+    each side, inwards along the normal (one batched cast for all groups); the samples
+    whose ray first meets the other side are opposed, and their hit distance is the
+    thickness there (both sides averaged)."""
+    v, f, fid = np.asarray(model.tri_vertices, float), np.asarray(model.tri_faces), np.asarray(model.tri_face_id)
+    eps = 1e-6 * float(model.diag)
+    s = model.sample_points.shape[1]
+    orig, dirs, side_of, want = [], [], [], []
+    sides = [(k, own, other) for k, (a, b) in enumerate(groups) for own, other in ((a, b), (b, a))]
+    for i, (_, own, other) in enumerate(sides):
+        pts, nrm = model.sample_points[list(own)].reshape(-1, 3), model.sample_normals[list(own)].reshape(-1, 3)
+        orig.append(pts - eps * nrm)
+        dirs.append(-nrm)
+        side_of.append(np.full(len(pts), i))
+    hit, d = first_hits(v, f, np.concatenate(orig), np.concatenate(dirs))
+    side_of = np.concatenate(side_of)
+    hit_face = np.where(hit >= 0, fid[np.maximum(hit, 0)], -1)
+    out = []
+    for k in range(len(groups)):
+        vols, areas, ts = [], [], []
+        for i in (2 * k, 2 * k + 1):
+            _, own, other = sides[i]
+            sel = side_of == i
+            opp = np.isin(hit_face[sel], np.asarray(other))
+            w = np.repeat(model.area[list(own)] / s, s)
+            areas.append(float(np.sum(w[opp])))
+            vols.append(float(np.sum(w[opp] * d[sel][opp])))
+            ts.append(float(np.median(d[sel][opp])) if opp.any() else 0.0)
+        out.append((0.5 * (vols[0] + vols[1]), 0.5 * (areas[0] + areas[1]), 0.5 * (ts[0] + ts[1])))
+    return out
 
 
 def cheap_checks(model, comp, rel_tol: float = 0.05) -> dict:
@@ -215,8 +224,7 @@ def cheap_checks(model, comp, rel_tol: float = 0.05) -> dict:
     groups = list(comp.groups)
     if not groups:
         return {"n_groups": 0, "volume_ratio_est": 0.0, "n_wall_sets": 0, "n_thickness_classes": 0}
-    rays = (np.asarray(model.tri_vertices, float), np.asarray(model.tri_faces), np.asarray(model.tri_face_id))
-    est = [_group_estimate(model, a, b, rays) for a, b in groups]
+    est = _group_estimates(model, groups)
     vol = float(getattr(model, "volume", math.nan))
     ts = sorted(t for _, _, t in est if t > 0)
     n_cls, start = 0, None
