@@ -43,7 +43,7 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable
 
-__all__ = ["Failure", "default_jobs", "map_items"]
+__all__ = ["Failure", "Worker", "default_jobs", "map_items"]
 
 #: Environment variables that cap a worker's native thread pools.
 THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
@@ -174,70 +174,147 @@ def _raise_exit(signum, frame):
     raise SystemExit(128 + signum)
 
 
-@dataclass
-class _Worker:
-    proc: Any
-    conn: Any
-    index: int | None = None  # item held, None when idle
-    t0: float = 0.0
+class Worker:
+    """One spawned process that answers ``fn(item)`` for one item at a time.
+
+    :func:`map_items` runs a pool of these; on its own, a worker lets this process go on
+    with other work while the worker imports and initialises (``initializer``), e.g.
+    loading the scorer while the geometry is read. It starts at construction.
+
+    Parameters
+    ----------
+    fn, initializer : callable
+        As for :func:`map_items` (picklable; ``initializer`` runs in the worker first).
+    threads : int, optional
+        Native threads of the worker (``OMP_NUM_THREADS`` and friends, unless the
+        environment sets them); default all cores.
+
+    Examples
+    --------
+    >>> with Worker(abs) as w:                       # doctest: +SKIP
+    ...     w.call(-3)
+    3
+    """
+
+    def __init__(self, fn: Callable, initializer: Callable | None = None, threads: int | None = None, _blob: bytes | None = None):
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn")
+        n = str(max(1, threads or default_jobs()))
+        env = {k: os.environ.get(k, n) for k in THREAD_VARS}
+        blob = _blob if _blob is not None else pickle.dumps((fn, initializer))
+        self.conn, child = ctx.Pipe()
+        self.proc = ctx.Process(target=_worker_main, args=(child, blob, os.getpid(), env), daemon=True)
+        self.proc.start()
+        child.close()
+        self.index: int | None = None  # the item it holds, None when idle
+        self.t0 = 0.0
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def send(self, item, index: int = 0) -> None:
+        """Hand the worker one item (it must be idle); when the process is gone, the
+        next :meth:`receive` gives the ``WorkerDied`` failure.
+
+        Raises
+        ------
+        pickle.PicklingError, TypeError, AttributeError
+            The item cannot be pickled (nothing was sent).
+        """
+        self.index, self.t0 = index, time.perf_counter()
+        try:
+            self.conn.send((index, item))
+        except OSError:  # it died before taking the item (a broken pipe): receive reports it
+            pass
+
+    def receive(self):
+        """Wait for the result of the item held: ``fn``'s value or a :class:`Failure`
+        (``WorkerDied`` when the process died on it; the worker is then closed)."""
+        k = self.index
+        try:
+            res = self.conn.recv()[1]
+        except (EOFError, OSError):
+            self.proc.join(1.0)
+            code = self.proc.exitcode
+            why = f"signal {-code}" if code is not None and code < 0 else f"exit status {code}"
+            res = Failure(k, "WorkerDied", f"the worker process died on this item ({why})", time.perf_counter() - self.t0)
+            self.kill()
+        self.index = None
+        return res
+
+    def call(self, item):
+        """:meth:`send` then :meth:`receive`."""
+        self.send(item)
+        return self.receive()
+
+    def stop(self) -> None:
+        """Ask the worker to exit once it is idle (no wait)."""
+        try:
+            self.conn.send(None)
+        except OSError:
+            pass
+
+    def kill(self, grace: float = 2.0) -> None:
+        """Terminate the process (SIGKILL after ``grace`` seconds) and close the pipe."""
+        if self.proc.is_alive():
+            self.proc.terminate()
+            self.proc.join(grace)
+        if self.proc.is_alive():
+            self.proc.kill()
+            self.proc.join(1.0)
+        if not self.conn.closed:
+            self.conn.close()
+
+    def close(self, timeout: float = 5.0) -> None:
+        """Stop the worker politely, then :meth:`kill` it if it is still there after ``timeout``."""
+        if not self.conn.closed:
+            self.stop()
+            self.proc.join(timeout)
+            self.kill()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if exc[0] is None:
+            self.close()
+        else:
+            self.kill()
+        return False
 
 
 class _Pool:
-    """Spawned workers, each fed one item at a time (see the module docstring)."""
+    """:class:`Worker` processes, each fed one item at a time (see the module docstring)."""
 
     def __init__(self, fn, initializer, jobs: int):
-        import multiprocessing as mp
-
-        self.ctx = mp.get_context("spawn")
         self.blob = pickle.dumps((fn, initializer))
         self.jobs = jobs
-        threads = str(max(1, default_jobs() // jobs))
-        self.env = {k: os.environ.get(k, threads) for k in THREAD_VARS}
-        self.workers: list[_Worker] = []
+        self.threads = max(1, default_jobs() // jobs)
+        self.workers: list[Worker] = []
 
-    def _start(self) -> _Worker:
-        parent, child = self.ctx.Pipe()
-        proc = self.ctx.Process(target=_worker_main, args=(child, self.blob, os.getpid(), self.env), daemon=True)
-        proc.start()
-        child.close()
-        w = _Worker(proc, parent)
+    def _start(self) -> Worker:
+        w = Worker(None, threads=self.threads, _blob=self.blob)
         self.workers.append(w)
         return w
 
-    def _feed(self, w: _Worker, todo: deque) -> None:
+    def _feed(self, w: Worker, todo: deque) -> None:
         """Give ``w`` its next item, or tell it to stop when there is none."""
         while todo:
             k, item = todo.popleft()
             try:
-                w.conn.send((k, item))
+                w.send(item, k)
+                return
             except (pickle.PicklingError, TypeError, AttributeError) as exc:  # an item that cannot travel
                 self._done(k, Failure(k, type(exc).__name__, f"item cannot be sent to a worker: {_one_line(exc)}"))
-                continue
-            w.index, w.t0 = k, time.perf_counter()
-            return
-        w.index = None
-        try:
-            w.conn.send(None)
-        except OSError:
-            pass
+        w.stop()
 
     def _done(self, k: int, res) -> None:
         self.results[k] = res
         self.left -= 1
         if self.on_result is not None:
             self.on_result(k, res)
-
-    def _answer(self, w: _Worker):
-        """The result ``w`` sent for its item, or a ``WorkerDied`` failure (``w`` is then dropped)."""
-        try:
-            return w.conn.recv()[1]
-        except (EOFError, OSError):
-            w.proc.join(1.0)
-            code = w.proc.exitcode
-            why = f"signal {-code}" if code is not None and code < 0 else f"exit status {code}"
-            self.workers.remove(w)
-            w.conn.close()
-            return Failure(w.index, "WorkerDied", f"the worker process died on this item ({why})", time.perf_counter() - w.t0)
 
     def run(self, items: list, results: list, on_result) -> None:
         from multiprocessing.connection import wait
@@ -252,34 +329,23 @@ class _Pool:
                 ready = set(wait([w.conn for w in busy] + [w.proc.sentinel for w in busy]))
                 for w in busy:
                     if w.conn in ready or w.proc.sentinel in ready:
-                        k, res = w.index, self._answer(w)
-                        self._done(k, res)
-                        if w in self.workers:
+                        k = w.index
+                        self._done(k, w.receive())
+                        if not w.conn.closed:
                             self._feed(w, todo)
-                        elif todo:  # a replacement for the worker that died
-                            self._feed(self._start(), todo)
+                        else:  # it died on item k: a fresh worker for the rest
+                            self.workers.remove(w)
+                            if todo:
+                                self._feed(self._start(), todo)
         except BaseException:
-            self._kill()
+            for w in self.workers:
+                if w.proc.is_alive():
+                    w.proc.terminate()  # all at once, then wait for each
+            for w in self.workers:
+                w.kill()
             raise
-        self._close()
-
-    def _close(self) -> None:
         for w in self.workers:
-            w.proc.join(5.0)
-        self._kill()
-
-    def _kill(self) -> None:
-        for w in self.workers:
-            if w.proc.is_alive():
-                w.proc.terminate()
-        deadline = time.monotonic() + 2.0
-        for w in self.workers:
-            w.proc.join(max(0.0, deadline - time.monotonic()))
-            if w.proc.is_alive():
-                w.proc.kill()
-                w.proc.join(1.0)
-            w.conn.close()
-        self.workers.clear()
+            w.close()
 
 
 def _worker_main(conn, blob: bytes, parent_pid: int, env: dict) -> None:

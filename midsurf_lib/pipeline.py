@@ -27,6 +27,7 @@ from midsurf_lib.paths import WEIGHTS_DIR
 __all__ = [
     "PairingResult",
     "Scorer",
+    "ScorerProcess",
     "DEFAULT_CHECKPOINT",
     "REAL_CHECKPOINT",
     "load_scorer",
@@ -95,12 +96,7 @@ def load_scorer(checkpoint: str | Path | None = None) -> Scorer:
     from midsurf_lib.checkpoint import load_checkpoint
     from midsurf_lib.scorer import predict
 
-    path = Path(checkpoint) if checkpoint else DEFAULT_CHECKPOINT
-    if not path.exists():
-        raise MidSurfError(
-            f"{path}: checkpoint not found"
-            + (" (no shipped model in this installation; train one with `midsurf train`)" if checkpoint is None else "")
-        )
+    path = _checkpoint_path(checkpoint)
     ck = load_checkpoint(path)
     net, theta = ck.model, float(ck.theta)
 
@@ -108,6 +104,104 @@ def load_scorer(checkpoint: str | Path | None = None) -> Scorer:
         return predict(net, features, theta)[0]
 
     return Scorer(name="MidSurfNet", score=score, theta=theta, info={"checkpoint": str(path), "metrics": ck.metrics})
+
+
+def _checkpoint_path(checkpoint) -> Path:
+    path = Path(checkpoint) if checkpoint else DEFAULT_CHECKPOINT
+    if not path.exists():
+        raise MidSurfError(
+            f"{path}: checkpoint not found"
+            + (" (no shipped model in this installation; train one with `midsurf train`)" if checkpoint is None else "")
+        )
+    return path
+
+
+class ScorerProcess:
+    """:func:`load_scorer` in a worker process, loading from the moment this is made.
+
+    Importing torch and reading the checkpoint take as long as reading a small part, so
+    ``midsurf pair`` starts the scorer here first and reads and featurises the STEP file
+    in this process meanwhile (OCP and torch load on the two cores at once); the pairs
+    are then scored in the worker and the probabilities come back. The scores are the
+    ones :func:`load_scorer` gives in this process (same code, same thread count).
+
+    Parameters
+    ----------
+    checkpoint : str or Path, optional
+        As for :func:`load_scorer` (a missing file is an error here, at once).
+
+    Examples
+    --------
+    >>> with ScorerProcess() as pending:                            # doctest: +SKIP
+    ...     res = pair_step("part.step", pending)     # the scorer is awaited after the features
+    """
+
+    def __init__(self, checkpoint: str | Path | None = None):
+        from functools import partial
+
+        from midsurf_lib.parallel import Worker
+
+        self.path = _checkpoint_path(checkpoint)
+        self._worker = Worker(_served, initializer=partial(_serve, str(self.path)))
+        self._scorer: Scorer | None = None
+
+    def scorer(self) -> Scorer:
+        """The loaded :class:`Scorer` (waits for the worker the first time).
+
+        Raises
+        ------
+        MidSurfError
+            The checkpoint does not load, or the worker died.
+        """
+        if self._scorer is None:
+            name, theta, info = self._ask(None)
+            self._scorer = Scorer(name=name, score=self._ask, theta=theta, info={**info, "process": self._worker.pid})
+        return self._scorer
+
+    def _ask(self, request):
+        from midsurf_lib.parallel import Failure
+
+        if self._worker.conn.closed:
+            raise MidSurfError(f"{self.path}: the scorer process is closed")
+        res = self._worker.call(request)
+        if isinstance(res, Failure):
+            raise MidSurfError(str(res) if res.kind == "MidSurfError" else f"{self.path}: the scorer process failed ({res})")
+        return res
+
+    def close(self) -> None:
+        """Stop the worker."""
+        self._worker.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if exc[0] is None:
+            self.close()
+        else:
+            self._worker.kill()
+        return False
+
+
+#: What a :class:`ScorerProcess` worker loaded (``scorer``) or failed with (``error``).
+_SERVED: dict = {}
+
+
+def _serve(checkpoint: str) -> None:
+    try:
+        _SERVED["scorer"] = load_scorer(checkpoint)
+    except Exception as exc:  # noqa: BLE001 - reported on the first request, as a one-line failure
+        _SERVED["error"] = exc
+
+
+def _served(request):
+    """``None``: the scorer's (name, theta, info); features: their probability matrix."""
+    if "error" in _SERVED:
+        raise _SERVED["error"]
+    sc = _SERVED["scorer"]
+    if request is None:
+        return sc.name, sc.theta, sc.info
+    return sc.score(request)
 
 
 @dataclass(frozen=True, eq=False)
@@ -142,12 +236,18 @@ class PairingResult:
             "timings_s": {k: round(v, 4) for k, v in self.timings.items()},
         }
 
-    def summary(self) -> str:
+    def summary(self, seconds: float | None = None) -> str:
+        """One line: faces, relations, groups, lateral faces, non-bipartite components and a time.
+
+        The time is ``seconds`` when given (``midsurf pair`` gives the wall time of the
+        whole command, start-up included), else the sum of the stage timings.
+        """
         c = self.composition
+        t = sum(self.timings.values()) if seconds is None else seconds
         return (
             f"{self.model.name}: {self.model.n_faces} faces, {len(self.edges)} support relations at theta={self.theta:.3f} -> "
             f"{len(c.groups)} groups, {len(self.lateral_faces)} lateral faces, {len(c.non_bipartite)} non-bipartite components "
-            f"({sum(self.timings.values()):.2f} s)"
+            f"({t:.2f} s)"
         )
 
 
@@ -159,8 +259,10 @@ def pair_model(model: Model, scorer: Scorer, feature_config=None, theta: float |
     model : Model
         A loaded solid (:func:`~midsurf_lib.brep.load_step`,
         :func:`~midsurf_lib.brep.model_from_shape`).
-    scorer : Scorer
-        MidSurfNet (:func:`load_scorer`) or any ``Scorer`` wrapping a baseline.
+    scorer : Scorer or ScorerProcess
+        MidSurfNet (:func:`load_scorer`) or any ``Scorer`` wrapping a baseline; a
+        :class:`ScorerProcess` is awaited after the feature stage (the wait is
+        ``timings["scorer_wait"]``).
     feature_config : FeatureConfig, optional
         Feature settings (default ``FeatureConfig()``, the ones the shipped model was trained on).
     theta : float, optional
@@ -192,6 +294,10 @@ def pair_model(model: Model, scorer: Scorer, feature_config=None, theta: float |
         t0 = time.perf_counter()
         features = compute_features(model, feature_config or FeatureConfig())
         timings["features"] = time.perf_counter() - t0
+    if isinstance(scorer, ScorerProcess):  # loaded in its worker while this process read the part
+        t0 = time.perf_counter()
+        scorer = scorer.scorer()
+        timings["scorer_wait"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     scores = np.asarray(scorer.score(features), dtype=np.float64)
     timings["score"] = time.perf_counter() - t0
@@ -225,7 +331,7 @@ def pair_step(
     ----------
     path : str or Path
         STEP file (millimetres).
-    scorer : Scorer, optional
+    scorer : Scorer or ScorerProcess, optional
         Default: the shipped MidSurfNet (:func:`load_scorer`).
     solid_index : int, optional
         Which solid of a multi-body file; required when there are several.

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from midsurf_lib.errors import MidSurfError
-from midsurf_lib.parallel import Failure, default_jobs, map_items
+from midsurf_lib.parallel import Failure, Worker, default_jobs, map_items
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -89,6 +89,29 @@ def test_unpicklable_results_are_records():
 
 def _lambda_result(x):
     return lambda: x
+
+
+_STATE = {}
+
+
+def _remember(value):
+    _STATE["value"] = value
+
+
+def _recall(x):
+    return _STATE.get("value"), x, os.getpid()
+
+
+def test_one_worker_keeps_its_state_between_calls():
+    with Worker(_recall, initializer=functools.partial(_remember, "loaded")) as w:
+        assert w.call(1)[:2] == ("loaded", 1)
+        pid = w.call(2)[2]
+        assert pid == w.pid != os.getpid()
+    assert not _alive(pid) or _wait_for(lambda: not _alive(pid), 5.0)
+    w = Worker(_exit_on_seven)
+    assert w.call(3) == 3
+    dead = w.call(7)
+    assert isinstance(dead, Failure) and dead.kind == "WorkerDied" and w.conn.closed
 
 
 STOPPER = textwrap.dedent(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -112,3 +113,34 @@ def test_cli_stops_quietly_when_the_reader_goes_away():
         os.close(w)
     assert proc.returncode == 141, proc.stderr
     assert "Traceback" not in proc.stderr and "BrokenPipeError" not in proc.stderr
+
+
+def test_scorer_process_gives_the_in_process_result(tmp_path):
+    """``ScorerProcess`` (the scorer loading in a worker while the part is read) scores
+    exactly as ``load_scorer`` here; its errors are one-line MidSurfErrors."""
+    from midsurf_lib.io import dumps_json
+    from midsurf_lib.pipeline import DEFAULT_CHECKPOINT, ScorerProcess
+
+    if not DEFAULT_CHECKPOINT.exists():
+        pytest.skip("no shipped model")
+    step = sorted(SAMPLES.glob("*.step"))[1]
+    here = pair_step(step, load_scorer())
+    with ScorerProcess() as pending:
+        there = pair_step(step, pending)
+        again = pair_step(step, pending)  # the loaded worker is reused
+        pid = pending.scorer().info["process"]
+    assert pid != os.getpid()
+    np.testing.assert_array_equal(there.scores, here.scores)
+    np.testing.assert_array_equal(again.scores, here.scores)
+    assert set(there.timings) == {"load", "features", "scorer_wait", "score", "compose"}
+
+    def text(res):
+        return dumps_json({k: v for k, v in res.to_json().items() if k != "timings_s"}, indent=1)
+
+    assert text(there) == text(here)
+    with pytest.raises(MidSurfError, match="checkpoint not found"):
+        ScorerProcess(tmp_path / "missing.pt")
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint at all")
+    with ScorerProcess(bad) as pending, pytest.raises(MidSurfError, match="bad.pt: not a MidSurfNet checkpoint"):
+        pair_step(step, pending)
