@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["audit_image", "write_audit_png"]
+__all__ = ["audit_image", "pair_image", "write_audit_png"]
 
 
 def _views(model, composition, size=(520, 420)):
@@ -51,6 +51,63 @@ def audit_image(model, reference, predicted=None, title: str = ""):
             ax.imshow(img)
             ax.set_axis_off()
             ax.set_title(f"{what}: {len(comp.groups)} groups" + (" (view from -x-y-z)" if k else ""), fontsize=8)
+    fig.suptitle(title, fontsize=8)
+    return fig
+
+
+def _face_normal(model, f: int) -> np.ndarray:
+    """Area-weighted mean outward normal of face ``f`` (from its triangles)."""
+    from midsurf_lib.features.raycast import triangle_normals
+
+    sel = model.tri_face_id == f
+    n, area = triangle_normals(model.tri_vertices, model.tri_faces[sel])
+    m = (n * area[:, None]).sum(0)
+    return m / max(float(np.linalg.norm(m)), 1e-12)
+
+
+def pair_image(model, i: int, j: int, title: str = "", size=(420, 360)):
+    """Faces ``i`` (red) and ``j`` (blue) alone on the grey part, seen from outside each.
+
+    The camera looks at the two faces' centre from the side of each face's outward normal
+    (left: onto ``i``, right: onto ``j``), close enough that a small face fills a good part
+    of the view; this is what an audit of one disputed pair looks at.
+    """
+    import pyvista as pv
+
+    from midsurf_lib.viz.backend import headless_vtk
+    from midsurf_lib.viz.figures import _fig
+    from midsurf_lib.viz.scene import LATERAL_RGB, model_mesh
+
+    headless_vtk()
+    mesh = model_mesh(model)
+    fid = np.asarray(model.tri_face_id)
+    rgb = np.tile(np.array(LATERAL_RGB), (len(fid), 1))
+    rgb[fid == i] = (0.85, 0.1, 0.1)
+    rgb[fid == j] = (0.1, 0.3, 0.9)
+    mesh.cell_data["rgb"] = (rgb * 255).astype(np.uint8)
+    sel = np.isin(fid, [i, j])
+    pts = model.tri_vertices[np.unique(model.tri_faces[sel])]
+    centre = pts.mean(0)
+    reach = max(float(np.linalg.norm(pts.max(0) - pts.min(0))), 0.05 * float(model.diag))
+    fig = _fig(8.0, 3.6)
+    for k, f in enumerate((i, j)):
+        pl = pv.Plotter(off_screen=True, window_size=size)
+        try:
+            pl.set_background("white")
+            pl.add_mesh(mesh, scalars="rgb", rgb=True, show_edges=False, lighting=True)
+            n = _face_normal(model, f)
+            side = np.cross(n, [0.0, 0.0, 1.0])
+            side = side if np.linalg.norm(side) > 1e-6 else np.cross(n, [0.0, 1.0, 0.0])
+            eye = centre + reach * 1.6 * (n + 0.35 * side / np.linalg.norm(side))
+            up = np.cross(side, n)
+            pl.camera_position = [tuple(eye), tuple(centre), tuple(up / max(np.linalg.norm(up), 1e-12))]
+            img = pl.screenshot(return_img=True)
+        finally:
+            pl.close()
+        ax = fig.add_subplot(1, 2, k + 1)
+        ax.imshow(img)
+        ax.set_axis_off()
+        ax.set_title(f"onto face {f} ({'red' if k == 0 else 'blue'})", fontsize=8)
     fig.suptitle(title, fontsize=8)
     return fig
 

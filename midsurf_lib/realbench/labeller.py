@@ -95,19 +95,24 @@ class LabellerConfig:
     #: (``benchmarks/labeller_union_probe.py``).
     union_coverage: bool = True
     #: Since ``ray-gauge-4`` (``docs/convention.md``; all three off reproduce ``ray-gauge-3``):
-    #: at least one face that covers itself must be backed at the pair's thickness over this
-    #: share of its area (its coverage summed over its partners of that thickness), so an
-    #: edge round, a third of whose rays reach the skin opposite, no longer pairs with it
-    #: (rule R5). 0 turns the test off.
+    #: a *fringe* face (narrower than ``backing_width`` thicknesses and joined by a smooth
+    #: edge to a face that is backed at the pair's thickness over ``full_coverage`` of its
+    #: area) pairs only where it is itself backed that well (its coverage summed over its
+    #: partners of that thickness). An edge round, a third of whose rays reach the skin
+    #: opposite, is the fringe of the skin it rounds off and no longer pairs (rule R5); a
+    #: strip of a curved wall is backed all over and still does, and so does a narrow face
+    #: that lies over regions of several thicknesses without rounding off a skin. 0 turns
+    #: the test off.
     full_coverage: float = 0.5
+    backing_width: float = 2.0
     #: The thinness test also accepts a pair that is thin against its *wall's* extent: the
     #: faces on each side that are joined to it by an edge and face the other side at the
     #: same thickness, grown until no face is added; ``w = 2 A / P`` of each side's union,
     #: the smaller of the two (rule R1: a small face of a skin is as thin as its skin).
     wall_extent: bool = True
-    #: Of two accepted walls that close each other's edges (a face of each meets both skins
-    #: of the other: the sides of a slat between two slots against the plate's skins), the
-    #: one of smaller area is dropped: its faces are lateral (rules R5, R6).
+    #: Of two accepted walls that close each other's edges (each face of each meets both
+    #: skins of the other: the sides of a slat between two slots against the plate's
+    #: skins), the one of smaller area is dropped: its faces are lateral (rules R5, R6).
     closing_faces: bool = True
 
     def to_json(self) -> dict:
@@ -242,6 +247,47 @@ def _set_width(model, faces: set, perim: np.ndarray, edge_len: dict) -> float:
     return 2.0 * area / max(float(np.sum(perim[fs])) - 2.0 * inner, 1e-12)
 
 
+def _smooth_neighbours(model) -> dict:
+    """``{face: set}`` of the faces joined to each face by a smooth (tangent) edge."""
+    from midsurf_lib.brep import CONVEXITY
+
+    out: dict = {}
+    edges = np.asarray(model.adj_edges, np.int64).reshape(-1, 2)
+    for (a, b), c in zip(edges.tolist(), np.asarray(model.adj_convexity).reshape(-1).tolist()):
+        if a != b and c == CONVEXITY["smooth"]:
+            out.setdefault(a, set()).add(b)
+            out.setdefault(b, set()).add(a)
+    return out
+
+
+def _fringe_backing(model, pairs: list, union: dict, face_w: np.ndarray, config):
+    """``backing(f, d)``: face ``f``'s backing at thickness ``d`` over ``full_coverage``,
+    or 1 when ``f`` is no fringe (step 4b, rule R5).
+
+    A fringe is narrower than ``backing_width * d`` and joined by a smooth edge to a face
+    backed at ``d`` over ``full_coverage`` of its area: the round at a skin's edge. A face's
+    backing at ``d`` is its coverage summed over its partners of that thickness.
+    """
+    smooth = _smooth_neighbours(model)
+    tol, full = config.gauge_tol, config.full_coverage
+    backed: dict = {}
+    for a, b, _, _, d in pairs:
+        ua, ub = union[(a, b)]
+        backed.setdefault(a, []).append((d, ua))
+        backed.setdefault(b, []).append((d, ub))
+
+    def at(f, d):
+        return max((u for d2, u in backed.get(f, ()) if abs(d2 - d) <= tol * d), default=0.0)
+
+    def backing(f, d):
+        own = at(f, d)
+        if own >= full or face_w[f] >= config.backing_width * d:
+            return 1.0
+        return own / full if any(at(g, d) >= full for g in smooth.get(f, ())) else 1.0
+
+    return backing
+
+
 def _neighbours(model) -> tuple[dict, dict]:
     """Face adjacency as ``{face: set}`` and the shared edge length of each pair ``(i < j)``."""
     nb: dict = {}
@@ -307,22 +353,22 @@ def closing_faces(model, relations) -> dict:
 def _drop_closing(model, rel: list) -> tuple[list, set]:
     """Step 4c: of two walls that close each other's edges, drop the smaller (rules R5, R6).
 
-    Wall ``(f, g)`` and wall ``(a, b)`` close each other when ``f`` (or ``g``) meets both
-    ``a`` and ``b`` and ``a`` (or ``b``) meets both ``f`` and ``g``: the two sides of a slat
-    between two slots, or two bores with a ligament between them, against the plate's
-    skins. A rib on a plate is no such case: the plate's skin meets both of the rib's
-    sides, but no rib side meets both of the plate's skins. Of a mutual pair the one of
-    smaller face area is a pair of lateral faces and is dropped. Returns the relations
-    kept and the faces of the dropped ones.
+    Walls ``(f, g)`` and ``(a, b)`` close each other when each of ``f`` and ``g`` meets both
+    ``a`` and ``b`` and each of ``a`` and ``b`` meets both ``f`` and ``g``: the two sides of a
+    slat between two slots against the plate's two skins, or two bores with a ligament
+    between them. A rib on a plate is no such case (the plate's top meets both of the
+    rib's sides, its bottom neither), nor is a flange at a wall's end (the wall's outer
+    skin meets both of the flange's skins, its inner skin neither). Of a mutual pair the
+    one of smaller face area is a pair of lateral faces and is dropped. Returns the
+    relations kept and the faces of the dropped ones.
     """
     area = np.asarray(model.area, float)
     closes = closing_faces(model, rel)
     drop = set()
     for e in rel:
-        for f in e:
-            for w in closes.get(f, ()):
-                if w != e and any(e in closes.get(x, ()) for x in w):
-                    drop.add(min((e, w), key=lambda p: (area[list(p)].sum(), p)))
+        for w in set(closes.get(e[0], ())) & set(closes.get(e[1], ())):
+            if w != e and all(e in closes.get(x, ()) for x in w):
+                drop.add(min((e, w), key=lambda p: (area[list(p)].sum(), p)))
     kept = [e for e in rel if e not in drop]
     return kept, {f for e in drop for f in e}
 
@@ -364,8 +410,9 @@ def candidate_pairs(model, config: LabellerConfig = LabellerConfig(), hits: tupl
     order, to ``(f_ab, f_ba, d, ratio, backing)``: ``d`` the pair's thickness, ``ratio``
     the thinness test as ``min(d / (max_aspect * w), d / (patch_aspect * w_patch),
     d / (max_aspect * w_wall))`` over the widths step 4 picks (the wall's width only with
-    ``wall_extent``), and ``backing`` the largest share of a covering face's area backed
-    at the pair's thickness over ``full_coverage`` (1 when the test is off). The pair
+    ``wall_extent``), and ``backing`` the best covering face's backing at the pair's
+    thickness over ``full_coverage``, 1 for a face that is no fringe or when the test is
+    off (step 4b). The pair
     passes when ``ratio <= 1`` and ``backing >= 1``.
     """
     i_o, j_o, w_o, d_o, frac = hits if hits is not None else opposing_hits(model, config)
@@ -384,6 +431,7 @@ def candidate_pairs(model, config: LabellerConfig = LabellerConfig(), hits: tupl
     need_union = config.union_coverage or config.full_coverage > 0
     union = _union_coverage(pairs, config.gauge_tol) if need_union else None
     wall_w = _wall_widths(model, pairs, config.gauge_tol) if config.wall_extent else None
+    backing_of = _fringe_backing(model, pairs, union, face_w, config) if config.full_coverage > 0 else None
     cand = {}
     for a, b, fab, fba, d in pairs:
         covering = [f for f, c in ((a, fab), (b, fba)) if c >= config.min_coverage]
@@ -396,10 +444,7 @@ def candidate_pairs(model, config: LabellerConfig = LabellerConfig(), hits: tupl
         ratio = min(d / max(config.max_aspect * width(face_w), 1e-300), d / max(config.patch_aspect * width(patch_w), 1e-300))
         if wall_w is not None:
             ratio = min(ratio, d / max(config.max_aspect * wall_w[(a, b)], 1e-300))
-        backing = 1.0
-        if config.full_coverage > 0:
-            back = dict(zip((a, b), union[(a, b)]))
-            backing = max(back[f] for f in covering) / config.full_coverage
+        backing = 1.0 if backing_of is None else max(backing_of(f, d) for f in covering)
         cand[(a, b)] = (fab, fba, d, ratio, backing)
     return short, cand
 
