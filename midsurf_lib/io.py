@@ -15,6 +15,9 @@ file it replaces, else ``0o666`` less the process umask (``mkstemp`` alone gives
 
 Commands call :func:`check_output_file` / :func:`check_output_dir` on every output path
 before they start work, so a bad ``--png`` does not fail after the ``--json`` was written.
+The files of one run are written through one :class:`StagedFiles`: each goes to a
+temporary file beside its destination, and :meth:`StagedFiles.commit` renames them all
+at the end, so a run that fails half-way leaves every earlier output as it was.
 
 :func:`dumps_json` writes strict JSON: NaN and infinities become ``null`` (Python's
 ``json`` would write the non-standard tokens ``NaN`` / ``Infinity``), numpy scalars and
@@ -40,6 +43,8 @@ from midsurf_lib.errors import MidSurfError
 __all__ = [
     "check_output_file",
     "check_output_dir",
+    "special_kind",
+    "StagedFiles",
     "write_bytes",
     "write_text",
     "write_with",
@@ -88,6 +93,20 @@ def _nearest_existing(folder: Path) -> Path:
     return p
 
 
+def special_kind(mode: int) -> str | None:
+    """What a file of ``st_mode`` ``mode`` is when it is neither a regular file nor a
+    folder (``"a FIFO"``, ``"a character device"``, ...), else ``None``.
+
+    >>> import stat
+    >>> special_kind(stat.S_IFIFO), special_kind(stat.S_IFREG)
+    ('a FIFO', None)
+    """
+    for test, what in _KINDS:
+        if test(mode):
+            return what
+    return None
+
+
 def check_output_file(path: str | os.PathLike) -> Path:
     """Check that ``path`` can be written as a regular file; return the path to write.
 
@@ -116,9 +135,9 @@ def check_output_file(path: str | os.PathLike) -> Path:
     if st is not None:
         if stat.S_ISDIR(st.st_mode):
             raise MidSurfError(f"{given}: is a directory, expected a file name")
-        for test, what in _KINDS:
-            if test(st.st_mode):
-                raise MidSurfError(f"{given}: is {what}, not a regular file (refusing to replace it)")
+        what = special_kind(st.st_mode)
+        if what:
+            raise MidSurfError(f"{given}: is {what}, not a regular file (refusing to replace it)")
     parent = target.parent
     anchor = _nearest_existing(parent)
     if not anchor.is_dir():
@@ -144,7 +163,8 @@ def check_output_dir(path: str | os.PathLike) -> Path:
     anchor = _nearest_existing(given)
     if anchor == given and given.exists():
         if not given.is_dir():
-            raise MidSurfError(f"{given}: is a file, expected a folder")
+            what = special_kind(os.stat(given).st_mode) or "a file"
+            raise MidSurfError(f"{given}: is {what}, expected a folder")
         if not os.access(given, os.W_OK | os.X_OK):
             raise MidSurfError(f"{given}: folder is not writable")
         return given
@@ -163,28 +183,148 @@ def write_with(path: str | os.PathLike, writer: Callable[[Path], Any], suffix: s
     writers choose the format from it). On any failure the temporary file is removed and
     the destination is left as it was. Returns the path written (a symlink's target).
     """
-    target = check_output_file(path)
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=suffix, dir=target.parent)
-    except OSError as exc:
-        raise MidSurfError(f"{path}: cannot be written ({_reason(exc)})") from None
-    os.close(fd)
-    try:
-        writer(Path(tmp))
-        try:
-            mode = stat.S_IMODE(os.stat(target).st_mode)
-        except OSError:
-            mode = default_file_mode()
-        os.chmod(tmp, mode)
-        check_output_file(target)  # still a regular file (or absent) right before the rename
-        os.replace(tmp, target)
-    except OSError as exc:
-        raise MidSurfError(f"{path}: cannot be written ({_reason(exc)})") from None
-    finally:
-        if os.path.lexists(tmp):
-            os.unlink(tmp)
+    with StagedFiles() as staged:
+        target = staged.write_with(path, writer, suffix=suffix)
     return target
+
+
+class StagedFiles:
+    """The output files of one run, committed together.
+
+    Each ``write_*`` call checks its destination (:func:`check_output_file`) and writes
+    a temporary file beside it (``.NAME.PID.XXXXXXXX.SUFFIX``, which
+    :func:`remove_stale_temporaries` recognises); :meth:`commit` checks every
+    destination again and renames all temporaries over their destinations, and
+    deletes the files given to :meth:`remove_at_commit` (stale files of the same set).
+    :meth:`discard` (or leaving the ``with`` block by an exception) deletes the
+    temporaries, so the destinations keep their old content.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> with StagedFiles() as out:
+    ...     _ = out.write_text(d / "a.md", "new")
+    ...     (d / "a.md").exists()
+    False
+    >>> (d / "a.md").read_text()
+    'new'
+    """
+
+    def __init__(self) -> None:
+        self._staged: list[tuple[Path, Path, str]] = []  # (temporary, target, path as given)
+        self._removals: list[Path] = []
+
+    def __enter__(self) -> "StagedFiles":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        if exc_type is None:
+            self.commit()
+        else:
+            self.discard()
+        return False
+
+    @property
+    def targets(self) -> list[Path]:
+        """Destinations staged so far, in order."""
+        return [t for _, t, _ in self._staged]
+
+    def write_with(self, path: str | os.PathLike, writer: Callable[[Path], Any], suffix: str | None = None) -> Path:
+        """Stage ``path``: ``writer(tmp_path)`` writes the whole file at a temporary path.
+
+        ``suffix`` ends the temporary name (default: the destination's suffix, so a
+        writer that picks the format from the name picks the right one). Returns the
+        destination (a symlink's target); the file appears there at :meth:`commit`.
+        """
+        target = check_output_file(path)
+        if target in self.targets:
+            raise MidSurfError(f"{path}: written twice in one run")
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", dir=target.parent,
+                                       suffix=suffix if suffix is not None else (target.suffix or ".tmp"))  # fmt: skip
+        except OSError as exc:
+            raise MidSurfError(f"{path}: cannot be written ({_reason(exc)})") from None
+        os.close(fd)
+        try:
+            writer(Path(tmp))
+        except OSError as exc:
+            _unlink(tmp)
+            raise MidSurfError(f"{path}: cannot be written ({_reason(exc)})") from None
+        except BaseException:
+            _unlink(tmp)
+            raise
+        self._staged.append((Path(tmp), target, str(path)))
+        return target
+
+    def write_bytes(self, path: str | os.PathLike, data: bytes) -> Path:
+        """Stage ``data`` for ``path``."""
+
+        def put(tmp: Path) -> None:
+            with open(tmp, "wb") as fh:
+                fh.write(data)
+
+        return self.write_with(path, put)
+
+    def write_text(self, path: str | os.PathLike, text: str) -> Path:
+        """Stage UTF-8 ``text`` for ``path``."""
+        return self.write_bytes(path, text.encode("utf-8"))
+
+    def write_json(self, path: str | os.PathLike, obj: Any, indent: int | None = 1, **kw) -> Path:
+        """Stage strict JSON (:func:`dumps_json`) plus a final newline for ``path``."""
+        return self.write_text(path, dumps_json(obj, indent=indent, **kw) + "\n")
+
+    def remove_at_commit(self, path: str | os.PathLike) -> None:
+        """Delete the regular file ``path`` (if any) when the staged files are committed:
+        a file of the same set that this run does not write again."""
+        self._removals.append(Path(path))
+
+    def commit(self) -> list[Path]:
+        """Rename every staged file over its destination; returns the destinations.
+
+        Every destination is checked once more first (still a regular file or absent),
+        so a destination replaced by a folder meanwhile fails the whole commit, not
+        half of it. Each new file gets the mode of the file it replaces, or
+        :func:`default_file_mode`.
+        """
+        done = self.targets
+        try:
+            for tmp, target, given in self._staged:
+                check_output_file(target)
+                try:
+                    mode = stat.S_IMODE(os.stat(target).st_mode)
+                except OSError:
+                    mode = default_file_mode()
+                os.chmod(tmp, mode)
+            for tmp, target, given in self._staged:
+                try:
+                    os.replace(tmp, target)
+                except OSError as exc:
+                    raise MidSurfError(f"{given}: cannot be written ({_reason(exc)})") from None
+            for p in self._removals:
+                if p not in self.targets and os.path.isfile(p) and not os.path.islink(p):
+                    os.unlink(p)
+        except OSError as exc:
+            raise MidSurfError(f"{exc.filename or 'output'}: cannot be written ({_reason(exc)})") from None
+        finally:
+            self.discard()
+        return done
+
+    def discard(self) -> None:
+        """Delete the temporaries not yet committed (destinations stay as they were)."""
+        for tmp, _, _ in self._staged:
+            _unlink(tmp)
+        self._staged.clear()
+        self._removals.clear()
+
+
+def _unlink(path) -> None:
+    try:
+        if os.path.lexists(path):
+            os.unlink(path)
+    except OSError:
+        pass
 
 
 _TMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)\.[A-Za-z0-9_]{8}(?P<suffix>.*)$")

@@ -4,6 +4,12 @@ Reading reports every problem of the file as a one-line :class:`~midsurf_lib.err
 (missing, empty, not STEP, corrupt, no solid, several solids); writing is atomic and, by
 default, deterministic (no time stamp, product names after the file). :func:`face_map`
 is the canonical face order (see :mod:`midsurf_lib.brep`).
+
+A file without a solid whose shells are all closed (a ``SHELL_BASED_SURFACE_MODEL``
+holding a ``CLOSED_SHELL``, as several CAD exporters write solids, cadquery's
+``cq.exporters.export`` among them) gives the solids those shells bound, with a
+:class:`~midsurf_lib.errors.MidSurfWarning` that says so; open shells and loose faces
+are refused.
 """
 
 from __future__ import annotations
@@ -12,6 +18,7 @@ import hashlib
 import os
 import re
 import tempfile
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -23,8 +30,8 @@ from OCP.TopExp import TopExp
 from OCP.TopoDS import TopoDS, TopoDS_Shape
 from OCP.TopTools import TopTools_IndexedMapOfShape
 
-from midsurf_lib.errors import MidSurfError
-from midsurf_lib.io import write_bytes
+from midsurf_lib.errors import MidSurfError, MidSurfWarning
+from midsurf_lib.io import special_kind, write_bytes
 
 __all__ = ["face_map", "file_hash", "read_step_shape", "save_step", "select_solid"]
 
@@ -43,6 +50,9 @@ def _check_step_file(path: Path) -> None:
         raise MidSurfError(f"{path}: file not found")
     if path.is_dir():
         raise MidSurfError(f"{path}: is a directory, expected a STEP file")
+    kind = special_kind(path.stat().st_mode)
+    if kind:  # reading a FIFO would wait for a writer; a device is no STEP file
+        raise MidSurfError(f"{path}: is {kind}, expected a STEP file")
     if path.stat().st_size == 0:
         raise MidSurfError(f"{path}: file is empty")
     with open(path, "rb") as fh:
@@ -80,10 +90,48 @@ def read_step_shape(path: str | os.PathLike) -> TopoDS_Shape:
     return shape
 
 
-def _solids(shape: TopoDS_Shape) -> list[TopoDS_Shape]:
+def _solids(shape: TopoDS_Shape, where: str | None = None) -> list[TopoDS_Shape]:
+    """The solids of ``shape``; without any, the solids its shells bound when every shell
+    is closed (with a :class:`MidSurfWarning` naming ``where``)."""
     m = TopTools_IndexedMapOfShape()
     TopExp.MapShapes_s(shape, TopAbs_SOLID, m)
-    return [TopoDS.Solid_s(m.FindKey(i)) for i in range(1, m.Extent() + 1)]
+    solids = [TopoDS.Solid_s(m.FindKey(i)) for i in range(1, m.Extent() + 1)]
+    if solids:
+        return solids
+    m = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape, TopAbs_SHELL, m)
+    shells = [TopoDS.Shell_s(m.FindKey(i)) for i in range(1, m.Extent() + 1)]
+    if not shells or any(_n_free_edges(sh) for sh in shells):
+        return []
+    solids = [_solid_of(sh, where or "the shape") for sh in shells]
+    warnings.warn(f"{where or 'the shape'}: no solid in the file, only {len(shells)} closed shell(s) (a surface model); "
+                  "using the solid each one bounds", MidSurfWarning, stacklevel=3)  # fmt: skip
+    return solids
+
+
+def _n_free_edges(shape: TopoDS_Shape) -> int:
+    """Edges of ``shape`` used by one face only (0: the faces close up)."""
+    from OCP.ShapeAnalysis import ShapeAnalysis_FreeBounds
+    from OCP.TopAbs import TopAbs_EDGE
+
+    fb = ShapeAnalysis_FreeBounds(shape, 1e-6, False, False)
+    return _count(fb.GetClosedWires(), TopAbs_EDGE) + _count(fb.GetOpenWires(), TopAbs_EDGE)
+
+
+def _solid_of(shell: TopoDS_Shape, where: str) -> TopoDS_Shape:
+    """The solid a closed shell bounds, oriented outward (its faces keep their order)."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeSolid
+    from OCP.BRepCheck import BRepCheck_Analyzer
+    from OCP.BRepLib import BRepLib
+
+    try:
+        solid = BRepBuilderAPI_MakeSolid(shell).Solid()
+        oriented = BRepLib.OrientClosedSolid_s(solid)
+    except Exception as exc:  # noqa: BLE001 - OCCT's Standard_Failure on a shell it cannot close
+        raise MidSurfError(f"{where}: a closed shell that bounds no solid ({type(exc).__name__})") from None
+    if not oriented or not BRepCheck_Analyzer(solid).IsValid():
+        raise MidSurfError(f"{where}: a closed shell that bounds no valid solid (a surface model, not a thin-walled solid)")
+    return solid
 
 
 def _count(shape: TopoDS_Shape, kind) -> int:
@@ -103,14 +151,17 @@ def select_solid(shape: TopoDS_Shape, where: str, solid_index: int | None = None
         What to name in the error message (usually the file path).
     solid_index : int, optional
         Which solid of a multi-body file; required when there are several.
+
+    A shape without solids whose shells are all closed gives the solids they bound
+    (with a :class:`MidSurfWarning`); see the module docstring.
     """
-    solids = _solids(shape)
+    solids = _solids(shape, where)
     if not solids:
         n_faces = _count(shape, TopAbs_FACE)
         n_shells = _count(shape, TopAbs_SHELL)
         if n_faces == 0:
             raise MidSurfError(f"{where}: empty model (no solid and no faces)")
-        what = f"{n_shells} shell(s)" if n_shells else f"{n_faces} loose face(s)"
+        what = f"{n_shells} shell(s), not all closed" if n_shells else f"{n_faces} loose face(s)"
         raise MidSurfError(
             f"{where}: no solid in the model, only {what} (a surface model, not a thin-walled solid)"
         )

@@ -1,57 +1,125 @@
-"""``midsurf pair``, ``midsurf evaluate`` and ``midsurf demo``: the learned scorer on parts and splits."""
+"""``midsurf pair``, ``midsurf evaluate`` and ``midsurf demo``: the learned scorer on parts and splits.
+
+``midsurf pair`` on one part prints its JSON (or writes it with ``--json``); on several
+parts or a folder, ``--json``, ``--png`` and ``--html`` name folders (``NAME.json`` ...
+per part) and a summary table is printed. Every destination is checked before any
+work (:mod:`midsurf_lib.cli.outputs`); :func:`pair_part` pairs one part and writes its
+files together at its end; in a batch a failed part is reported (table and stderr)
+and the others go on (:mod:`midsurf_lib.cli.batch`).
+"""
 
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
+from midsurf_lib.cli.argtypes import at_least, input_file
+from midsurf_lib.cli.batch import PartRecord, expand_steps, rendered, run_batch
+from midsurf_lib.cli.outputs import OutputPlan
 from midsurf_lib.errors import MidSurfError, probability
 from midsurf_lib.paths import DEFAULT_CACHE, SAMPLES_DIR
 
-__all__ = ["cmd_demo", "cmd_evaluate", "cmd_pair", "register_demo", "register_evaluate", "register_pair"]
+__all__ = ["PairJob", "cmd_demo", "cmd_evaluate", "cmd_pair", "pair_part", "register_demo", "register_evaluate",
+           "register_pair"]  # fmt: skip
+
+#: Output options of ``pair``, with the suffix of their per-part files in a batch.
+_OUTPUTS = (("json", "JSON"), ("png", "picture"), ("html", "HTML view"))
+
+
+@dataclass(frozen=True)
+class PairJob:
+    """One part of ``midsurf pair``: the STEP file and its checked destinations."""
+
+    step: Path
+    json: Path | None = None
+    png: Path | None = None
+    html: Path | None = None
+    batch: bool = False
+
+
+#: Scorers loaded in this process for the current command, by checkpoint (a pool worker fills its own).
+_SCORERS: dict = {}
+
+
+def _scorer(checkpoint):
+    """The scorer of ``checkpoint``, loaded once per command and process."""
+    if checkpoint not in _SCORERS:
+        from midsurf_lib.pipeline import load_scorer
+
+        _SCORERS[checkpoint] = load_scorer(checkpoint)
+    return _SCORERS[checkpoint]
+
+
+def _pair_jobs(args, steps, batch: bool) -> list[PairJob]:
+    plan = OutputPlan()
+    for s in steps:
+        plan.read(s, "the input STEP file")
+    if args.checkpoint:
+        plan.read(args.checkpoint, "the checkpoint")
+    if not batch:
+        return [PairJob(steps[0], **{k: plan.file(getattr(args, k), f"--{k}") for k, _ in _OUTPUTS if getattr(args, k)})]
+    dirs = {k: plan.folder(getattr(args, k), f"--{k}") for k, _ in _OUTPUTS if getattr(args, k)}
+    return [PairJob(s, batch=True, **{k: plan.file(dirs[k] / f"{s.stem}.{k}", f"the {what} of {s}", part=s)
+                                      for k, what in _OUTPUTS if k in dirs}) for s in steps]  # fmt: skip
+
+
+def pair_part(job: PairJob, args) -> PartRecord:
+    """Pair one part and write its JSON and pictures together (a failure writes none)."""
+    from midsurf_lib import io
+    from midsurf_lib.pipeline import pair_step
+
+    res = pair_step(job.step, _scorer(args.checkpoint), solid_index=args.solid, theta=args.theta)
+    data = res.to_json()
+    with io.StagedFiles() as staged:
+        if job.json:
+            staged.write_json(job.json, data)
+        if job.png or job.html:
+            from midsurf_lib.viz import scene
+
+            if job.png and job.batch:
+                from midsurf_lib.viz.shell_views import render_shell_png
+
+                draw = lambda tmp: render_shell_png(res.model, res.composition, None, tmp,  # noqa: E731
+                                                    face_ids=getattr(args, "face_ids", False))  # fmt: skip
+            else:
+                draw = lambda tmp: scene.render_png(res.model, res.composition, tmp)  # noqa: E731
+            if job.png:
+                staged.write_with(job.png, rendered(job.png, draw), suffix=".png")
+            if job.html:
+                staged.write_with(job.html, rendered(job.html, lambda tmp: scene.export_html(res.model, res.composition, tmp)),
+                                  suffix=".html")  # fmt: skip
+    c = res.composition
+    row = {"faces": res.model.n_faces, "relations": len(res.edges), "groups": len(c.groups),
+           "lateral": len(res.lateral_faces), "non_bipartite": len(c.non_bipartite), "seconds": sum(res.timings.values())}  # fmt: skip
+    text = "" if job.batch else (res.summary() if job.json else io.dumps_json(data, indent=1))
+    return PartRecord(name=job.step.stem, step=str(job.step), report=row, text=text)
 
 
 def cmd_pair(args) -> int:
-    from midsurf_lib.io import check_output_file, dumps_json
-    from midsurf_lib.pipeline import load_scorer, pair_step, write_json
-
-    steps = args.step if isinstance(args.step, list) else [args.step]
-    if len(steps) > 1 or Path(steps[0]).is_dir():  # several parts: one JSON each, a summary table
-        from midsurf_lib.cli.shell import pair_many
-
-        return pair_many(args, steps)
-    args.step = steps[0]
-    seen = {Path(args.step).resolve(): "the input STEP file"}
-    for option, out in (("--json", args.json), ("--png", args.png), ("--html", args.html)):
-        if out:
-            check_output_file(out)  # every output path before any work, so none fails after another was written
-            key = Path(out).resolve()
-            if key in seen:
-                raise MidSurfError(f"{out}: {option} would overwrite {seen[key]}")
-            seen[key] = option
-    scorer = load_scorer(args.checkpoint)
-    res = pair_step(args.step, scorer, solid_index=args.solid, theta=args.theta)
-    data = res.to_json()
-    if args.json:
-        write_json(res, args.json)
-        print(res.summary())
-    else:
-        print(dumps_json(data, indent=1))
-    if args.png or args.html:
-        from midsurf_lib.viz import scene
-
-        for path, write in ((args.png, scene.render_png), (args.html, scene.export_html)):
-            if not path:
-                continue
-            try:
-                write(res.model, res.composition, path)
-            except MidSurfError:
-                raise
-            except Exception as exc:  # noqa: BLE001 - a render failure (no OpenGL, no trame) is one line too
-                why = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-                raise MidSurfError(f"{path}: could not be rendered ({type(exc).__name__}{': ' + why if why else ''})") from None
-            print(f"wrote {path}", file=sys.stderr)
-    return 0
+    steps = expand_steps(args.step)
+    batch = len(steps) > 1 or any(Path(x).is_dir() for x in args.step)  # several parts: folders and a table
+    jobs = _pair_jobs(args, steps, batch)
+    _SCORERS.clear()  # a checkpoint file may have changed since an earlier command of this process
+    _scorer(args.checkpoint)  # a bad checkpoint is an error before any part is read
+    if not batch:
+        job = jobs[0]
+        print(pair_part(job, args).text)
+        for path in (job.png, job.html):
+            if path:
+                print(f"wrote {path}", file=sys.stderr)
+        return 0
+    records = run_batch(pair_part, jobs, args)
+    lines = ["| part | faces | relations | groups | lateral | non-bipartite | s |", "|---|---:|---:|---:|---:|---:|---:|"]
+    for rec in records:
+        r = rec.report
+        lines.append(f"| {rec.name} | error: {rec.error[:100]} | | | | | |" if rec.error is not None else
+                     f"| {rec.name} | {r['faces']} | {r['relations']} | {r['groups']} | {r['lateral']} | "
+                     f"{r['non_bipartite']} | {r['seconds']:.2f} |")  # fmt: skip
+    n_bad = sum(r.error is not None for r in records)
+    print("\n".join(lines))
+    print(f"\n{len(records)} part(s), {n_bad} failed" + (f"; JSON in {args.json}" if args.json else ""))
+    return 1 if n_bad else 0
 
 
 def cmd_evaluate(args) -> int:
@@ -116,10 +184,10 @@ def register_pair(sub) -> None:
     """Add ``pair`` to the top-level subparsers."""
     p = sub.add_parser("pair", help="pair the faces of a STEP solid with a trained scorer")
     p.add_argument("step", nargs="+", help="STEP file, or several / a folder: then --json, --png and --html name folders "
-                   "(one NAME.json/.png/.html per part) and a summary table is printed")
-    p.add_argument("--checkpoint", default=None, help="default: the shipped model")
+                   "(one NAME.json/.png/.html per part; two parts with one NAME are refused) and a summary table is printed")
+    p.add_argument("--checkpoint", type=input_file("checkpoint"), default=None, help="default: the shipped model")
     p.add_argument("--theta", type=probability, default=None, help="override the checkpoint's threshold (0..1)")
-    p.add_argument("--solid", type=int, default=None, help="solid index for multi-body files")
+    p.add_argument("--solid", type=at_least(0), default=None, help="solid index for multi-body files")
     p.add_argument("--json", default=None, help="write the result here instead of printing it")
     p.add_argument("--png", default=None, help="render the composed groups to this PNG")
     p.add_argument("--html", default=None, help="write an interactive HTML view here")
@@ -129,7 +197,7 @@ def register_pair(sub) -> None:
 def register_evaluate(sub) -> None:
     """Add ``evaluate`` to the top-level subparsers."""
     p = sub.add_parser("evaluate", help="evaluate a checkpoint on a dataset split")
-    p.add_argument("--checkpoint", default=None, help="default: the shipped model")
+    p.add_argument("--checkpoint", type=input_file("checkpoint"), default=None, help="default: the shipped model")
     p.add_argument("--data", required=True)
     p.add_argument("--split", default="test", choices=("train", "val", "test"))
     p.add_argument("--cache", default=DEFAULT_CACHE)

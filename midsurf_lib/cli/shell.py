@@ -8,54 +8,56 @@
     midsurf modal PART.step [--modes K] [--shell-only] [--groups FILE] [--out DIR]
 
 The chain and its reports live in :mod:`midsurf_lib.shellcheck`; this module parses the
-arguments, loops over the parts and writes the files (through :mod:`midsurf_lib.io`).
-Heavy libraries (gmsh, pyvista, torch) are imported inside the commands only.
+arguments, plans and checks every output before any work (:mod:`midsurf_lib.cli.outputs`),
+maps :func:`midsurface_part` over the parts (:mod:`midsurf_lib.cli.batch`) and writes the
+files of each part (or of the ``modal`` run) together at its end
+(:class:`midsurf_lib.io.StagedFiles`). Heavy libraries (gmsh, pyvista, torch) are
+imported inside the commands only.
 """
 
 from __future__ import annotations
 
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
-from midsurf_lib.errors import MidSurfError
+from midsurf_lib.cli.argtypes import at_least, input_file
+from midsurf_lib.cli.batch import PartRecord, expand_steps, rendered, run_batch
+from midsurf_lib.cli.outputs import OutputPlan
+from midsurf_lib.errors import MidSurfError, probability
 
-__all__ = ["register", "expand_steps", "cmd_midsurface", "cmd_modal", "pair_many", "EXIT_NOT_CONNECTED"]
+__all__ = ["register", "expand_steps", "cmd_midsurface", "cmd_modal", "midsurface_part", "ShellJob",
+           "EXIT_NOT_CONNECTED"]  # fmt: skip
 
 #: Exit status of ``midsurf modal`` when the shell is not connected (no solve done).
 EXIT_NOT_CONNECTED = 3
 MESH_FORMATS = ("inp", "bdf", "vtu")
-STEP_SUFFIXES = (".step", ".stp")
+#: The files of ``midsurf modal --out DIR``; one that a run does not write (``lumps.png``
+#: without ``--lumps``, the pictures of a refused loose shell) is removed when the run's
+#: files are committed, so the folder never mixes two runs.
+MODAL_FILES = ("modal.json", "modal.md", "modal.png", "lumps.png")
+#: Highest ``--modes``: ARPACK's shift-invert Lanczos is slow and unreliable for
+#: hundreds of modes, and a shell-solid comparison of more means nothing.
+MAX_MODES = 100
 
 
-def expand_steps(items) -> list[Path]:
-    """STEP files named or contained (not recursively) in the given paths, in order."""
-    out: list[Path] = []
-    for it in items:
-        p = Path(it)
-        if p.is_dir():
-            found = sorted(q for q in p.iterdir() if q.is_file() and q.suffix.lower() in STEP_SUFFIXES)
-            if not found:
-                raise MidSurfError(f"{p}: folder holds no .step/.stp file")
-            out += found
-        elif p.is_file():
-            out.append(p)
-        else:
-            raise MidSurfError(f"{p}: no such STEP file or folder")
-    seen, uniq = set(), []
-    for p in out:
-        if p.resolve() not in seen:
-            seen.add(p.resolve())
-            uniq.append(p)
-    return uniq
+@dataclass(frozen=True)
+class ShellJob:
+    """One part of ``midsurf midsurface``: its input and its checked destinations.
 
+    ``problem`` is why the part cannot run (its groups file is missing or malformed),
+    found before any work; the part is then reported failed without being loaded.
+    """
 
-def _progress(iterable, total: int, enabled: bool):
-    if not enabled or total < 2:
-        return iterable
-    from tqdm import tqdm
-
-    return tqdm(iterable, total=total, unit="part", file=sys.stderr, dynamic_ncols=True)
+    step: Path
+    mesh: Path
+    fmt: str
+    json: Path
+    png: Path | None = None
+    html: Path | None = None
+    groups: Path | None = None
+    problem: str | None = None
 
 
 def _groups_file_for(groups_arg, step: Path, batch: bool):
@@ -72,6 +74,46 @@ def _groups_file_for(groups_arg, step: Path, batch: bool):
     if batch:
         raise MidSurfError("--groups must be a folder (one NAME.txt / NAME.json per part) when several parts are given")
     return g
+
+
+def _read_inputs(plan: OutputPlan, args, steps, batch: bool) -> list[tuple[Path | None, str | None]]:
+    """Name every input of the run in ``plan``; the groups file of each part, checked
+    before any work (:func:`~midsurf_lib.shellcheck.sources.parse_groups_file`), with the
+    problem found (``None``: fine). A problem is an error at once for one part; in a
+    batch it fails that part only."""
+    from midsurf_lib.shellcheck.sources import parse_groups_file
+
+    if batch and args.groups is not None and not Path(args.groups).is_dir():
+        raise MidSurfError(f"{args.groups}: --groups must be a folder (one NAME.txt / NAME.json per part) when "
+                           "several parts are given")  # fmt: skip
+    for s in steps:
+        plan.read(s, "the input STEP file")
+    if args.checkpoint:
+        plan.read(args.checkpoint, "the checkpoint")
+    if getattr(args, "from_json", None):
+        plan.read(args.from_json, "the --from-json report")
+    found = []
+    for s in steps:
+        try:
+            g = _groups_file_for(args.groups, s, batch)
+            if g is not None:
+                plan.read(g, "the groups file")
+                parse_groups_file(g)
+            found.append((g, None))
+        except MidSurfError as exc:
+            if not batch:
+                raise
+            found.append((None, str(exc)))
+    return found
+
+
+def _check_checkpoint(args) -> None:
+    """Load ``--checkpoint`` once before any work, whichever pairing would use it, so a
+    bad file is an error, not a failed candidate inside ``--pairing best``."""
+    if args.checkpoint:
+        from midsurf_lib.checkpoint import load_checkpoint
+
+        load_checkpoint(args.checkpoint)
 
 
 def _prepare(step: Path, args, groups_file):
@@ -110,65 +152,77 @@ def _prepare(step: Path, args, groups_file):
     return model, comp, shell, rep, thick
 
 
-def _write_mesh(shell, path: Path, fmt: str, n_modes: int) -> Path:
-    from midsurf_lib import io
-
+def _stage_mesh(staged, shell, path: Path, fmt: str, n_modes: int) -> None:
     if fmt == "vtu":
         mesh = shell.to_meshio()
-        return io.write_with(path, lambda tmp: mesh.write(str(tmp), file_format="vtu"), suffix=".vtu")
-    writer = shell.to_inp if fmt == "inp" else shell.to_bdf
-    return io.write_with(path, lambda tmp: writer(tmp, n_modes=n_modes), suffix="." + fmt)
+        staged.write_with(path, lambda tmp: mesh.write(str(tmp), file_format="vtu"), suffix=".vtu")
+    else:
+        writer = shell.to_inp if fmt == "inp" else shell.to_bdf
+        staged.write_with(path, lambda tmp: writer(tmp, n_modes=n_modes), suffix="." + fmt)
 
 
-def _out_plan(args, steps, batch: bool):
-    """(mesh path, format, json path, png path, html path) per part; checks the outputs first."""
-    from midsurf_lib import io
+def _midsurface_jobs(args, steps, batch: bool) -> list[ShellJob]:
+    """Every part's destinations, checked before any work (see :mod:`midsurf_lib.cli.outputs`).
 
+    With several parts, or ``--out`` naming a folder, ``--out``, ``--json``, ``--png``
+    and ``--html`` are folders holding ``NAME.<format>``, ``NAME.json``, ``NAME.png``
+    and ``NAME.html`` per part (the reports beside the meshes unless ``--json`` names
+    another folder); two parts with one ``NAME`` are refused.
+    """
+    plan = OutputPlan()
+    groups = _read_inputs(plan, args, steps, batch)
     out = Path(args.out)
-    plans = []
     if batch or out.is_dir() or (not out.suffix and args.format):
-        io.check_output_dir(out)
         fmt = args.format or "vtu"
-        for s in steps:
-            base = out / s.stem
-            plans.append((base.with_suffix("." + fmt), fmt, base.with_suffix(".json"),
-                          (Path(args.png) / f"{s.stem}.png") if args.png else None,
-                          (Path(args.html) / f"{s.stem}.html") if args.html else None))  # fmt: skip
-        for d in (args.png, args.html):
-            if d:
-                io.check_output_dir(d)
-        return plans
+        dirs = {"mesh": plan.folder(out, "--out")}
+        for key in ("json", "png", "html"):
+            if getattr(args, key):
+                dirs[key] = plan.folder(getattr(args, key), f"--{key}")
+        dirs.setdefault("json", dirs["mesh"])
+        jobs = []
+        for s, (g, problem) in zip(steps, groups):
+            files = {key: plan.file(dirs[key] / f"{s.stem}.{suffix}", f"the {what} of {s}", part=s)
+                     for key, suffix, what in (("mesh", fmt, "mesh"), ("json", "json", "report"), ("png", "png", "picture"),
+                                               ("html", "html", "HTML view")) if key in dirs}  # fmt: skip
+            jobs.append(ShellJob(s, files["mesh"], fmt, files["json"], files.get("png"), files.get("html"), g, problem))
+        return jobs
     fmt = args.format or out.suffix.lower().lstrip(".")
     if fmt not in MESH_FORMATS:
         raise MidSurfError(f"{out}: unknown mesh format {out.suffix!r}; use .inp, .bdf or .vtu (or --format)")
-    js = Path(args.json) if args.json else out.with_suffix(".json")
-    for p in (out, js, args.png, args.html):
-        if p:
-            io.check_output_file(p)
-    return [(out, fmt, js, Path(args.png) if args.png else None, Path(args.html) if args.html else None)]
+    if out.suffix.lower() != "." + fmt:
+        raise MidSurfError(f"{out}: --format {fmt} does not match the suffix {out.suffix!r} "
+                           f"(name the file .{fmt}, or leave --format out)")  # fmt: skip
+    mesh = plan.file(out, "--out")
+    js = plan.file(args.json, "--json") if args.json else plan.file(out.with_suffix(".json"), "the report beside --out")
+    png = plan.file(args.png, "--png") if args.png else None
+    html = plan.file(args.html, "--html") if args.html else None
+    return [ShellJob(steps[0], mesh, fmt, js, png, html, groups[0][0])]
 
 
-def _pictures(model, comp, shell, png, html, face_ids: bool, report=None) -> list[str]:
+def _stage_pictures(staged, model, comp, shell, png, html, face_ids: bool, report=None) -> list[str]:
     from midsurf_lib.viz.shell_views import export_shell_html, render_shell_png
 
     done = []
     if png:
-        render_shell_png(model, comp, shell, png, report=report, face_ids=face_ids)
+        staged.write_with(png, rendered(png, lambda tmp: render_shell_png(model, comp, shell, tmp, report=report,
+                                                                          face_ids=face_ids)), suffix=".png")  # fmt: skip
         done.append(str(png))
     if html:
-        export_shell_html(model, comp, shell, html, report=report)
+        staged.write_with(html, rendered(html, lambda tmp: export_shell_html(model, comp, shell, tmp, report=report)),
+                          suffix=".html")  # fmt: skip
         done.append(str(html))
     return done
 
 
-def _summary_table(rows) -> str:
+def _summary_table(records) -> str:
     head = ["part", "faces", "groups", "triangles", "h [mm]", "components", "wall sets", "open junctions",
             "max gap [mm]", "tA/V", "s"]  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for r in rows:
-        if "error" in r:
-            lines.append(f"| {r['model']} | error: {r['error'][:80]} |" + " |" * (len(head) - 2))
+    for rec in records:
+        if rec.error is not None:
+            lines.append(f"| {rec.name} | error: {rec.error[:80]} |" + " |" * (len(head) - 2))
             continue
+        r = rec.report
         gaps = [j["size_mm"] for j in r["open_junctions"]]
         vr = r.get("volume_ratio")
         lines.append(
@@ -179,45 +233,56 @@ def _summary_table(rows) -> str:
     return "\n".join(lines)
 
 
-def cmd_midsurface(args) -> int:
+def midsurface_part(job: ShellJob, args) -> PartRecord:
+    """One part of ``midsurf midsurface``: pair, build, check, then write its mesh, report
+    and pictures together (:class:`~midsurf_lib.io.StagedFiles`: a failure leaves the
+    part's old files as they were). Raises on failure; :func:`~midsurf_lib.cli.batch.run_part`
+    turns that into the part's record in a batch."""
     from midsurf_lib import io
     from midsurf_lib.shellcheck import format_report
 
+    if job.problem:
+        raise MidSurfError(job.problem)
+    t0 = time.perf_counter()
+    model, comp, shell, rep, _ = _prepare(job.step, args, job.groups)
+    with io.StagedFiles() as staged:
+        _stage_mesh(staged, shell, job.mesh, job.fmt, args.modes_in_deck)
+        rep["mesh_file"] = str(job.mesh)
+        rep["pictures"] = _stage_pictures(staged, model, comp, shell, job.png, job.html, args.face_ids, rep)
+        rep["timings_s"]["total_cli"] = round(time.perf_counter() - t0, 3)
+        staged.write_json(job.json, rep)
+    text = (format_report(rep) + f"\n  wrote {job.mesh} ({job.fmt}), {job.json}" + "".join(f", {p}" for p in rep["pictures"])
+            + f" ({rep['timings_s']['total_cli']:.1f} s wall time)")  # fmt: skip
+    return PartRecord(name=job.step.stem, step=str(job.step), report=rep, text=text)
+
+
+def cmd_midsurface(args) -> int:
     steps = expand_steps(args.steps)
     batch = len(steps) > 1 or any(Path(x).is_dir() for x in args.steps)  # a folder: --out is a folder
-    plans = _out_plan(args, steps, batch)
-    rows, n_bad = [], 0
-    for step, (mesh_path, fmt, js, png, html) in _progress(list(zip(steps, plans)), len(steps), not args.quiet):
-        t0 = time.perf_counter()
-        try:
-            model, comp, shell, rep, _ = _prepare(step, args, _groups_file_for(args.groups, step, batch))
-            _write_mesh(shell, mesh_path, fmt, args.modes_in_deck)
-            rep["mesh_file"] = str(mesh_path)
-            rep["pictures"] = _pictures(model, comp, shell, png, html, args.face_ids, rep)
-            rep["timings_s"]["total_cli"] = round(time.perf_counter() - t0, 3)
-            io.write_json(js, rep)
-        except MidSurfError as exc:
-            if not batch:
-                raise
-            n_bad += 1
-            rows.append({"model": step.stem, "error": str(exc)})
-            print(f"{step.name}: error: {exc}", file=sys.stderr)
-            continue
-        rows.append(rep)
-        text = (format_report(rep) + f"\n  wrote {mesh_path} ({fmt}), {js}" + "".join(f", {p}" for p in rep["pictures"])
-                + f" ({rep['timings_s']['total_cli']:.1f} s wall time)")
-        if batch and not args.quiet:
-            from tqdm import tqdm
-
-            tqdm.write(text, file=sys.stdout)
-        else:
-            print(text)
-    if batch:
-        print()
-        print(_summary_table(rows))
-        ok = sum(1 for r in rows if "error" not in r and r["connected_as_walls"])
-        print(f"\n{len(rows)} part(s): {ok} with one component per wall set, {n_bad} failed")
+    jobs = _midsurface_jobs(args, steps, batch)
+    _check_checkpoint(args)
+    if not batch:
+        print(midsurface_part(jobs[0], args).text)
+        return 0
+    records = run_batch(midsurface_part, jobs, args, progress=not args.quiet)
+    n_bad = sum(r.error is not None for r in records)
+    ok = sum(1 for r in records if r.error is None and r.report["connected_as_walls"])
+    print()
+    print(_summary_table(records))
+    print(f"\n{len(records)} part(s): {ok} with one component per wall set, {n_bad} failed")
     return 1 if n_bad else 0
+
+
+def _loose_shell_message(model, rep, verdict) -> str:
+    """Why ``modal`` does not solve a shell in several pieces, naming its open junctions."""
+    names = "; ".join(f"groups {j['groups'][0]}-{j['groups'][1]} ({j['size_mm']:.3g} mm at "
+                      f"({', '.join(f'{x:.1f}' for x in j['location_mm'])}))" for j in rep["open_junctions"])  # fmt: skip
+    sets = "" if rep["n_wall_sets"] == 1 else (
+        f" The groups form {rep['n_wall_sets']} wall sets that no grouped wall links "
+        f"({'; '.join(str(w) for w in rep['wall_sets'][:6])}): walls between them are missing from the grouping.")  # fmt: skip
+    return (f"{model.name}: {verdict['status']}; open junction(s): {names or 'none'}.{sets} "
+            "Not solving a loose shell (it would show extra rigid-body modes); fix the groups, or pass "
+            "--allow-open to solve each piece on its own.")  # fmt: skip
 
 
 def cmd_modal(args) -> int:
@@ -230,7 +295,11 @@ def cmd_modal(args) -> int:
         raise MidSurfError(f"{args.step}: `midsurf modal` takes one STEP file ({len(steps)} found)")
     step = steps[0]
     out = Path(args.out) if args.out else step.parent / f"{step.stem}_modal"  # beside the input, not the current folder
-    io.check_output_dir(out)
+    plan = OutputPlan()
+    ((groups_file, _),) = _read_inputs(plan, args, [step], False)
+    plan.folder(out, "--out")
+    files = {name: plan.file(out / name, f"{name} in --out") for name in MODAL_FILES}
+    _check_checkpoint(args)
     note = (lambda msg: None) if args.quiet else (lambda msg: print(f"midsurf modal: {msg} ...", file=sys.stderr, flush=True))
     if args.from_json:
         from midsurf_lib.brep import load_step
@@ -242,22 +311,19 @@ def cmd_modal(args) -> int:
         thick = wall_thickness(model)
     else:
         note("pairing and building the shell")
-        model, comp, shell, rep, thick = _prepare(step, args, _groups_file_for(args.groups, step, False))
+        model, comp, shell, rep, thick = _prepare(step, args, groups_file)
     print(format_report(rep))
     result = {"shell_report": rep}
     verdict = rep.get("verdict") or shell_verdict(rep)
     if not verdict["solvable"] and not args.allow_open:
         # the solid is one body: a shell in several pieces is compared with nothing it models
-        names = "; ".join(f"groups {j['groups'][0]}-{j['groups'][1]} ({j['size_mm']:.3g} mm at "
-                          f"({', '.join(f'{x:.1f}' for x in j['location_mm'])}))" for j in rep["open_junctions"])  # fmt: skip
-        sets = "" if rep["n_wall_sets"] == 1 else (
-            f" The groups form {rep['n_wall_sets']} wall sets that no grouped wall links "
-            f"({'; '.join(str(w) for w in rep['wall_sets'][:6])}): walls between them are missing from the grouping.")  # fmt: skip
-        msg = (f"{model.name}: {verdict['status']}; open junction(s): {names or 'none'}.{sets} "
-               "Not solving a loose shell (it would show extra rigid-body modes); fix the groups, or pass "
-               "--allow-open to solve each piece on its own.")  # fmt: skip
+        msg = _loose_shell_message(model, rep, verdict)
         result["error"] = msg
-        io.write_json(out / "modal.json", result)
+        with io.StagedFiles() as staged:  # this run's answer, and no pictures of an earlier solve beside it
+            staged.write_json(files["modal.json"], result)
+            staged.write_text(files["modal.md"], f"### Free-free modes: {model.name}\n\nNot solved: {msg}\n")
+            staged.remove_at_commit(files["modal.png"])
+            staged.remove_at_commit(files["lumps.png"])
         print(f"midsurf: {msg}", file=sys.stderr)
         return EXIT_NOT_CONNECTED
     t_wall = min([t for t, w in thick.modes if w >= 0.1] or [rep["thickness_range_mm"][0]])
@@ -267,86 +333,26 @@ def cmd_modal(args) -> int:
     results = res.pop("_results", {})
     result.update(res)
     md = modal_markdown(res)
-    io.write_json(out / "modal.json", result)
-    io.write_text(out / "modal.md", md)
-    fig = modal_figure(res)
-    io.write_with(out / "modal.png", lambda tmp: fig.savefig(tmp, format="png", dpi=130), suffix=".png")
+    with io.StagedFiles() as staged:  # all files of the run at the end: a failure leaves the old ones as they were
+        staged.write_json(files["modal.json"], result)
+        staged.write_text(files["modal.md"], md)
+        fig = modal_figure(res)
+        staged.write_with(files["modal.png"], lambda tmp: fig.savefig(tmp, format="png", dpi=130), suffix=".png")
+        if "mixed" in results:
+            from midsurf_lib.shellcheck import lumps_figure
+
+            lfig = lumps_figure(results["mixed"], model.name)
+            staged.write_with(files["lumps.png"], lambda tmp: lfig.savefig(tmp, format="png", dpi=110), suffix=".png")
+        else:
+            staged.remove_at_commit(files["lumps.png"])
+        written = staged.targets
     print()
     print(md)
     sh = res["shell"]
     print(f"rigid-body modes: shell {sh['n_rigid']}"
           + (f", solid {res['solid']['n_rigid']}" if "n_rigid" in res.get("solid", {}) else ""))
-    written = [out / "modal.json", out / "modal.md", out / "modal.png"]
-    if "mixed" in results:
-        from midsurf_lib.shellcheck import lumps_figure
-
-        lfig = lumps_figure(results["mixed"], model.name)
-        io.write_with(out / "lumps.png", lambda tmp: lfig.savefig(tmp, format="png", dpi=110), suffix=".png")
-        written.append(out / "lumps.png")
-    print("wrote " + ", ".join(str(p) for p in written) + f" ({time.perf_counter() - t_start:.1f} s wall time)")
+    print("wrote " + ", ".join(str(out / p.name) for p in written) + f" ({time.perf_counter() - t_start:.1f} s wall time)")
     return 0
-
-
-def pair_many(args, items) -> int:
-    """``midsurf pair`` on several parts: the scorer loads once, one JSON per part, a table.
-
-    ``--json``, ``--png`` and ``--html`` name folders here (``NAME.json`` ...); without
-    ``--json`` only the table is printed.
-    """
-    from midsurf_lib import io
-    from midsurf_lib.pipeline import load_scorer, pair_step, write_json
-
-    steps = expand_steps(items)
-    for d in (args.json, args.png, args.html):
-        if d:
-            io.check_output_dir(d)
-    scorer = load_scorer(args.checkpoint)
-    lines = ["| part | faces | relations | groups | lateral | non-bipartite | s |", "|---|---:|---:|---:|---:|---:|---:|"]
-    n_bad = 0
-    for step in _progress(steps, len(steps), True):
-        try:
-            res = pair_step(step, scorer, solid_index=args.solid, theta=args.theta)
-            if args.json:
-                write_json(res, Path(args.json) / f"{step.stem}.json")
-            if args.png or args.html:
-                from midsurf_lib.viz import scene
-
-                if args.png:
-                    from midsurf_lib.viz.shell_views import render_shell_png
-
-                    render_shell_png(res.model, res.composition, None, Path(args.png) / f"{step.stem}.png",
-                                     face_ids=getattr(args, "face_ids", False))  # fmt: skip
-                if args.html:
-                    scene.export_html(res.model, res.composition, Path(args.html) / f"{step.stem}.html")
-        except MidSurfError as exc:
-            n_bad += 1
-            lines.append(f"| {step.stem} | error: {str(exc)[:100]} | | | | | |")
-            continue
-        c = res.composition
-        lines.append(f"| {step.stem} | {res.model.n_faces} | {len(res.edges)} | {len(c.groups)} | {len(res.lateral_faces)} | "
-                     f"{len(c.non_bipartite)} | {sum(res.timings.values()):.2f} |")  # fmt: skip
-    print("\n".join(lines))
-    print(f"\n{len(steps)} part(s), {n_bad} failed" + (f"; JSON in {args.json}" if args.json else ""))
-    return 1 if n_bad else 0
-
-
-def _at_least(lo, kind=int, strict: bool = True):
-    """argparse type: a number of ``kind`` that is ``>= lo`` (``> lo`` for floats unless
-    ``strict`` is False)."""
-    import argparse
-    import math
-
-    def parse(text):
-        try:
-            v = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-        above = v > lo if strict else v >= lo
-        if (kind is float and not (math.isfinite(v) and above)) or (kind is int and v < lo):
-            raise argparse.ArgumentTypeError(f"must be {'>' if kind is float and strict else '>='} {lo}, got {text}")
-        return v
-
-    return parse
 
 
 def _common(p) -> None:
@@ -366,32 +372,35 @@ def _common(p) -> None:
                    help="add to the pairing's groups the lateral faces that continue a side of a group at another "
                         "thickness (a recess, a pad) before building the shell (off by default: on some real parts "
                         "the added faces give pieces that are not joined, see benchmarks/RESULTS.md)")  # fmt: skip
-    p.add_argument("--checkpoint", default=None, help="scorer checkpoint for --pairing model (default: shipped)")
-    p.add_argument("--theta", type=float, default=None, help="override the checkpoint's threshold")
-    p.add_argument("--solid", type=int, default=None, help="solid index for multi-body files")
-    p.add_argument("--mesh-size", type=_at_least(0, float), default=None,
+    p.add_argument("--checkpoint", type=input_file("checkpoint"), default=None,
+                   help="scorer checkpoint for --pairing model and best (default: shipped); loaded before any work")
+    p.add_argument("--theta", type=probability, default=None, help="override the checkpoint's threshold (0..1)")
+    p.add_argument("--solid", type=at_least(0), default=None, help="solid index for multi-body files")
+    p.add_argument("--mesh-size", type=at_least(0, float), default=None,
                    help="shell element size [mm] (default: clip(diagonal/80, t, 4t) for the dominant thickness t)")
-    p.add_argument("--max-elements", type=_at_least(10), default=DEFAULT_MAX_ELEMENTS,
+    p.add_argument("--max-elements", type=at_least(10), default=DEFAULT_MAX_ELEMENTS,
                    help=f"triangle budget; the element size grows to meet it (default {DEFAULT_MAX_ELEMENTS})")
 
 
 def register(sub) -> None:
     p = sub.add_parser("midsurface", help="STEP part(s) -> joined mid-surface shell mesh (.inp/.bdf/.vtu) + quality report")
     p.add_argument("steps", nargs="+", help="STEP file(s) or folder(s) of STEP files")
-    p.add_argument("--out", required=True, help="mesh file (.inp, .bdf, .vtu); a folder when several parts are given")
+    p.add_argument("--out", required=True, help="mesh file (.inp, .bdf, .vtu); a folder when several parts are given "
+                   "(NAME.<format> per part; two parts with one NAME are refused)")
     p.add_argument("--format", default=None, choices=MESH_FORMATS, help="mesh format (default: from --out's suffix; vtu for a folder)")
-    p.add_argument("--json", default=None, help="report file (default: the mesh path with .json)")
+    p.add_argument("--json", default=None, help="report file (default: the mesh path with .json); a folder when --out is one")
     p.add_argument("--png", default=None, help="picture of the groups and the shell (a folder for several parts)")
     p.add_argument("--html", default=None, help="interactive offline HTML view (a folder for several parts)")
     p.add_argument("--face-ids", action="store_true", help="label the faces with their ids in the PNG")
-    p.add_argument("--modes-in-deck", type=_at_least(0), default=12, help="modes asked for in the .inp/.bdf frequency step")
+    p.add_argument("--modes-in-deck", type=at_least(0), default=12, help="modes asked for in the .inp/.bdf frequency step")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _common(p)
     p.set_defaults(func=cmd_midsurface)
 
     p = sub.add_parser("modal", help="free-free modes of the mid-surface shell vs the solid reference (MAC-matched)")
     p.add_argument("step", help="STEP file")
-    p.add_argument("--modes", type=_at_least(1), default=6, help="elastic modes to compare (default 6)")
+    p.add_argument("--modes", type=at_least(1, hi=MAX_MODES), default=6,
+                   help=f"elastic modes to compare, 1 to {MAX_MODES} (default 6)")
     p.add_argument("--shell-only", action="store_true", help="no solid reference")
     p.add_argument("--out", default=None, help="folder for modal.json, modal.md, modal.png (and lumps.png with --lumps; "
                    "default NAME_modal beside the STEP file)")
@@ -399,7 +408,7 @@ def register(sub) -> None:
                    help="reuse the shell of `midsurf midsurface` (its JSON report and the .vtu/.inp mesh it names) "
                         "instead of pairing and meshing again")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
-    p.add_argument("--max-solid-dof", type=_at_least(0), default=500_000,
+    p.add_argument("--max-solid-dof", type=at_least(0), default=500_000,
                    help="skip the solid reference when its estimated P2 DOF count exceeds this (default 500000)")
     p.add_argument("--allow-open", action="store_true",
                    help="when the shell is in several pieces, solve each piece on its own (six rigid-body modes "
@@ -407,7 +416,7 @@ def register(sub) -> None:
     p.add_argument("--lumps", action="store_true",
                    help="also solve the shell with the material it leaves out (bosses, blocks, lateral flanges) as "
                         "tied solid lumps, on the solid reference's tetrahedra, and compare it too")
-    p.add_argument("--narrow-width", type=_at_least(0.0, float, strict=False), default=None, metavar="R",
+    p.add_argument("--narrow-width", type=at_least(0.0, float, strict=False), default=None, metavar="R",
                    help="with --lumps: wall patches less than R thicknesses across (rings, rims) are lumped too "
                         "(default 3; 0: none)")
     p.add_argument("--tie-refine", type=int, choices=range(5), default=None, metavar="N",

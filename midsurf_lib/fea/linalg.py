@@ -246,6 +246,10 @@ def shift_invert_eigsh(
     Returns:
         The eigenpairs, ascending, and the timings.
 
+    Raises:
+        MidSurfError: ``k`` too large for ``n``, or a factorisation or ARPACK failure
+            (one line).
+
     Shapes:
         K, M: [n, n]; result vectors [n, k].
     """
@@ -257,16 +261,23 @@ def shift_invert_eigsh(
     t0 = time.perf_counter()
     A = (K - sigma * M).tocsc()
     try:
-        solve = factorize(A, name)
-    except MidSurfError:
-        if solver != "auto":
-            raise
-        name = "superlu"  # "auto": PARDISO installed but failed on this matrix
-        solve = factorize(A, name)
+        try:
+            solve = factorize(A, name)
+        except MidSurfError:
+            if solver != "auto":
+                raise
+            name = "superlu"  # "auto": PARDISO installed but failed on this matrix
+            solve = factorize(A, name)
+    except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
+        raise MidSurfError(f"factorisation of K - sigma M ({n} dofs) failed ({exc})") from None
     t1 = time.perf_counter()
     op = spla.LinearOperator((n, n), matvec=solve, dtype=float)
     v0 = np.random.default_rng(0).standard_normal(n)
-    lam, vec = spla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=op, v0=v0, tol=tol)
+    try:
+        lam, vec = spla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=op, v0=v0, tol=tol)
+    except (spla.ArpackError, spla.ArpackNoConvergence) as exc:  # one line, not ARPACK's paragraph
+        why = str(exc).split(". ")[0].strip().rstrip(".")
+        raise MidSurfError(f"eigensolve of {k} modes from {n} dofs failed ({why})") from None
     t2 = time.perf_counter()
     order = np.argsort(lam)
     return Eigenpairs(

@@ -129,6 +129,22 @@ def check_rigid_body(rigid_frequencies: np.ndarray, name: str, strict: bool, n_c
     return False
 
 
+def max_modes(n_dof: int) -> int:
+    """Most eigenpairs the shift-invert solve computes reliably from ``n_dof`` dofs.
+
+    ARPACK builds ``2 k + 1`` Lanczos vectors; when that reaches ``n_dof`` the Krylov
+    space of a model with repeated (rigid-body) eigenvalues closes up and the solve
+    fails ("could not build an Arnoldi factorization", seen on a shell of 8 nodes and
+    48 dofs asked for 40 modes), so ``k <= (n_dof - 2) // 2``. Near that bound a model
+    with many zero-energy dofs can still fail (the same shell failed from ``k = 21`` on);
+    :func:`modal_result` then says so in one line.
+
+    >>> max_modes(48)
+    23
+    """
+    return max((int(n_dof) - 2) // 2, 0)
+
+
 def modal_result(
     K: sp.spmatrix,
     M: sp.spmatrix,
@@ -165,8 +181,19 @@ def modal_result(
         raise MidSurfError(f"{name}: no shift given (set FEAConfig.shift_hz or pass shift_hz)")
     # Every part has six zero modes; GUARD_MODES more than needed keep ARPACK from
     # stopping before the last copy of a repeated (zero) eigenvalue has emerged.
-    k = min(N_RIGID * n_components + config.n_modes + GUARD_MODES, K.shape[0] - 2)
-    pairs = shift_invert_eigsh(K, M, k=k, shift_hz=shift, solver=config.eigensolver, tol=config.eig_tol)
+    k = min(N_RIGID * n_components + config.n_modes + GUARD_MODES, max_modes(K.shape[0]))
+    if k < N_RIGID * n_components + config.n_modes:
+        most = max(max_modes(K.shape[0]) - N_RIGID * n_components, 0)
+        raise MidSurfError(
+            f"{name}: {config.n_modes} elastic modes asked, but a model of {K.shape[0]} dofs gives at most {most} "
+            f"(the eigensolver needs more than twice as many dofs as modes, {N_RIGID * n_components} rigid-body "
+            "modes included); ask for fewer modes or use a finer mesh"
+        )
+    try:
+        pairs = shift_invert_eigsh(K, M, k=k, shift_hz=shift, solver=config.eigensolver, tol=config.eig_tol)
+    except MidSurfError as exc:
+        few = "; few dofs for the modes asked: ask for fewer modes or use a finer mesh" if 4 * k > K.shape[0] else ""
+        raise MidSurfError(f"{name}: {exc}{few}") from None
     freqs = pairs.frequencies
     rigid, flexible = split_rigid(freqs, config.rigid_cutoff_hz)
     flexible &= np.cumsum(flexible) <= config.n_modes  # the guard modes are not reported

@@ -98,11 +98,20 @@ def _gmsh_model() -> Iterator[object]:
     Safe to use repeatedly and inside a program that already runs gmsh: then only a
     new model is added and removed again.
     """
+    import signal
+    import threading
+
     import gmsh
 
     owns = not gmsh.isInitialized()
+    # gmsh.initialize may set SIGINT to SIG_DFL and gmsh.finalize never restores it
+    # (Ctrl-C would then kill the process without a word): keep the caller's handler
+    main = threading.current_thread() is threading.main_thread()
+    handler = signal.getsignal(signal.SIGINT) if main else None
     if owns:
         gmsh.initialize(readConfigFiles=False, interruptible=False)
+        if handler is not None:
+            signal.signal(signal.SIGINT, handler)
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.option.setNumber("General.Verbosity", 1)
@@ -114,6 +123,8 @@ def _gmsh_model() -> Iterator[object]:
     finally:
         if owns:
             gmsh.finalize()
+            if handler is not None:
+                signal.signal(signal.SIGINT, handler)
 
 
 class _RefusedSurfaceMesh(MidSurfError):

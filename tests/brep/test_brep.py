@@ -14,7 +14,7 @@ from midsurf_lib.brep import (
     model_from_shape,
     save_step,
 )
-from midsurf_lib.errors import MidSurfError
+from midsurf_lib.errors import MidSurfError, MidSurfWarning
 
 from conftest import real_step_files
 
@@ -162,15 +162,22 @@ def test_corrupt_step(parts, tmp_path):
             load_step(p)
 
 
-def test_surface_model_is_rejected(parts, tmp_path):
+def test_surface_model_is_rejected(cq, parts, tmp_path):
     face = parts["plate"].faces(">Z").val()
     p = save_step(face.wrapped, tmp_path / "face.step")
     with pytest.raises(MidSurfError, match="no solid"):
         load_step(p)
+    open_shell = cq.Shell.makeShell(parts["shelled_box"].faces("not <Z").vals())  # no bottom: a shell with a hole
+    p = save_step(open_shell.wrapped, tmp_path / "open_shell.step")
+    with pytest.raises(MidSurfError, match="no solid.*not all closed"):
+        load_step(p)
+    # a closed shell bounds a solid: it is loaded as one, with a warning (issue 32)
     shell = parts["shelled_box"].shells().val()
     p = save_step(shell.wrapped, tmp_path / "shell.step")
-    with pytest.raises(MidSurfError, match="no solid"):
-        load_step(p)
+    with pytest.warns(MidSurfWarning, match="only 1 closed shell"):
+        m = load_step(p)
+    assert m.n_faces == len(parts["shelled_box"].faces().vals())
+    assert m.volume == pytest.approx(parts["shelled_box"].val().Volume(), rel=1e-9)
 
 
 def test_several_solids(cq, tmp_path):
