@@ -151,17 +151,19 @@ def main(argv=None) -> int:
     ap.add_argument("--only", nargs="*", default=None)
     ap.add_argument("--timeout", type=float, default=600.0)
     ap.add_argument("--table-only", action="store_true")
+    ap.add_argument("--skip-done", action="store_true", help="skip parts whose bench.json is already there")
     args = ap.parse_args(argv)
     steps = pick()
     if not steps:
         print("no parts of ../shared/realdata_sheet or ../shared/realdata_more present; nothing to do")
         return 0
-    if args.only:
-        steps = [s for s in steps if s.stem in set(args.only)]
     out = Path(args.out)
+    todo = [s for s in steps if s.stem in set(args.only)] if args.only else steps
     if not args.table_only:
-        for k, step in enumerate(steps, 1):
-            print(f"[{k}/{len(steps)}] {step.stem} ...", end=" ", flush=True)
+        for k, step in enumerate(todo, 1):
+            if args.skip_done and (out / step.stem / "bench.json").is_file():
+                continue
+            print(f"[{k}/{len(todo)}] {step.stem} ...", end=" ", flush=True)
             try:
                 res = run_part(step, out / step.stem, args.timeout)
             except subprocess.TimeoutExpired:

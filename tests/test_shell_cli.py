@@ -354,7 +354,7 @@ def test_best_pairing_ranks_the_model_with_the_rules(l_bracket, tmp_path, capsys
     pairing = ["--pairing", "best"] if good == "model" else []  # best is the default
     rc, text, _ = _run(capsys, "midsurface", step, *pairing, "--out", tmp_path / "b.vtu")
     rep = json.loads((tmp_path / "b.json").read_text())
-    assert rc == 0 and calls == ["model", "midsurfer", "classical"]  # woo (slow) only when the others give no good shell
+    assert rc == 0 and calls == ["model", "midsurfer", "classical"]  # woo (slow) only when no other gives a shell
     assert rep["pairing"]["source"] == f"fake:{good} (best of model, midsurfer, classical, woo)"
     cands = {c["source"]: c for c in rep["pairing"]["candidates"]}
     label = "model" if good == "model" else f"rules:{good}"

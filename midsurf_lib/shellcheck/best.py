@@ -29,10 +29,11 @@ BEST_RULE_CANDIDATES = ("midsurfer", "classical", "woo")
 #: body with a shell 13 % off (8.7 % after the junction fixes) instead of 3.8 %;
 #: benchmarks/RESULTS.md, issue 17.)
 BEST_CANDIDATES = ("model",) + BEST_RULE_CANDIDATES
-#: Candidates paired only when the others give no good shell: woo's Open CASCADE cell
-#: split takes minutes on curved parts (over 4 min on framework_expansion_card_shell on
-#: this shared machine) where the others take a second; on the 20 parts of
-#: ``../shared/realdata`` it was never ``best``'s choice (benchmarks/RESULTS.md).
+#: Candidates paired only when no other candidate gives a shell: woo's Open CASCADE cell
+#: split takes minutes on curved parts (over 4 min on framework_expansion_card_shell, over
+#: 10 min on amazinghand_..._distal_shell, on this shared machine) where the others take
+#: a second; on the 20 parts of ``../shared/realdata`` it was never ``best``'s choice
+#: (benchmarks/RESULTS.md).
 DEFERRED = ("woo",)
 #: ``--pairing`` choices that build several shells and keep the best (:func:`best_shell`).
 BEST_CHOICES = {"best": BEST_CANDIDATES, "best-rule": BEST_RULE_CANDIDATES}
@@ -217,7 +218,7 @@ def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, the
     :data:`~midsurf_lib.shellcheck.quality.VOLUME_BAND`, no weak group, no open
     junction); after it only candidates whose estimated ``|1 - t*A/V|`` is better than
     the good one's by more than :data:`CHEAP_MARGIN` are built. The :data:`DEFERRED`
-    candidates are paired only when the others give no good shell. ``exhaustive`` pairs
+    candidates are paired only when no other candidate gives a shell. ``exhaustive`` pairs
     and builds every candidate (the behaviour before the cheap
     ranking). Ties of the full key keep the earlier candidate.
 
@@ -235,13 +236,14 @@ def best_shell(model, features, candidates=BEST_CANDIDATES, checkpoint=None, the
     later = [c for c in candidates if c in DEFERRED and not exhaustive]
     order = {name: i for i, name in enumerate(candidates)}
     _rank_and_build(model, features, first, order, tried, ranked, state, checkpoint, theta, complete, exhaustive, build_kw)
-    if later and (state["best"] is None or not _good(state["best"][2])):
+    if later and state["best"] is None:
         _rank_and_build(model, features, later, order, tried, ranked, state, checkpoint, theta, complete, exhaustive,
                         build_kw)  # fmt: skip
     else:
         for name in later:
             tried.append({"source": f"rules:{name}", "status": "not paired",
-                          "reason": "the slowest pipeline is paired only when the others give no good shell"})  # fmt: skip
+                          "reason": f"its cell split can take over ten minutes on curved parts; it is paired only when "
+                                    f"no other candidate gives a shell (`--pairing {name}` tries it alone)"})  # fmt: skip
     tried.sort(key=lambda t: order.get(t["source"].replace("rules:", ""), len(order)))
     best, built = state["best"], state["built"]
     if best is None:
