@@ -117,3 +117,29 @@ def l_bracket(cq, tmp_path_factory):
     labels = d / "lb.txt"
     labels.write_text("0 2\n3 5\n")
     return step, labels
+
+
+def tree(root: Path) -> dict:
+    """Everything under ``root``: file bytes, ``"-> target"`` for links, ``"<dir>"`` and
+    ``"<fifo>"``; two equal trees mean nothing was written, replaced or left behind."""
+    import stat
+
+    out = {}
+    for p in sorted(root.rglob("*")):
+        st = os.lstat(p)
+        key = str(p.relative_to(root))
+        if stat.S_ISLNK(st.st_mode):
+            out[key] = "-> " + os.readlink(p)
+        elif stat.S_ISDIR(st.st_mode):
+            out[key] = "<dir>"
+        elif stat.S_ISFIFO(st.st_mode):
+            out[key] = "<fifo>"
+        else:
+            out[key] = p.read_bytes()
+    return out
+
+
+def fake_picture(model, comp, shell, path, **kw):
+    """Stands in for the renderers where the picture itself is not the point (fast, no OpenGL)."""
+    Path(path).write_bytes(b"\x89PNG fake")
+    return Path(path)

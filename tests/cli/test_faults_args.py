@@ -6,26 +6,16 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import shutil
-import signal
-import stat
-import subprocess
-import sys
-import time
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from midsurf_lib import io as mio
-from midsurf_lib.cli import main
 from midsurf_lib.errors import MidSurfError, MidSurfWarning, check_probability
 
-from conftest import REPO, SAMPLES
-from fault_helpers import (IS_ROOT, REALDATA_MORE, SAMPLE, alive, assert_one_line_error, cli_process, descendants,  # noqa: F401
-                           l_bracket, make_fifo, needs_samples, run_cli, sample_cache, wait_for)  # fmt: skip
+from conftest import SAMPLES
+from fault_helpers import SAMPLE, assert_one_line_error, l_bracket, needs_samples, run_cli  # noqa: F401
 
 pytestmark = needs_samples
 
@@ -108,3 +98,54 @@ def test_warnings_are_one_line_in_the_cli(capfd):
         rc = 0
     err = capfd.readouterr().err
     assert rc == 0 and err.strip() == "midsurf: warning: probe: something recovered"
+
+
+# ------------------------------------------------- every pairing route (issue 32)
+
+
+@pytest.mark.parametrize("pairing", ["best", "best-rule", "midsurfer"])
+def test_midsurface_theta_and_checkpoint_are_checked_before_any_work(pairing, tmp_path, capfd):
+    from midsurf_lib.pipeline import DEFAULT_CHECKPOINT
+
+    out = tmp_path / "x.vtu"
+    rc, _, err = run_cli(["midsurface", SAMPLE, "--out", out, "--pairing", pairing, "--theta", "nan"], capfd)
+    assert rc == 2
+    assert_one_line_error(rc, err, "--theta", "probability in [0, 1]")
+    if not DEFAULT_CHECKPOINT.exists():
+        pytest.skip("no shipped checkpoint")
+    trunc = tmp_path / "trunc.pt"
+    trunc.write_bytes(DEFAULT_CHECKPOINT.read_bytes()[:3000])
+    rc, _, err = run_cli(["midsurface", SAMPLE, "--out", out, "--pairing", pairing, "--checkpoint", trunc], capfd)
+    assert_one_line_error(rc, err, trunc, "not a MidSurfNet checkpoint")
+    assert not out.exists()
+
+
+def test_modes_are_bounded_and_checked_against_the_dofs(l_bracket, tmp_path, capfd):
+    step, labels = l_bracket
+    rc, _, err = run_cli(["modal", step, "--modes", "10000"], capfd)
+    assert rc == 2
+    assert_one_line_error(rc, err, "--modes", "must be <= 100")
+    out = tmp_path / "m"
+    rc, _, err = run_cli(["modal", step, "--groups", labels, "--shell-only", "--mesh-size", "1e9", "--modes", "40",
+                          "--out", out, "--quiet"], capfd)  # fmt: skip
+    assert_one_line_error(rc, err, "a model of 48 dofs gives at most 17 elastic modes", "ask for fewer modes")
+    assert not out.exists()
+
+
+def test_eigensolver_failures_are_one_line(monkeypatch):
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from midsurf_lib.fea import FEAConfig
+    from midsurf_lib.fea.modal import modal_result
+
+    def fails(*a, **kw):
+        raise spla.ArpackError(-9999)
+
+    K = sp.diags(np.r_[np.zeros(6), np.arange(1.0, 95.0)]).tocsr()
+    M = sp.identity(100, format="csr")
+    monkeypatch.setattr(spla, "eigsh", fails)
+    with pytest.raises(MidSurfError) as exc:
+        modal_result(K, M, FEAConfig(n_modes=6, shift_hz=1.0), {}, name="probe")
+    assert str(exc.value).startswith("probe: eigensolve of 16 modes from 100 dofs failed (ARPACK error -9999")
+    assert "\n" not in str(exc.value)

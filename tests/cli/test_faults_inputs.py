@@ -10,27 +10,19 @@ status (and no traceback), or recovers (a damaged cache entry is rebuilt).
 from __future__ import annotations
 
 import json
-import math
 import os
 import shutil
-import signal
-import stat
-import subprocess
-import sys
-import time
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from midsurf_lib import io as mio
-from midsurf_lib.cli import main
-from midsurf_lib.errors import MidSurfError, MidSurfWarning, check_probability
+from midsurf_lib.errors import MidSurfError, MidSurfWarning
 
-from conftest import REPO, SAMPLES
-from fault_helpers import (IS_ROOT, REALDATA_MORE, SAMPLE, alive, assert_one_line_error, cli_process, descendants,  # noqa: F401
-                           l_bracket, make_fifo, needs_samples, run_cli, sample_cache, wait_for)  # fmt: skip
+from conftest import SAMPLES
+from fault_helpers import (REALDATA_MORE, SAMPLE, assert_one_line_error, l_bracket, make_fifo, needs_samples,  # noqa: F401
+                           run_cli, sample_cache)  # fmt: skip
 
 pytestmark = needs_samples
 
@@ -309,3 +301,93 @@ def test_face_that_never_tessellates_is_kept_lateral(monkeypatch):
     res = pair_model(m, everything)
     assert 3 not in {int(v) for e in res.edges for v in e}
     assert 3 in res.lateral_faces
+
+
+# ------------------------------------------------------------- groups files (issue 32)
+
+
+@pytest.mark.parametrize(
+    "name, content, needle",
+    [("g.txt", b"\xff\xfe0 2\n", "g.txt:1: not UTF-8 text (byte 0xff)"),
+     ("g.json", b'\xff{"groups": []}', "g.json:1: not UTF-8 text"),
+     ("g.json", b'{"groups": [[[], [2]]]}', "g.json:1: groups[0] side A is empty"),
+     ("g.json", b'{"support_relations": [["a", "b"]]}', 'g.json:1: support_relations[0]: face id "a" is not an integer'),
+     ("g.json", b'{"support_relations": [[1]]}', "g.json:1: support_relations[0] is [1], expected [i, j]"),
+     ("g.json", b'{"groups": 5}', "g.json:1: 'groups' is an integer, expected a list"),
+     ("g.json", b'{"groups": [[[0], [2]]],\n "non_bipartite": 7}', "g.json:2: 'non_bipartite' is an integer"),
+     ("g.json", b'{"groups": [[[0.7], [2]]]}', "g.json:1: groups[0] side A: face id 0.7 is not an integer"),
+     ("g.json", b'{"groups": [[[0], [2]], [[2], [3]]]}', "face 2 is in groups[0] and groups[1]"),
+     ("g.json", b"[[0, 2]]", "g.json: JSON top level is a list"),
+     ("g.json", b'{"groups": [[[0], [2]]', "g.json:1: not valid JSON"),
+     ("g.json", b'{"groups": [[[0], [99]]]}', "g.json:1: groups[0] side B: face id 99 out of range (model has 8 faces)"),
+     ("g.txt", b"0 2\n\n3 99\n", "g.txt:3: face id 99 out of range (model has 8 faces)")],
+)  # fmt: skip
+def test_bad_groups_file_is_one_line_error(name, content, needle, l_bracket, tmp_path, capfd):
+    g = tmp_path / name
+    g.write_bytes(content)
+    rc, out, err = run_cli(["midsurface", l_bracket[0], "--groups", g, "--out", tmp_path / "x.vtu"], capfd)
+    assert_one_line_error(rc, err, needle)
+    assert not (tmp_path / "x.vtu").exists() and not (tmp_path / "x.json").exists()
+
+
+def test_groups_file_that_is_a_folder_or_fifo(l_bracket, tmp_path, capfd):
+    from midsurf_lib.shellcheck import read_groups_file
+
+    fifo = make_fifo(tmp_path, "g.json")
+    with pytest.raises(MidSurfError, match="is a FIFO, expected a groups file"):
+        read_groups_file(fifo, 8)
+    rc, _, err = run_cli(["midsurface", l_bracket[0], "--groups", tmp_path / "none.txt", "--out", tmp_path / "x.vtu"], capfd)
+    assert_one_line_error(rc, err, "none.txt: groups file not found")
+
+
+# ---------------------------------------------------- special files as inputs (issue 32)
+
+
+def test_fifo_given_as_a_step_file_says_so(tmp_path, capfd):
+    fifo = make_fifo(tmp_path, "part.step")
+    rc, _, err = run_cli(["info", fifo], capfd)  # reading it would wait for a writer forever
+    assert_one_line_error(rc, err, fifo, "is a FIFO, expected a STEP file")
+    rc, _, err = run_cli(["midsurface", fifo, "--out", tmp_path / "x.vtu"], capfd)
+    assert_one_line_error(rc, err, fifo, "is a FIFO, expected a STEP file or a folder")
+
+
+@pytest.mark.parametrize("command", ["pair", "midsurface"])
+def test_checkpoint_that_is_a_folder_is_a_usage_error(command, tmp_path, capfd):
+    argv = [command, SAMPLE, "--checkpoint", tmp_path] + (["--out", tmp_path / "x.vtu"] if command == "midsurface" else [])
+    rc, _, err = run_cli(argv, capfd)
+    assert rc == 2
+    assert_one_line_error(rc, err, "--checkpoint", f"{tmp_path}: is a directory, expected a checkpoint file")
+
+
+# ------------------------------------------------------- surface models (issue 32)
+
+
+def test_closed_shell_step_loads_as_a_solid_and_pairs_into_its_walls(cq, tmp_path, capfd):
+    from midsurf_lib.brep import load_step, save_step
+    from midsurf_lib.pipeline import DEFAULT_CHECKPOINT
+
+    box = cq.Workplane().box(80, 60, 30).faces(">Z").shell(-2)
+    shell_step = tmp_path / "open_box.step"
+    cq.exporters.export(box, str(shell_step))  # a CLOSED_SHELL inside a SHELL_BASED_SURFACE_MODEL
+    assert b"SHELL_BASED_SURFACE_MODEL" in shell_step.read_bytes() and b"MANIFOLD_SOLID_BREP" not in shell_step.read_bytes()
+    with pytest.warns(MidSurfWarning, match="only 1 closed shell"):
+        m = load_step(shell_step)
+    ref = load_step(save_step(box.val().wrapped, tmp_path / "solid.step"))
+    assert m.n_faces == ref.n_faces == 11 and m.volume == pytest.approx(80 * 60 * 30 - 76 * 56 * 28)
+    assert np.allclose(m.centroid, ref.centroid)  # the same face ids as the solid's
+    if not DEFAULT_CHECKPOINT.exists():
+        pytest.skip("no shipped checkpoint")
+    rc, out, err = run_cli(["pair", shell_step, "--json", tmp_path / "p.json"], capfd)
+    assert rc == 0
+    assert [ln for ln in err.splitlines() if ln.strip()] == [
+        f"midsurf: warning: {shell_step}: no solid in the file, only 1 closed shell(s) (a surface model); "
+        "using the solid each one bounds"]  # fmt: skip
+    assert len(json.loads((tmp_path / "p.json").read_text())["groups"]) == 5  # four sides and the bottom
+
+
+def test_open_shell_step_is_still_refused(cq, tmp_path, capfd):
+    box = cq.Workplane().box(80, 60, 30).faces(">Z").shell(-2)
+    p = tmp_path / "open_shell.step"
+    cq.exporters.export(cq.Shell.makeShell(box.faces("not <Z").vals()), str(p))  # the bottom left out
+    rc, _, err = run_cli(["info", p], capfd)
+    assert_one_line_error(rc, err, p, "no solid in the model, only 1 shell(s), not all closed")

@@ -4,28 +4,20 @@ generation and training (the rerun resumes to byte-identical results), and Ctrl-
 
 from __future__ import annotations
 
-import json
-import math
 import os
 import shutil
 import signal
-import stat
 import subprocess
 import sys
 import time
-import warnings
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from midsurf_lib import io as mio
 from midsurf_lib.cli import main
-from midsurf_lib.errors import MidSurfError, MidSurfWarning, check_probability
 
 from conftest import REPO, SAMPLES
-from fault_helpers import (IS_ROOT, REALDATA_MORE, SAMPLE, alive, assert_one_line_error, cli_process, descendants,  # noqa: F401
-                           l_bracket, make_fifo, needs_samples, run_cli, sample_cache, wait_for)  # fmt: skip
+from fault_helpers import alive, cli_process, descendants, l_bracket, needs_samples, sample_cache, wait_for  # noqa: F401
 
 pytestmark = needs_samples
 
@@ -121,3 +113,56 @@ def test_killed_training_resumes_to_the_same_weights(sample_cache, tmp_path):
         return [r[:-1] for r in rows]
 
     assert strip(run / "log.csv") == strip(tmp_path / "ref" / "log.csv")
+
+
+# --------------------------------------------------- Ctrl-C after gmsh ran (issue 32)
+
+#: Runs ``midsurf ARGV`` in a child whose second part waits (after the first part's shell
+#: was meshed by gmsh), saying READY on stderr; with ``solid`` a solid mesh (fea.solid's
+#: gmsh session) is made first.
+_SLOW_SECOND_PART = """
+import sys, time
+import midsurf_lib.cli.shell as cli_shell
+from midsurf_lib.cli import main
+real = cli_shell._prepare
+def prepare(step, args, groups):
+    if step.stem == "b":
+        print("READY", file=sys.stderr, flush=True)
+        time.sleep(120)
+    return real(step, args, groups)
+cli_shell._prepare = prepare
+if sys.argv[1] == "solid":
+    from midsurf_lib.fea import mesh_step
+    mesh_step(sys.argv[2], 4.0)
+sys.exit(main(sys.argv[3:]))
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="POSIX signals")
+@pytest.mark.parametrize("first", ["shell", "solid"])
+def test_ctrl_c_after_gmsh_ran_says_interrupted(first, l_bracket, tmp_path):
+    step, labels = l_bracket
+    parts, groups = tmp_path / "parts", tmp_path / "groups"
+    for d in (parts, groups):
+        d.mkdir()
+    for name in ("a", "b"):
+        shutil.copy(step, parts / f"{name}.step")
+        shutil.copy(labels, groups / f"{name}.txt")
+    argv = ["midsurface", parts, "--groups", groups, "--out", tmp_path / "out", "--quiet"]
+    proc = subprocess.Popen([sys.executable, "-c", _SLOW_SECOND_PART, first, step, *map(str, argv)], cwd=REPO,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        lines = []
+        for line in proc.stderr:
+            lines.append(line)
+            if line.strip() == "READY":
+                break
+        assert lines and lines[-1].strip() == "READY", "".join(lines)
+        assert (tmp_path / "out" / "a.vtu").is_file()  # part a's shell was meshed (gmsh ran and finished)
+        proc.send_signal(signal.SIGINT)
+        rest = proc.communicate(timeout=60)[1]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, (proc.returncode, rest)  # not -2: the raw signal would kill without a word
+    assert rest.strip().splitlines()[-1] == "midsurf: interrupted"

@@ -5,28 +5,18 @@ each other, and runs that fail half-way (nothing written before is lost or repla
 
 from __future__ import annotations
 
-import json
-import math
 import os
 import shutil
-import signal
 import stat
-import subprocess
-import sys
-import time
-import warnings
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from midsurf_lib import io as mio
-from midsurf_lib.cli import main
-from midsurf_lib.errors import MidSurfError, MidSurfWarning, check_probability
+from midsurf_lib.errors import MidSurfError
 
-from conftest import REPO, SAMPLES
-from fault_helpers import (IS_ROOT, REALDATA_MORE, SAMPLE, alive, assert_one_line_error, cli_process, descendants,  # noqa: F401
-                           l_bracket, make_fifo, needs_samples, run_cli, sample_cache, wait_for)  # fmt: skip
+from conftest import SAMPLES
+from fault_helpers import IS_ROOT, SAMPLE, assert_one_line_error, make_fifo, needs_samples, run_cli
 
 pytestmark = needs_samples
 
