@@ -48,7 +48,7 @@ import numpy as np
 def gauge_columns(model, features) -> np.ndarray:
     """``[P, 7]`` opposing-ray coverage and ray-gauge columns of every pair of ``features``."""
     from midsurf_lib.features.bundle import CRIT_DIST
-    from midsurf_lib.realbench.labeller import opposing_hits
+    from midsurf_lib.features.labeller import opposing_hits
 
     n = features.n_faces
     i_o, j_o, w_o, d_o, frac = opposing_hits(model)
@@ -83,7 +83,7 @@ def main(argv=None) -> int:
     from midsurf_lib.dataset import Dataset
     from midsurf_lib.evaluation import evaluate_scores, load_items, summary_row
     from midsurf_lib.paths import DEFAULT_CACHE
-    from midsurf_lib.realbench.labeller import LABELLER_VERSION, propose_relations
+    from midsurf_lib.features.labeller import LABELLER_VERSION, propose_relations
     from midsurf_lib.scorer import pair_aspect
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -29,7 +29,7 @@ def main(argv=None) -> int:
     from midsurf_lib.evaluation import load_items
     from midsurf_lib.paths import DEFAULT_CACHE
     from midsurf_lib.pipeline import DEFAULT_CHECKPOINT, REAL_CHECKPOINT, load_scorer
-    from midsurf_lib.realbench.labeller import propose_relations
+    from midsurf_lib.features.labeller import propose_relations
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default="data/generated/synth2_test")

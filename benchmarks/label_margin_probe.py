@@ -26,7 +26,7 @@ import numpy as np
 
 def rule_ratios(model, config) -> dict:
     """``{(i, j): (test, ratio)}`` for every pair with an opposing ray (``i < j``)."""
-    from midsurf_lib.realbench.labeller import candidate_pairs
+    from midsurf_lib.features.labeller import candidate_pairs
 
     short, cand = candidate_pairs(model, config)
     out = {k: ("cov", r) for k, r in short.items()}
@@ -43,7 +43,7 @@ def main(argv=None) -> int:
     from midsurf_lib.metrics import pair_labels
     from midsurf_lib.paths import DEFAULT_CACHE
     from midsurf_lib.pipeline import REAL_CHECKPOINT
-    from midsurf_lib.realbench.labeller import LabellerConfig
+    from midsurf_lib.features.labeller import LabellerConfig
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default="data/realbench")

@@ -43,7 +43,7 @@ import numpy as np
 
 def _both(model):
     """Relations of ``model`` under ``ray-gauge-2`` and under the union rule (same rays)."""
-    from midsurf_lib.realbench.labeller import LabellerConfig, opposing_hits, propose_relations
+    from midsurf_lib.features.labeller import LabellerConfig, opposing_hits, propose_relations
 
     base = dataclasses.replace(LabellerConfig(), union_coverage=False)
     hits = opposing_hits(model, base)

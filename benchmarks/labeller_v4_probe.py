@@ -39,7 +39,7 @@ def _edges(rel) -> set:
 
 def variants(model):
     """``{variant: relations}`` on one set of rays: ``v3``, each rule alone, ``v4``."""
-    from midsurf_lib.realbench.labeller import LabellerConfig, opposing_hits, propose_relations
+    from midsurf_lib.features.labeller import LabellerConfig, opposing_hits, propose_relations
 
     v4 = LabellerConfig()
     hits = opposing_hits(model, v4)

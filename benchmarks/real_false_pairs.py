@@ -1,7 +1,7 @@
 """Why the scorer's extra pairs on real parts are not in the labels: the labeller stage that left each out.
 
 For every part of a real split, the pairs a checkpoint retains (``p >= theta``) but the
-labels do not hold are sorted by the step of :mod:`midsurf_lib.realbench.labeller` that
+labels do not hold are sorted by the step of :mod:`midsurf_lib.features.labeller` that
 excluded them:
 
 * ``no_opposing_hit``: no inward ray of either face exits through the other looking the
@@ -30,7 +30,7 @@ import numpy as np
 
 def excluded_by(model, pairs, config) -> dict:
     """``{pair: stage}`` for pairs the labeller did not propose (see the module docstring)."""
-    from midsurf_lib.realbench.labeller import opposing_hits, propose_relations
+    from midsurf_lib.features.labeller import opposing_hits, propose_relations
 
     hits = opposing_hits(model, config)
     frac = hits[-1]
@@ -58,7 +58,7 @@ def main(argv=None) -> int:
     from midsurf_lib.evaluation import load_items
     from midsurf_lib.paths import DEFAULT_CACHE
     from midsurf_lib.pipeline import decide, load_scorer
-    from midsurf_lib.realbench.labeller import LabellerConfig
+    from midsurf_lib.features.labeller import LabellerConfig
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default="data/realbench")

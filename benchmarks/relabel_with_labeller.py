@@ -35,7 +35,7 @@ def _write(path: Path, text: str) -> None:
 def main(argv=None) -> int:
     from midsurf_lib.brep import load_step
     from midsurf_lib.errors import MidSurfError
-    from midsurf_lib.realbench.labeller import LABELLER_VERSION, propose_relations
+    from midsurf_lib.features.labeller import LABELLER_VERSION, propose_relations
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("src")

@@ -14,7 +14,7 @@ import pytest
 
 from midsurf_lib.brep import load_step
 from midsurf_lib.compose import compose
-from midsurf_lib.realbench.labeller import LABELLER_VERSION, LabellerConfig, propose_relations
+from midsurf_lib.features.labeller import LABELLER_VERSION, LabellerConfig, propose_relations
 from midsurf_lib.synth.gallery import RULES, SANITY_NAMES, gallery_cases, reference_groups, write_case_step
 
 CASES = gallery_cases()

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from midsurf_lib.paths import REPO
-from midsurf_lib.realbench.labeller import LabellerConfig, _union_coverage, opposing_hits, propose_relations
+from midsurf_lib.features.labeller import LabellerConfig, _union_coverage, opposing_hits, propose_relations
 
 
 def test_union_coverage_sums_partners_of_one_thickness_only():
@@ -27,7 +27,7 @@ def test_union_coverage_sums_partners_of_one_thickness_only():
 
 
 def test_union_coverage_is_on_since_ray_gauge_3():
-    from midsurf_lib.realbench.labeller import LABELLER_VERSION
+    from midsurf_lib.features.labeller import LABELLER_VERSION
 
     assert LABELLER_VERSION == "ray-gauge-3"
     assert LabellerConfig().union_coverage is True
@@ -56,7 +56,7 @@ def test_a_split_ring_skin_pairs_with_union_coverage():
 
 def test_an_audit_of_another_labeller_version_is_stale():
     from midsurf_lib.realbench.build import _current
-    from midsurf_lib.realbench.labeller import LABELLER_VERSION
+    from midsurf_lib.features.labeller import LABELLER_VERSION
 
     now = {"status": "accepted", "labeller": LABELLER_VERSION}
     assert _current(now) == now

@@ -21,7 +21,7 @@ from conftest import REPO
 from midsurf_lib.brep import load_step
 from midsurf_lib.compose import compose
 from midsurf_lib.realbench.build import SPLIT_BY_REPO, source_group
-from midsurf_lib.realbench.labeller import propose_relations
+from midsurf_lib.features.labeller import propose_relations
 from midsurf_lib.realbench.sanity import reference_groups, sanity_parts, write_sanity_step
 
 PARTS = sanity_parts()

@@ -43,10 +43,10 @@ def _init_state(path, scfg):
     ck = load_checkpoint(path)
     if ck.config.to_dict() == scfg.to_dict():
         return ck.model.state_dict()
-    variants = {k: getattr(scfg, k) for k in ("use_aspect", "use_hops", "use_patch", "use_gauge")}
+    variants = {k: getattr(scfg, k) for k in ("use_aspect", "use_hops", "use_patch", "use_gauge", "use_labeller")}
     if any(getattr(ck.config, k) for k in variants) or dataclasses.replace(ck.config, **variants).to_dict() != scfg.to_dict():
         raise MidSurfError(f"{path}: --init checkpoint has another scorer config than this run")
-    # --aspect / --hops / --patch / --gauge from a checkpoint without them: the new input columns start at zero
+    # --aspect / --hops / --patch / --gauge / --labeller from a checkpoint without them: the new input columns start at zero
     return widen_state(ck.model.state_dict(), MidSurfNet(scfg))
 
 
@@ -76,7 +76,7 @@ def cmd_train(args) -> int:
     else:
         scfg = ScorerConfig(node_attr_dim=n_attr)
     scfg = dataclasses.replace(scfg, use_aspect=args.aspect, use_hops=args.hops, use_patch=args.patch,
-                               use_gauge=args.gauge, crit_bins=args.bins)  # fmt: skip
+                               use_gauge=args.gauge, use_labeller=args.labeller, crit_bins=args.bins)  # fmt: skip
     if args.no_shape:
         scfg = dataclasses.replace(scfg, use_shape=False)
     if args.crit_hidden:
@@ -121,6 +121,9 @@ def register(sub) -> None:
                    help="also feed the pair's opposing-ray coverage and ray gauge (median ray length through the material, "
                    "over the part size and the face and patch widths) to the geometry stream and the gate "
                    "(ScorerConfig.use_gauge; not in the paper; needs feature version 4)")  # fmt: skip
+    p.add_argument("--labeller", action="store_true",
+                   help="also feed the wall labeller's reading of the pair (its decision, coverages, thinness and backing tests) "
+                   "to the geometry stream and the gate (ScorerConfig.use_labeller; not in the paper; needs feature version 5)")  # fmt: skip
     p.add_argument("--bins", type=int, default=0, metavar="T",
                    help="encode the criterion MLP's inputs piecewise-linearly over T quantile bins of the training pairs "
                    "(ScorerConfig.crit_bins; not in the paper; default 0: raw inputs)")  # fmt: skip

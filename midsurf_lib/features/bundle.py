@@ -72,6 +72,9 @@ __all__ = [
 CRITERIA_NAMES = ("dist_over_L", "normal_cos", "overlap_min", "overlap_max")
 CRIT_DIST, CRIT_NORMAL, CRIT_OVERLAP_MIN, CRIT_OVERLAP_MAX = 0, 1, 2, 3
 GAUGE_NAMES = ("opposing_min", "opposing_max", "gauge_over_L")
+#: Columns of ``PairFeatures.labeller`` (feature version 5): the wall labeller's reading of
+#: each pair (:func:`midsurf_lib.features.labeller.pair_measurements`).
+LABELLER_NAMES = ("proposed", "candidate", "f_min", "f_max", "thin", "backing", "t_over_L", "closing")
 
 SHAPE_NAMES = (
     "gauss_pos_cmp",
@@ -182,6 +185,12 @@ class PairFeatures:
         faces; the pair distance where no opposing ray is exchanged);
         :func:`~midsurf_lib.features.criteria.criteria_matrices`. ``None`` before feature
         version 4. ``ScorerConfig.use_gauge`` needs it.
+    labeller : float32 [P, 8] or None
+        The wall labeller's reading of every pair (``LABELLER_NAMES``; feature version 5,
+        :func:`midsurf_lib.features.labeller.pair_measurements`): whether it proposes the
+        pair, whether the pair is a candidate at all, its coverages, thinness and backing
+        tests as ``r / (1 + r)`` (0.5 at the limit), its thickness over the diagonal and
+        whether a face of it closes a larger wall. ``ScorerConfig.use_labeller`` needs it.
     """
 
     name: str
@@ -201,6 +210,7 @@ class PairFeatures:
     face_width: np.ndarray | None = None
     patch_width: np.ndarray | None = None
     gauge: np.ndarray | None = None
+    labeller: np.ndarray | None = None
 
     def __post_init__(self):
         self.validate()
@@ -248,8 +258,10 @@ class PairFeatures:
                 raise MidSurfError(f"{self.name}: features '{key}' holds a negative width")
         if self.gauge is not None and self.gauge.shape != (p, 3):
             raise MidSurfError(f"{self.name}: features 'gauge' has shape {self.gauge.shape}, expected {(p, 3)}")
+        if self.labeller is not None and self.labeller.shape != (p, len(LABELLER_NAMES)):
+            raise MidSurfError(f"{self.name}: features 'labeller' has shape {self.labeller.shape}, expected {(p, len(LABELLER_NAMES))}")
         for key in ("criteria", "shape", "eta", "node_attr", "edge_attr", "overlap", "min_dist", "face_width", "patch_width",
-                    "gauge"):  # fmt: skip
+                    "gauge", "labeller"):  # fmt: skip
             arr = getattr(self, key)
             if arr is None:
                 continue

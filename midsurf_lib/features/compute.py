@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from midsurf_lib.features import criteria, shape, topology
+from midsurf_lib.features import criteria, labeller, shape, topology
 from midsurf_lib.features.bundle import PairFeatures, pair_index
 from midsurf_lib.features.config import FeatureConfig, config_key
 
@@ -25,7 +25,7 @@ def compute_features(model, config: FeatureConfig = FeatureConfig()) -> PairFeat
         ``criteria`` [P, 4], ``shape`` [P, 10], ``eta`` [P, 4] in
         :func:`pair_index` order; ``node_attr`` [N, F]; ``edge_index`` [2, 2E];
         ``edge_attr`` [2E, 4]; ``dist`` [N, N]; ``overlap`` [N, N]; ``min_dist`` [N, N]; ``face_width``, ``patch_width`` [N];
-        ``gauge`` [P, 3].
+        ``gauge`` [P, 3]; ``labeller`` [P, 8].
     """
     n = model.n_faces
     pairs = pair_index(n)
@@ -68,4 +68,5 @@ def compute_features(model, config: FeatureConfig = FeatureConfig()) -> PairFeat
         face_width=shape.face_widths(model).astype(np.float32),
         patch_width=shape.patch_widths(model).astype(np.float32),
         gauge=crit["gauge"].astype(np.float32),
+        labeller=labeller.pair_measurements(model).astype(np.float32),
     )

@@ -22,7 +22,8 @@ __all__ = ["FEATURE_VERSION", "FeatureConfig", "config_key"]
 #: 2: bundles carry the face widths ``2 A / P`` (``PairFeatures.face_width``).
 #: 3: and the widths of smooth-joined patches (``PairFeatures.patch_width``).
 #: 4: and each pair's opposing-ray coverage and ray gauge (``PairFeatures.gauge``).
-FEATURE_VERSION = 4
+#: 5: and the wall labeller's reading of each pair (``PairFeatures.labeller``, ``ray-gauge-4``).
+FEATURE_VERSION = 5
 
 
 def config_key(config, sample_config=None) -> str:

@@ -2,7 +2,7 @@
 
 Inputs
     * the parts: ``SOURCES.tsv`` of each source folder (``../shared/realdata``,
-      ``../shared/realdata_more``), which names each file's repository, commit, path and
+      ``../shared/realdata_more``, ``../shared/realdata_sheet``), which names each file's repository, commit, path and
       licence;
     * the audit file ``AUDIT`` (``data/realbench/audit/audit.json``): per model, the audit
       status, the corrections (relations added or removed by hand, in canonical ids) and
@@ -36,12 +36,12 @@ from pathlib import Path
 
 import numpy as np
 
-from midsurf_lib.realbench.labeller import LABELLER_VERSION, LabellerConfig, propose_relations
+from midsurf_lib.features.labeller import LABELLER_VERSION, LabellerConfig, propose_relations
 
 __all__ = ["SPLIT_BY_REPO", "SOURCE_DIRS", "read_sources", "build_benchmark", "source_group"]
 
 #: Source folders, relative to the repository root.
-SOURCE_DIRS = ("../shared/realdata", "../shared/realdata_more")
+SOURCE_DIRS = ("../shared/realdata", "../shared/realdata_more", "../shared/realdata_sheet")
 
 #: Source group -> split. Test holds the sheet-metal repository the failures were first
 #: seen on (OpenAMR) and enclosure / moulded-shell sources; val the laptop / card
@@ -65,6 +65,26 @@ SPLIT_BY_REPO = {
     "isl-org": "train",
     "chirpy2605": "train",
     "TheRobotStudio": "train",
+    # ../shared/realdata_sheet (bent sheet metal, plates, enclosures; added 2026-12-21, all train)
+    "system76": "train",
+    "railcore": "train",
+    "open-dynamic-robot-initiative": "train",
+    "Shrike-Lab": "train",
+    "kiibohd": "train",
+    "Toyota": "train",
+    "Telecominfraproject": "train",
+    "IRNAS": "train",
+    "mattdibi": "train",
+    "hazels-garage": "train",
+    "Bossiskeyboard": "train",
+    "efogtech": "train",
+    "betrusted-io": "train",
+    "tanaes": "train",
+    "hrvach": "train",
+    "opencomputeproject": "train",
+    "foostan": "train",
+    "FutureProofHomes": "train",
+    "PCrnjak": "train",
 }
 
 
@@ -176,7 +196,7 @@ def build_benchmark(root, out=None, config: LabellerConfig = LabellerConfig(), n
                 "content_hash": model.content_hash,
             },
             "labels": {
-                "procedure": "proposed by midsurf_lib.realbench.labeller, then audited (docs/real_benchmark.md)",
+                "procedure": "proposed by midsurf_lib.features.labeller, then audited (docs/real_benchmark.md)",
                 "labeller": LABELLER_VERSION,
                 "labeller_config": config.to_json(),
                 "proposed": len(prop.relations),

@@ -163,7 +163,7 @@ def main(argv=None) -> int:
             if got is not None:
                 rows.append(summary_row(got[1].get("method", path.name), got[0]))
                 per_model += [_model_row(got[1].get("method", path.name), r) for r in got[0]]
-    from midsurf_lib.realbench.labeller import LABELLER_VERSION
+    from midsurf_lib.features.labeller import LABELLER_VERSION
 
     n = len(items)
     kinds = {k: sum(it.kind == k for it in items) for k in ("constant", "variable", "multi-wall")}

@@ -19,6 +19,8 @@ AGGREGATIONS = ("sum", "add", "mean", "min", "max", "var", "std")
 
 #: Columns of :func:`~midsurf_lib.scorer.inputs.pair_gauge` (``ScorerConfig.use_gauge``).
 GAUGE_COLUMNS = 7
+#: Columns of ``PairFeatures.labeller`` (``ScorerConfig.use_labeller``).
+LABELLER_COLUMNS = 8
 
 
 @dataclass(frozen=True)
@@ -97,6 +99,15 @@ class ScorerConfig:
         decides with, so on ``data/realbench`` they also bring the scorer closer to the
         labels' convention (``benchmarks/gauge_feature_probe.py``). Needs bundles with
         ``gauge`` (feature version 4).
+    use_labeller : bool
+        Not in the paper (off by default): append the wall labeller's reading of the pair
+        (``PairFeatures.labeller``, 8 columns: its decision, whether the pair is a
+        candidate, its two coverages, its thinness and backing tests as ``r / (1 + r)``,
+        the pair's thickness over the diagonal and whether a face of it closes a larger
+        wall) after the other extra columns. The labeller is a rule that follows
+        ``docs/convention.md`` closely but not everywhere; with its reading as input, a
+        scorer trained on construction and audited labels learns where the rule is wrong
+        instead of relearning the rule. Needs bundles with ``labeller`` (feature version 5).
     crit_bins : int
         Not in the paper (0, off, by default): encode each input column of the criterion
         MLP piecewise-linearly over ``crit_bins`` quantile bins of the training pairs
@@ -140,6 +151,7 @@ class ScorerConfig:
     use_hops: bool = False
     use_patch: bool = False
     use_gauge: bool = False
+    use_labeller: bool = False
     crit_bins: int = 0
     pair_chunk: int = 8192
     route_rows_budget: int = 1 << 18
@@ -186,8 +198,9 @@ class ScorerConfig:
     @property
     def extra_pair_dim(self) -> int:
         """Columns appended to the geometry and gate inputs: aspect (2), hop distance (1), patch aspect (2),
-        ray gauge (7)."""
-        return 2 * self.use_aspect + self.use_hops + 2 * self.use_patch + GAUGE_COLUMNS * self.use_gauge
+        ray gauge (7), labeller (8)."""
+        return (2 * self.use_aspect + self.use_hops + 2 * self.use_patch + GAUGE_COLUMNS * self.use_gauge
+                + LABELLER_COLUMNS * self.use_labeller)
 
     @property
     def crit_in_dim(self) -> int:

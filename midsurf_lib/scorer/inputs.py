@@ -10,7 +10,7 @@ from torch import Tensor
 
 from midsurf_lib.errors import MidSurfError
 from midsurf_lib.features.bundle import PairFeatures
-from midsurf_lib.scorer.config import GAUGE_COLUMNS, ScorerConfig
+from midsurf_lib.scorer.config import GAUGE_COLUMNS, LABELLER_COLUMNS, ScorerConfig
 
 __all__ = ["ScorerInput", "ScorerOutput", "as_input", "pair_aspect", "pair_gauge"]
 
@@ -109,6 +109,9 @@ class ScorerInput:
     patch_aspect: Tensor | None = None
     #: ``[P, 7]`` ray-gauge inputs (:func:`pair_gauge`), ``None`` before feature version 4.
     gauge: Tensor | None = None
+    #: ``[P, 8]`` the wall labeller's reading (``PairFeatures.labeller``), ``None`` before
+    #: feature version 5.
+    labeller: Tensor | None = None
     #: Per-input structures that depend only on the graph and the block plan (index
     #: tensors, route-set structure, finiteness check), filled lazily by the scorer. Not
     #: an init field, so ``replace`` / :meth:`to` start with an empty cache.
@@ -138,6 +141,7 @@ class ScorerInput:
             aspect=None if f.face_width is None else flt(pair_aspect(f)),
             patch_aspect=None if getattr(f, "patch_width", None) is None else flt(pair_aspect(f, "patch_width")),
             gauge=None if getattr(f, "gauge", None) is None or f.patch_width is None else flt(pair_gauge(f)),
+            labeller=None if getattr(f, "labeller", None) is None else flt(f.labeller),
         )
 
     def to(self, device) -> ScorerInput:
@@ -187,6 +191,7 @@ _EXTRA = {
     "aspect": ("use_aspect", 2, "pair distance over face width", _WIDTH_SOURCE["face_width"]),
     "patch_aspect": ("use_patch", 2, "pair distance over smooth-patch width", _WIDTH_SOURCE["patch_width"]),
     "gauge": ("use_gauge", GAUGE_COLUMNS, "ray gauge", "ray gauge (feature version < 4)"),
+    "labeller": ("use_labeller", LABELLER_COLUMNS, "labeller's reading", "labeller columns (feature version < 5)"),
 }
 
 

@@ -158,7 +158,8 @@ class MidSurfNet(nn.Module):
 
     # ------------------------------------------------------------------ decode
     def _tail(self, inp: ScorerInput, sl: slice) -> list:
-        """Extra pair inputs of the variants (``use_aspect``, ``use_hops``, ``use_patch``, ``use_gauge``), in that order."""
+        """Extra pair inputs of the variants (``use_aspect``, ``use_hops``, ``use_patch``, ``use_gauge``,
+        ``use_labeller``), in that order."""
         cfg = self.config
         tail = [inp.aspect[sl]] if cfg.use_aspect else []
         if cfg.use_hops:
@@ -167,6 +168,8 @@ class MidSurfNet(nn.Module):
             tail.append(inp.patch_aspect[sl])
         if cfg.use_gauge:
             tail.append(inp.gauge[sl])
+        if cfg.use_labeller:
+            tail.append(inp.labeller[sl])
         return tail
 
     def criterion_columns(self, data, sl: slice | None = None) -> Tensor:
