@@ -44,9 +44,9 @@ def _fractions(text: str) -> tuple:
 
 def cmd_generate(args) -> int:
     """Generate (or resume) a synthetic dataset and print its Table-1 statistics."""
-    from midsurf_lib.synth.generate import GenerateConfig, generate
+    from midsurf_lib.synth.generate import config_for, generate
 
-    cfg = GenerateConfig(n=args.n, seed=args.seed, small=args.small, cover=args.cover, kind_per_index=args.kind_per_index, fractions=args.split)
+    cfg = config_for(args.generator, n=args.n, seed=args.seed, small=args.small, cover=args.cover, kind_per_index=args.kind_per_index, fractions=args.split)
     res = generate(args.out, cfg, jobs=args.jobs, progress=not args.quiet)
     print(res["table"])
     print(f"\n{res['built']} model(s) built, {res['regenerated']} near-duplicate(s) regenerated, {res['seconds']:.1f} s")
@@ -97,6 +97,8 @@ def register_synth(subparsers) -> None:
                    help="draw kind and family once per model, not per attempt, so kind shares match the targets "
                         "(default; --no-kind-per-index redraws them per attempt, as generator synth-1 did)")
     g.add_argument("--split", type=_fractions, default=(0.70, 0.15, 0.15), help="train,val,test fractions (default 0.7,0.15,0.15)")
+    g.add_argument("--generator", choices=("synth-2", "synth-4"), default="synth-2",
+                   help="synth-2: the benchmark families (default); synth-4: real-like moulded shells and bent sheet metal")
     g.add_argument("--quiet", action="store_true", help="no progress bar")
     g.set_defaults(func=cmd_generate)
     a = subparsers.add_parser("audit", help="check label invariants of a dataset and render a few models")

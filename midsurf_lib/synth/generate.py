@@ -13,6 +13,14 @@ result does not depend on the number of processes.
 Files are written with :func:`midsurf_lib.dataset.write_sample` (atomic, JSON last), so a
 killed run leaves complete models or no model; rerunning the same command continues
 where it stopped and gives byte-identical files.
+
+Two generators share this machinery (:data:`GENERATORS`, ``GenerateConfig.generator``):
+``synth-2`` (the eight benchmark families, the paper's Table 1 shape) and ``synth-4``
+(real-like moulded shells and bent sheet metal, :mod:`~midsurf_lib.synth.moulded`,
+:mod:`~midsurf_lib.synth.bent_sheet`, :mod:`~midsurf_lib.synth.sheet_tray`), whose labels
+also pass the convention's thinness and backing rules
+(:func:`~midsurf_lib.synth.wall_extent.apply_extent_rule`). ``synth-4`` draws the family
+first and then a kind from that family's own shares.
 """
 
 from __future__ import annotations
@@ -38,14 +46,20 @@ from OCP.TopTools import TopTools_IndexedMapOfShape
 from midsurf_lib.compose import compose
 from midsurf_lib.dataset import SPLITS, ModelMeta, dataset_stats, format_stats_table, write_sample, write_split
 from midsurf_lib.errors import MidSurfError
-from midsurf_lib.synth import blocks, housing, profiles, revolved, ribbed_panel, sheet_metal, stepped_plate, tapered
 from midsurf_lib.synth.common import KINDS, MULTI_WALL_RATIO, VARIABLE_RATIO, params_dict
 from midsurf_lib.synth.labels import LabelResult, RayConfig, WallBook, label_part
+from midsurf_lib.synth.meshrays import MeshRays
+from midsurf_lib.synth.registry import FAMILIES, FAMILY_KINDS, FAMILY_WEIGHTS, GENERATOR_VERSION, GENERATORS, KIND_PROBS, GeneratorSpec
+from midsurf_lib.synth.wall_extent import apply_extent_rule
 
 __all__ = [
     "FAMILIES",
     "FAMILY_KINDS",
+    "GENERATORS",
+    "GeneratorSpec",
     "GenerateConfig",
+    "config_for",
+    "label_construction",
     "GeneratedModel",
     "build_model",
     "classify",
@@ -56,43 +70,6 @@ __all__ = [
     "model_name",
 ]
 
-#: Family name -> module (each has ``sample(rng, kind, small)`` and ``build(params)``).
-FAMILIES = {
-    "housing": housing,
-    "sheet_metal": sheet_metal,
-    "ribbed_panel": ribbed_panel,
-    "stepped_plate": stepped_plate,
-    "tapered": tapered,
-    "profiles": profiles,
-    "revolved": revolved,
-    "blocks": blocks,
-}
-#: Kinds each family can produce.
-FAMILY_KINDS = {
-    "housing": KINDS,
-    "sheet_metal": KINDS,
-    "ribbed_panel": KINDS,
-    "stepped_plate": KINDS,
-    "tapered": ("variable", "multi-wall"),
-    "profiles": KINDS,
-    "revolved": KINDS,
-    "blocks": KINDS,
-}
-#: Relative frequency of each family (the large families carry the face-count mean).
-FAMILY_WEIGHTS = {
-    "housing": 8.0,
-    "sheet_metal": 1.2,
-    "ribbed_panel": 4.5,
-    "stepped_plate": 0.5,
-    "tapered": 0.6,
-    "profiles": 0.4,
-    "revolved": 0.4,
-    "blocks": 3.0,
-}
-#: Kind probabilities (the paper's Table 1: 26.3% constant, 9.0% multi-wall, rest variable).
-KIND_PROBS = {"constant": 0.263, "variable": 0.647, "multi-wall": 0.090}
-#: Version of the generator recorded in every model's metadata.
-GENERATOR_VERSION = "synth-2"
 #: Salt of the split RNG (so the split does not reuse a model's stream).
 SPLIT_SALT = 7919
 #: Relative bin width of the near-duplicate key (volume and area).
@@ -135,6 +112,9 @@ class GenerateConfig:
         Train / val / test fractions of the stratified split.
     ray : RayConfig
         Ray-test settings of the labels.
+    generator : str
+        Key of :data:`GENERATORS` (``synth-2`` or ``synth-4``); build configs for
+        ``synth-4`` with :func:`config_for`, which applies its face and relation bounds.
     """
 
     n: int = 1575
@@ -149,10 +129,25 @@ class GenerateConfig:
     max_attempts: int = 40
     fractions: tuple = (0.70, 0.15, 0.15)
     ray: RayConfig = field(default_factory=RayConfig)
+    generator: str = "synth-2"
 
     @property
     def face_cap(self) -> int:
         return self.small_max_faces if self.small else self.max_faces
+
+    @property
+    def spec(self) -> GeneratorSpec:
+        try:
+            return GENERATORS[self.generator]
+        except KeyError:
+            raise MidSurfError(f"unknown generator {self.generator!r}; known: {', '.join(GENERATORS)}") from None
+
+
+def config_for(generator: str = "synth-2", **kw) -> GenerateConfig:
+    """A :class:`GenerateConfig` for ``generator`` with its default bounds, overridden by ``kw``."""
+    if generator not in GENERATORS:
+        raise MidSurfError(f"unknown generator {generator!r}; known: {', '.join(GENERATORS)}")
+    return GenerateConfig(**{**GENERATORS[generator].defaults, **kw, "generator": generator})
 
 
 @dataclass(frozen=True)
@@ -223,23 +218,43 @@ def _neighbours(key: tuple) -> Iterator[tuple]:
 
 
 def _draw_kind_family(rng: np.random.Generator, index: int, cfg: GenerateConfig) -> tuple[str, str]:
-    names = list(FAMILIES)
+    spec = cfg.spec
+    names = list(spec.families)
     if cfg.cover:
         fam = names[index % len(names)]
-        kinds = FAMILY_KINDS[fam]
-        kind = KINDS[index % len(KINDS)]
+        kinds = spec.family_kinds[fam]
+        kind = KINDS[(index // len(names)) % len(KINDS)] if spec.family_kind_probs else KINDS[index % len(KINDS)]
         if kind not in kinds:
             kind = kinds[index % len(kinds)]
         return kind, fam
+    if spec.family_kind_probs:
+        w = np.array([spec.family_weights[f] for f in names])
+        fam = names[int(rng.choice(len(names), p=w / w.sum()))]
+        probs = spec.family_kind_probs[fam]
+        kind = KINDS[int(rng.choice(len(KINDS), p=[probs[k] for k in KINDS]))]
+        return kind, fam
     kind = KINDS[int(rng.choice(len(KINDS), p=[KIND_PROBS[k] for k in KINDS]))]
-    fams = [f for f in names if kind in FAMILY_KINDS[f]]
-    w = np.array([FAMILY_WEIGHTS[f] for f in fams])
+    fams = [f for f in names if kind in spec.family_kinds[f]]
+    w = np.array([spec.family_weights[f] for f in fams])
     fam = fams[int(rng.choice(len(fams), p=w / w.sum()))]
     return kind, fam
 
 
 def _round(x):
     return round(float(x), META_DIGITS)
+
+
+def label_construction(part, spec: GeneratorSpec, ray: RayConfig = RayConfig()) -> tuple[LabelResult, list]:
+    """The labels of a built part as ``spec`` makes them: ray test, then (``synth-4``) rule R1.
+
+    Returns the labels and the relations R1 dropped (empty without ``extent_rule``).
+    """
+    ts = part.shape
+    cast = MeshRays(ts, ray, min(w.t_lo for w in part.book.walls)) if spec.mesh_rays and len(part.book) else None
+    res = label_part(ts, part.book, ray, cast=cast)
+    if not spec.extent_rule:
+        return res, []
+    return apply_extent_rule(ts, part.book, res)
 
 
 def try_build(seed: int, index: int, attempt: int, cfg: GenerateConfig) -> GeneratedModel | None:
@@ -249,7 +264,8 @@ def try_build(seed: int, index: int, attempt: int, cfg: GenerateConfig) -> Gener
         kind, fam = _draw_kind_family(np.random.default_rng([seed, index, KIND_SALT]), index, cfg)
     else:
         kind, fam = _draw_kind_family(rng, index, cfg)
-    module = FAMILIES[fam]
+    spec = cfg.spec
+    module = spec.families[fam]
     try:
         params = module.sample(rng, kind, cfg.small)
         part = module.build(params)
@@ -263,7 +279,7 @@ def try_build(seed: int, index: int, attempt: int, cfg: GenerateConfig) -> Gener
         return None
     if not BRepCheck_Analyzer(ts.shape).IsValid():
         return None
-    res = label_part(ts, part.book, cfg.ray)
+    res, dropped = label_construction(part, spec, cfg.ray)
     n_rel = len(res.relations)
     if not (1 <= n_rel <= cfg.max_relations):
         return None
@@ -281,19 +297,20 @@ def try_build(seed: int, index: int, attempt: int, cfg: GenerateConfig) -> Gener
         parameters=params_dict(params),
         thicknesses=tuple(thick),
         n_faces=n_faces,
-        extra=_extra(seed, index, attempt, kind, res, part.book, volume, area, key),
+        extra=_extra(seed, index, attempt, kind, res, part.book, volume, area, key, spec, fam, dropped),
     )
     return GeneratedModel(index, attempt, ts.shape, res.relations, meta, key)
 
 
-def _extra(seed, index, attempt, kind, res: LabelResult, book: WallBook, volume, area, key) -> dict:
-    return {
+def _extra(seed, index, attempt, kind, res: LabelResult, book: WallBook, volume, area, key,
+           spec: GeneratorSpec = GENERATORS["synth-2"], family: str = "", dropped: list = ()) -> dict:
+    out = {
         "kind": kind,
         "seed": int(seed),
         "index": int(index),
         "attempt": int(attempt),
-        "generator_version": GENERATOR_VERSION,
-        "label_rule": "construction tags + ray test (midsurf_lib.synth.labels)",
+        "generator_version": spec.version,
+        "label_rule": spec.label_rule,
         "volume": _round(volume),
         "area": _round(area),
         "dedup_key": list(key),
@@ -309,6 +326,10 @@ def _extra(seed, index, attempt, kind, res: LabelResult, book: WallBook, volume,
             for w in book.walls
         ],
     }
+    if spec.extent_rule:  # synth-4 only: synth-2's metadata stays byte-identical
+        out["family"] = family
+        out["extent_dropped"] = list(dropped)
+    return out
 
 
 def build_model(seed: int, index: int, cfg: GenerateConfig = GenerateConfig(), first_attempt: int = 0) -> GeneratedModel:

@@ -544,8 +544,9 @@ class LabelResult:
     face_tags: list
 
 
-def label_part(ts: TaggedShape, book: WallBook, cfg: RayConfig = RayConfig()) -> LabelResult:
-    """Support relations of a tagged final shape (see the module docstring)."""
+def label_part(ts: TaggedShape, book: WallBook, cfg: RayConfig = RayConfig(), cast: Callable | None = None) -> LabelResult:
+    """Support relations of a tagged final shape (see the module docstring); ``cast(i) -> FaceRays``
+    replaces :func:`cast_face_rays` (``synth-4``: :class:`~midsurf_lib.synth.meshrays.MeshRays`)."""
     plus: dict[int, list[int]] = {}
     minus: dict[int, list[int]] = {}
     lateral = []
@@ -562,13 +563,16 @@ def label_part(ts: TaggedShape, book: WallBook, cfg: RayConfig = RayConfig()) ->
                 if a == b:
                     continue
                 cand.setdefault((min(a, b), max(a, b)), []).append(w)
-    caster = _Caster(ts.shape, ts._map)
+    if cast is None:
+        caster = _Caster(ts.shape, ts._map)
+        cast = lambda i: cast_face_rays(caster, i, cfg)  # noqa: E731
+
     rays: dict[int, FaceRays] = {}
 
     def get(i):
         r = rays.get(i)
         if r is None:
-            r = rays[i] = cast_face_rays(caster, i, cfg)
+            r = rays[i] = cast(i)
         return r
 
     rel, walls, scores = [], [], []
