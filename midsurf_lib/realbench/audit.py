@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["audit_image", "pair_image", "write_audit_png"]
+__all__ = ["PairViewer", "audit_image", "pair_image", "pair_sheet", "pair_views", "write_audit_png"]
 
 
 def _views(model, composition, size=(520, 420)):
@@ -65,50 +65,114 @@ def _face_normal(model, f: int) -> np.ndarray:
     return m / max(float(np.linalg.norm(m)), 1e-12)
 
 
-def pair_image(model, i: int, j: int, title: str = "", size=(420, 360)):
-    """Faces ``i`` (red) and ``j`` (blue) alone on the grey part, seen from outside each.
+class PairViewer:
+    """One off-screen plotter of a part on which pairs of faces are shown in turn.
 
-    The camera looks at the two faces' centre from the side of each face's outward normal
-    (left: onto ``i``, right: onto ``j``), close enough that a small face fills a good part
-    of the view; this is what an audit of one disputed pair looks at.
+    ``views(i, j)`` returns three images with face ``i`` red and ``j`` blue on the grey part:
+    seen from outside ``i`` (along its outward normal, slightly tilted) and from outside
+    ``j``, each fitted to the two faces, and the whole part from the octant nearest to
+    ``i``'s outside. One plotter and one mesh serve every pair of the part (only the
+    colours and the camera change), which is what makes an audit of hundreds of pairs
+    affordable. Use it as a context manager, or call :meth:`close`.
     """
-    import pyvista as pv
 
-    from midsurf_lib.viz.backend import headless_vtk
-    from midsurf_lib.viz.figures import _fig
-    from midsurf_lib.viz.scene import LATERAL_RGB, model_mesh
+    def __init__(self, model, size=(360, 300)):
+        import pyvista as pv
 
-    headless_vtk()
-    mesh = model_mesh(model)
-    fid = np.asarray(model.tri_face_id)
-    rgb = np.tile(np.array(LATERAL_RGB), (len(fid), 1))
-    rgb[fid == i] = (0.85, 0.1, 0.1)
-    rgb[fid == j] = (0.1, 0.3, 0.9)
-    mesh.cell_data["rgb"] = (rgb * 255).astype(np.uint8)
-    sel = np.isin(fid, [i, j])
-    pts = model.tri_vertices[np.unique(model.tri_faces[sel])]
-    centre = pts.mean(0)
-    reach = max(float(np.linalg.norm(pts.max(0) - pts.min(0))), 0.05 * float(model.diag))
-    fig = _fig(8.0, 3.6)
-    for k, f in enumerate((i, j)):
-        pl = pv.Plotter(off_screen=True, window_size=size)
-        try:
-            pl.set_background("white")
-            pl.add_mesh(mesh, scalars="rgb", rgb=True, show_edges=False, lighting=True)
+        from midsurf_lib.viz.backend import headless_vtk
+        from midsurf_lib.viz.scene import LATERAL_RGB, model_mesh
+
+        headless_vtk()
+        self.model = model
+        self.fid = np.asarray(model.tri_face_id)
+        self.grey = np.tile((np.array(LATERAL_RGB) * 255).astype(np.uint8), (len(self.fid), 1))
+        self.mesh = model_mesh(model)
+        self.mesh.cell_data["rgb"] = self.grey.copy()
+        self.plotter = pv.Plotter(off_screen=True, window_size=size)
+        self.plotter.set_background("white")
+        self.plotter.add_mesh(self.mesh, scalars="rgb", rgb=True, show_edges=False, lighting=True)
+
+    def views(self, i: int, j: int) -> list:
+        model, pl = self.model, self.plotter
+        rgb = self.grey.copy()
+        rgb[self.fid == i] = (217, 26, 26)
+        rgb[self.fid == j] = (26, 77, 230)
+        self.mesh.cell_data["rgb"] = rgb
+        sel = np.isin(self.fid, [i, j])
+        pts = model.tri_vertices[np.unique(model.tri_faces[sel])]
+        centre = pts.mean(0)
+        reach = max(float(np.linalg.norm(pts.max(0) - pts.min(0))), 0.05 * float(model.diag))
+        lo, hi = pts.min(0) - 0.15 * reach, pts.max(0) + 0.15 * reach
+        imgs = []
+        for f in (i, j):
             n = _face_normal(model, f)
             side = np.cross(n, [0.0, 0.0, 1.0])
             side = side if np.linalg.norm(side) > 1e-6 else np.cross(n, [0.0, 1.0, 0.0])
-            eye = centre + reach * 1.6 * (n + 0.35 * side / np.linalg.norm(side))
+            side /= np.linalg.norm(side)
             up = np.cross(side, n)
-            pl.camera_position = [tuple(eye), tuple(centre), tuple(up / max(np.linalg.norm(up), 1e-12))]
-            img = pl.screenshot(return_img=True)
-        finally:
-            pl.close()
-        ax = fig.add_subplot(1, 2, k + 1)
+            pl.camera_position = [tuple(centre + reach * 1.6 * (n + 0.35 * side)), tuple(centre), tuple(up / max(np.linalg.norm(up), 1e-12))]
+            pl.reset_camera(bounds=(lo[0], hi[0], lo[1], hi[1], lo[2], hi[2]))
+            imgs.append(pl.screenshot(return_img=True))
+        c = model.bounds.mean(0)
+        octant = np.sign(_face_normal(model, i) + 1e-3) * np.array([1.0, 0.8, 0.9])
+        pl.camera_position = [tuple(c + float(model.diag) * octant), tuple(c), (0.0, 0.0, 1.0)]
+        pl.reset_camera()
+        imgs.append(pl.screenshot(return_img=True))
+        return imgs
+
+    def close(self) -> None:
+        self.plotter.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def pair_views(model, i: int, j: int, size=(420, 360)) -> list:
+    """The three :class:`PairViewer` images of one pair."""
+    with PairViewer(model, size) as viewer:
+        return viewer.views(i, j)
+
+
+def pair_image(model, i: int, j: int, title: str = "", size=(420, 360)):
+    """A figure of :func:`pair_views`: onto ``i``, onto ``j``, the whole part."""
+    from midsurf_lib.viz.figures import _fig
+
+    fig = _fig(10.0, 3.4)
+    for k, img in enumerate(pair_views(model, i, j, size)):
+        ax = fig.add_subplot(1, 3, k + 1)
         ax.imshow(img)
         ax.set_axis_off()
-        ax.set_title(f"onto face {f} ({'red' if k == 0 else 'blue'})", fontsize=8)
+        ax.set_title(("onto face %d (red)" % i, "onto face %d (blue)" % j, "whole part")[k], fontsize=8)
     fig.suptitle(title, fontsize=8)
+    return fig
+
+
+def pair_sheet(model, rows: list, title: str = "", size=(360, 300), viewer: PairViewer | None = None):
+    """Several pairs of one part on one figure: per row the three :class:`PairViewer` views
+    and a text block (``rows`` = ``[(i, j, text), ...]``). Pass a ``viewer`` of the part to
+    reuse its plotter across sheets."""
+    from midsurf_lib.viz.figures import _fig
+
+    own = viewer is None
+    viewer = PairViewer(model, size) if own else viewer
+    try:
+        fig = _fig(13.0, 3.0 * len(rows) + 0.4)
+        for r, (i, j, text) in enumerate(rows):
+            for k, img in enumerate(viewer.views(i, j)):
+                ax = fig.add_subplot(len(rows), 4, 4 * r + k + 1)
+                ax.imshow(img)
+                ax.set_axis_off()
+                ax.set_title(("onto %d (red)" % i, "onto %d (blue)" % j, "whole part")[k], fontsize=8)
+            ax = fig.add_subplot(len(rows), 4, 4 * r + 4)
+            ax.set_axis_off()
+            ax.text(0.0, 1.0, text, va="top", ha="left", fontsize=7.5, family="monospace", transform=ax.transAxes)
+        fig.suptitle(title, fontsize=9)
+    finally:
+        if own:
+            viewer.close()
     return fig
 
 

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["METHODS", "disputed_pairs", "method_pairs", "pair_record"]
+__all__ = ["METHODS", "disputed_pairs", "method_pairs", "pair_record", "pair_text", "render_sheets"]
 
 #: The methods whose disagreement selects the pairs to audit.
 METHODS = ("labeller", "default", "real", "midsurfer")
@@ -77,6 +77,93 @@ def pair_record(model, e, votes, cand: dict, face_w, patch_w) -> dict:
     return rec
 
 
+def pair_text(rec: dict, gauges) -> str:
+    """The text block beside a pair's views on an audit sheet: measurements, not votes."""
+    fa, fb = rec["faces"]
+    lines = [f"pair {fa['id']}-{fb['id']}",
+             f"red  {fa['id']:4d} {fa['type']:8s} {fa['area']:9.1f} mm2",
+             f"     width {fa['width']:.2f}  patch {fa['patch_width']:.2f}",
+             f"blue {fb['id']:4d} {fb['type']:8s} {fb['area']:9.1f} mm2",
+             f"     width {fb['width']:.2f}  patch {fb['patch_width']:.2f}"]  # fmt: skip
+    lab = rec.get("labeller")
+    if lab:
+        lines += [f"opposite-ray thickness t = {lab['thickness']:.2f} mm",
+                  f"share of red facing blue  {lab['f_ab']:.2f}",
+                  f"share of blue facing red  {lab['f_ba']:.2f}"]  # fmt: skip
+    else:
+        lines += ["no opposite rays between them", "(under 20 % of either face)"]
+    lines.append("part gauges: " + ", ".join(f"{g:.2f}" for g in gauges) + " mm")
+    return "\n".join(lines)
+
+
+def render_sheets(queue_path, data: str, out, per_sheet: int = 4, names=None) -> dict:
+    """Draw the queue's pairs on sheets of ``per_sheet`` pairs per part (votes hidden).
+
+    Writes ``out/NAME__K.png`` and returns ``{sheet file: [pair ids]}`` with pair ids
+    ``NAME:i-j``; the same map is written to ``out/sheets.json``.
+    """
+    from midsurf_lib.dataset import Dataset
+    from midsurf_lib.io import write_json
+    from midsurf_lib.realbench.audit import PairViewer, pair_sheet
+    from midsurf_lib.viz.figures import save_figure
+
+    queue = json.loads(Path(queue_path).read_text())
+    ds = Dataset(data)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    index = json.loads((out / "sheets.json").read_text()) if (out / "sheets.json").exists() else {}
+    for name, part in queue["parts"].items():
+        if names and name not in names:
+            continue
+        recs = part["disputed"]
+        if not recs:
+            continue
+        if all(f"{name}__{k // per_sheet:03d}.png" in index for k in range(0, len(recs), per_sheet)):
+            continue  # drawn by an earlier call
+        s = ds.sample(name)
+        model = s.load_model()
+        gauges = s.meta.thicknesses
+        with PairViewer(model) as viewer:
+            for k in range(0, len(recs), per_sheet):
+                chunk = recs[k : k + per_sheet]
+                rows = [(r["pair"][0], r["pair"][1], pair_text(r, gauges)) for r in chunk]
+                sheet = f"{name}__{k // per_sheet:03d}.png"
+                fig = pair_sheet(model, rows, f"{name} ({model.n_faces} faces), sheet {k // per_sheet + 1}", viewer=viewer)
+                save_figure(fig, out / sheet, dpi=72)
+                index[sheet] = [f"{name}:{r['pair'][0]}-{r['pair'][1]}" for r in chunk]
+        write_json(out / "sheets.json", index)
+        print(f"{name}: {len(recs)} pairs on {(len(recs) + per_sheet - 1) // per_sheet} sheets", flush=True)
+    return index
+
+
+def render_blind(queue_path, data: str, ids: list, out) -> dict:
+    """Draw the pairs ``ids`` (``NAME:i-j``) one per sheet, in the given order, as
+    ``out/B001.png ...`` for a re-audit blind to the first decisions; returns and writes
+    (``out/sheets.json``) the map sheet -> pair id."""
+    from midsurf_lib.dataset import Dataset
+    from midsurf_lib.io import write_json
+    from midsurf_lib.realbench.audit import pair_sheet
+    from midsurf_lib.viz.figures import save_figure
+
+    queue = json.loads(Path(queue_path).read_text())
+    ds = Dataset(data)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    models, index = {}, {}
+    for k, pid in enumerate(ids, 1):
+        name, _, pair = pid.rpartition(":")
+        i, j = map(int, pair.split("-"))
+        rec = next(r for r in queue["parts"][name]["disputed"] if r["pair"] == [i, j])
+        if name not in models:
+            models[name] = (ds.sample(name).load_model(), ds.sample(name).meta.thicknesses)
+        model, gauges = models[name]
+        sheet = f"B{k:03d}.png"
+        save_figure(pair_sheet(model, [(i, j, pair_text(rec, gauges))], f"{name} ({model.n_faces} faces)"), out / sheet, dpi=72)
+        index[sheet] = [pid]
+        write_json(out / "sheets.json", index)
+    return index
+
+
 def main(argv=None) -> int:
     from midsurf_lib.dataset import Dataset
     from midsurf_lib.features import compute_features
@@ -90,8 +177,18 @@ def main(argv=None) -> int:
     ap.add_argument("--split", default="val,test")
     ap.add_argument("--out", default="runs/audit4")
     ap.add_argument("--no-render", action="store_true")
+    ap.add_argument("--sheets", default=None, metavar="DIR",
+                    help="only draw the pairs of OUT/queue.json on audit sheets in DIR (votes hidden)")
+    ap.add_argument("--blind", default=None, metavar="IDS_JSON",
+                    help="with --sheets: draw the pair ids listed in this JSON file one per sheet, in that order")
     ap.add_argument("names", nargs="*")
     a = ap.parse_args(argv)
+    if a.sheets and a.blind:
+        render_blind(Path(a.out) / "queue.json", a.data, json.loads(Path(a.blind).read_text()), a.sheets)
+        return 0
+    if a.sheets:
+        render_sheets(Path(a.out) / "queue.json", a.data, a.sheets, names=set(a.names) or None)
+        return 0
     from midsurf_lib.realbench.audit import pair_image
     from midsurf_lib.viz.figures import save_figure
 
