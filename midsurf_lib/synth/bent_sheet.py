@@ -27,12 +27,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from midsurf_lib.synth.common import Part, uniform
+from midsurf_lib.synth.common import Part
 from midsurf_lib.synth.labels import LATERAL_TAG, MINUS, PLUS, TaggedShape, WallBook, cut, fuse
 from midsurf_lib.synth.ops4 import between, fillet_where, placed
 from midsurf_lib.synth.primitives import arc, cylinder, line, prism, revolve
 
-__all__ = ["CentreLine", "band_loop", "sheet_prism", "louver_tools", "countersink_tool", "BentSheetParams", "sample", "build"]
+__all__ = ["CentreLine", "band_loop", "sheet_prism", "louver_tools", "cut_and_add", "countersink_tool", "BentSheetParams", "sample", "build"]
 
 #: Cutters overshoot the sheet's skins by this fraction of the thickness.
 OVERSHOOT = 0.1
@@ -163,6 +163,13 @@ def louver_tools(book: WallBook, origin, d, n, t: float, alpha_deg: float, r: fl
     win = prism([[line((0, -h - eps), (reach, -h - eps)), line((reach, -h - eps), (reach, h + eps)),
                   line((reach, h + eps), (0, h + eps)), line((0, h + eps), (0, -h - eps))]], width)
     return placed(slat, origin, d, n, e), placed(win, origin, d, n, e)
+
+
+def cut_and_add(ts: TaggedShape, cutters, adds) -> TaggedShape:
+    """Cut the tools (windows included), then fuse the louvers' slats into their windows."""
+    if cutters:
+        ts = cut(ts, cutters)
+    return fuse(ts, adds) if adds else ts
 
 
 def countersink_tool(centre, axis, r_hole: float, t: float, depth: float, over: float) -> TaggedShape:
@@ -443,10 +450,7 @@ def build(p: BentSheetParams) -> Part:
         slat, win = louver_tools(book, origin, d, nn, t, alpha, r, a_len, b_len, z1 - z0, t)
         slats.append(slat)
         cutters.append(win)
-    if cutters:
-        ts = cut(ts, cutters)
-    if slats:
-        ts = fuse(ts, slats)
+    ts = cut_and_add(ts, cutters, slats)
     if p.corner_round > 0:
         ts = fillet_where(ts, lambda e: p.corner_round if _is_corner(cl, p, e) else None)
     return Part(ts, book)

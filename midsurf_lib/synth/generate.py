@@ -55,6 +55,9 @@ from midsurf_lib.synth.wall_extent import apply_extent_rule
 __all__ = [
     "FAMILIES",
     "FAMILY_KINDS",
+    "FAMILY_WEIGHTS",
+    "KIND_PROBS",
+    "GENERATOR_VERSION",
     "GENERATORS",
     "GeneratorSpec",
     "GenerateConfig",

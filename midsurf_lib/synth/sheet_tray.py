@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from midsurf_lib.synth.bent_sheet import OVERSHOOT, CentreLine, countersink_tool, louver_reach, louver_tools, sheet_prism
+from midsurf_lib.synth.bent_sheet import OVERSHOOT, CentreLine, countersink_tool, cut_and_add, louver_reach, louver_tools, sheet_prism
 from midsurf_lib.synth.common import Part
-from midsurf_lib.synth.labels import LATERAL_TAG, MINUS, TaggedShape, WallBook, cut, fuse
+from midsurf_lib.synth.labels import LATERAL_TAG, MINUS, TaggedShape, WallBook, fuse
 from midsurf_lib.synth.ops4 import between, placed
 from midsurf_lib.synth.primitives import box, cylinder, wall_box
 
@@ -226,9 +226,5 @@ def build(p: SheetTrayParams) -> Part:
         slat, win = louver_tools(book, start, d, n, t, alpha, r, a_len, b_len, span, t)
         slats.append(slat)
         cutters.append(win)
-    if cutters:
-        ts = cut(ts, cutters)
-    if slats:
-        ts = fuse(ts, slats)
-    return Part(ts, book)
+    return Part(cut_and_add(ts, cutters, slats), book)
 
