@@ -200,6 +200,7 @@ class Worker:
         import multiprocessing as mp
 
         ctx = mp.get_context("spawn")
+        _ignore_sigpipe()
         n = str(max(1, threads or default_jobs()))
         env = {k: os.environ.get(k, n) for k in THREAD_VARS}
         blob = _blob if _blob is not None else pickle.dumps((fn, initializer))
@@ -209,6 +210,7 @@ class Worker:
         child.close()
         self.index: int | None = None  # the item it holds, None when idle
         self.t0 = 0.0
+        self._stopped = False
 
     @property
     def pid(self) -> int:
@@ -251,6 +253,9 @@ class Worker:
 
     def stop(self) -> None:
         """Ask the worker to exit once it is idle (no wait)."""
+        if self._stopped or self.conn.closed:
+            return
+        self._stopped = True
         try:
             self.conn.send(None)
         except OSError:
@@ -346,6 +351,14 @@ class _Pool:
             raise
         for w in self.workers:
             w.close()
+
+
+def _ignore_sigpipe() -> None:
+    """Put back Python's SIGPIPE setting (ignored: a write to a closed pipe raises
+    ``BrokenPipeError``). gmsh's initialisation resets it to the default, which kills the
+    process instead, so a worker that has just exited could take its parent along."""
+    if threading.current_thread() is threading.main_thread() and hasattr(signal, "SIGPIPE"):
+        signal.signal(signal.SIGPIPE, signal.SIG_IGN)
 
 
 def _worker_main(conn, blob: bytes, parent_pid: int, env: dict) -> None:

@@ -28,6 +28,7 @@ __all__ = [
     "PairingResult",
     "Scorer",
     "ScorerProcess",
+    "checkpoint_path",
     "DEFAULT_CHECKPOINT",
     "REAL_CHECKPOINT",
     "load_scorer",
@@ -96,7 +97,7 @@ def load_scorer(checkpoint: str | Path | None = None) -> Scorer:
     from midsurf_lib.checkpoint import load_checkpoint
     from midsurf_lib.scorer import predict
 
-    path = _checkpoint_path(checkpoint)
+    path = checkpoint_path(checkpoint)
     ck = load_checkpoint(path)
     net, theta = ck.model, float(ck.theta)
 
@@ -106,7 +107,15 @@ def load_scorer(checkpoint: str | Path | None = None) -> Scorer:
     return Scorer(name="MidSurfNet", score=score, theta=theta, info={"checkpoint": str(path), "metrics": ck.metrics})
 
 
-def _checkpoint_path(checkpoint) -> Path:
+def checkpoint_path(checkpoint: str | Path | None = None) -> Path:
+    """``checkpoint``, or :data:`DEFAULT_CHECKPOINT` when it is ``None``, checked to exist
+    (without loading it, so without importing torch).
+
+    Raises
+    ------
+    MidSurfError
+        No such file.
+    """
     path = Path(checkpoint) if checkpoint else DEFAULT_CHECKPOINT
     if not path.exists():
         raise MidSurfError(
@@ -141,7 +150,7 @@ class ScorerProcess:
 
         from midsurf_lib.parallel import Worker
 
-        self.path = _checkpoint_path(checkpoint)
+        self.path = checkpoint_path(checkpoint)
         self._worker = Worker(_served, initializer=partial(_serve, str(self.path)))
         self._scorer: Scorer | None = None
 
@@ -169,17 +178,15 @@ class ScorerProcess:
         return res
 
     def close(self) -> None:
-        """Stop the worker."""
-        self._worker.close()
+        """End the worker (at once: it holds no files, and waiting for torch to unload
+        would only add to the caller's wall time)."""
+        self._worker.kill()
 
     def __enter__(self):
         return self
 
     def __exit__(self, *exc):
-        if exc[0] is None:
-            self.close()
-        else:
-            self._worker.kill()
+        self.close()
         return False
 
 

@@ -7,7 +7,7 @@ A batch command builds one job per part, all checked before any work (see
 cannot be written) becomes that part's record, so the batch goes on with the next
 part; :func:`run_batch` prints each part's result (stdout) or error (stderr, one line)
 as it comes. The per-part functions are module-level and take picklable arguments, so
-a process pool can map them in place of :func:`map`.
+the parts run on a process pool (``--jobs``, :mod:`midsurf_lib.parallel`).
 """
 
 from __future__ import annotations
@@ -21,7 +21,8 @@ from pathlib import Path
 
 from midsurf_lib.errors import MidSurfError
 
-__all__ = ["PartRecord", "STEP_SUFFIXES", "expand_steps", "failure_line", "run_part", "run_batch", "rendered"]
+__all__ = ["PartRecord", "STEP_SUFFIXES", "batch_jobs", "expand_steps", "failure_line", "run_part", "run_batch",
+           "rendered"]  # fmt: skip
 
 log = logging.getLogger("midsurf")
 STEP_SUFFIXES = (".step", ".stp")
@@ -129,26 +130,50 @@ def run_part(work, job, args) -> PartRecord:
 def run_batch(work, jobs, args, progress: bool = True) -> list[PartRecord]:
     """Map ``work`` over ``jobs`` (through :func:`run_part`), printing each result as it comes.
 
-    A part's text goes to stdout, a failure to stderr as ``STEP: error: MESSAGE``; with
-    ``progress`` (and more than one job) a progress bar runs on stderr.
+    With ``args.jobs`` above 1 (default: all cores, :func:`midsurf_lib.parallel.default_jobs`)
+    the parts run on that many worker processes (:func:`midsurf_lib.parallel.map_items`;
+    each writes its own files, which are the ones a serial run writes), else one after
+    another in this process. A part's text goes to stdout, a failure to stderr as
+    ``STEP: error: MESSAGE``, in the order the parts finish; with ``progress`` (and more
+    than one job) a progress bar runs on stderr. A worker that dies on a part fails that
+    part only.
 
     Returns
     -------
     list of PartRecord
         In the order of ``jobs``.
     """
-    results = map(functools.partial(run_part, work, args=args), jobs)
+    from midsurf_lib.parallel import Failure, map_items
+
     bar = None
     if progress and len(jobs) > 1:
         from tqdm import tqdm
 
-        bar = results = tqdm(results, total=len(jobs), unit="part", file=sys.stderr, dynamic_ncols=True)
-    records = []
-    for rec in results:
+        bar = tqdm(total=len(jobs), unit="part", file=sys.stderr, dynamic_ncols=True)
+    records: list = [None] * len(jobs)
+
+    def show(k: int, rec) -> None:
+        if isinstance(rec, Failure):  # the worker died, or the record could not travel back
+            rec = PartRecord(name=Path(jobs[k].step).stem, step=str(jobs[k].step), error=str(rec))
+        records[k] = rec
         say = bar.write if bar is not None else print
         if rec.error is not None:
             say(f"{rec.step}: error: {rec.error}", file=sys.stderr)
         elif rec.text:
             say(rec.text, file=sys.stdout)
-        records.append(rec)
+        if bar is not None:
+            bar.update(1)
+
+    try:
+        map_items(functools.partial(run_part, work, args=args), jobs, jobs=batch_jobs(args, len(jobs)), on_result=show)
+    finally:
+        if bar is not None:
+            bar.close()
     return records
+
+
+def batch_jobs(args, n_parts: int) -> int:
+    """Worker processes for ``n_parts`` parts: ``--jobs``, default all cores, never more than the parts."""
+    from midsurf_lib.parallel import default_jobs
+
+    return max(1, min(getattr(args, "jobs", None) or default_jobs(), n_parts))

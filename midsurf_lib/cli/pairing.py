@@ -5,23 +5,29 @@ parts or a folder, ``--json``, ``--png`` and ``--html`` name folders (``NAME.jso
 per part) and a summary table is printed. Every destination is checked before any
 work (:mod:`midsurf_lib.cli.outputs`); :func:`pair_part` pairs one part and writes its
 files together at its end; in a batch a failed part is reported (table and stderr)
-and the others go on (:mod:`midsurf_lib.cli.batch`).
+and the others go on, on ``--jobs`` worker processes (:mod:`midsurf_lib.cli.batch`). One
+part prints the wall time of the whole command; its scorer loads in a worker process
+(:class:`~midsurf_lib.pipeline.ScorerProcess`) while the part is read.
 """
 
 from __future__ import annotations
 
+import os
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from midsurf_lib.cli.argtypes import at_least, input_file
-from midsurf_lib.cli.batch import PartRecord, expand_steps, rendered, run_batch
+from midsurf_lib.cli.batch import PartRecord, batch_jobs, expand_steps, rendered, run_batch
 from midsurf_lib.cli.outputs import OutputPlan
 from midsurf_lib.errors import MidSurfError, probability
 from midsurf_lib.paths import DEFAULT_CACHE, SAMPLES_DIR
 
 __all__ = ["PairJob", "cmd_demo", "cmd_evaluate", "cmd_pair", "pair_part", "register_demo", "register_evaluate",
            "register_pair"]  # fmt: skip
+
+_T_IMPORT = time.perf_counter()
 
 #: Output options of ``pair``, with the suffix of their per-part files in a batch.
 _OUTPUTS = (("json", "JSON"), ("png", "picture"), ("html", "HTML view"))
@@ -92,23 +98,45 @@ def pair_part(job: PairJob, args) -> PartRecord:
     c = res.composition
     row = {"faces": res.model.n_faces, "relations": len(res.edges), "groups": len(c.groups),
            "lateral": len(res.lateral_faces), "non_bipartite": len(c.non_bipartite), "seconds": sum(res.timings.values())}  # fmt: skip
-    text = "" if job.batch else (res.summary() if job.json else io.dumps_json(data, indent=1))
+    text = "" if job.batch else (res.summary(seconds=wall_seconds()) if job.json else io.dumps_json(data, indent=1))
     return PartRecord(name=job.step.stem, step=str(job.step), report=row, text=text)
 
 
+def wall_seconds() -> float:
+    """Seconds since this process started: the wall time of the command so far, interpreter
+    start-up and imports included (Linux: from ``/proc``; elsewhere from the import of this
+    module, which misses the interpreter's own start-up of a few tens of ms)."""
+    try:
+        ticks = int(Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()[19])
+        return time.clock_gettime(time.CLOCK_BOOTTIME) - ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, AttributeError):
+        return time.perf_counter() - _T_IMPORT
+
+
 def cmd_pair(args) -> int:
+    from midsurf_lib.pipeline import ScorerProcess, checkpoint_path
+
     steps = expand_steps(args.step)
     batch = len(steps) > 1 or any(Path(x).is_dir() for x in args.step)  # several parts: folders and a table
     jobs = _pair_jobs(args, steps, batch)
     _SCORERS.clear()  # a checkpoint file may have changed since an earlier command of this process
-    _scorer(args.checkpoint)  # a bad checkpoint is an error before any part is read
     if not batch:
         job = jobs[0]
-        print(pair_part(job, args).text)
+        # the scorer loads in a worker process while this one reads the part (torch and OCP
+        # on two cores); a bad checkpoint is still a one-line error, before anything is written
+        with ScorerProcess(args.checkpoint) as pending:
+            _SCORERS[args.checkpoint] = pending
+            try:
+                print(pair_part(job, args).text)
+            finally:
+                _SCORERS.clear()
         for path in (job.png, job.html):
             if path:
                 print(f"wrote {path}", file=sys.stderr)
         return 0
+    checkpoint_path(args.checkpoint)  # a missing one is an error before any part is read
+    if batch_jobs(args, len(jobs)) == 1 or args.checkpoint:
+        _scorer(args.checkpoint)  # so is a bad one (the shipped one loads in the workers only, not here too)
     records = run_batch(pair_part, jobs, args)
     lines = ["| part | faces | relations | groups | lateral | non-bipartite | s |", "|---|---:|---:|---:|---:|---:|---:|"]
     for rec in records:
@@ -191,6 +219,8 @@ def register_pair(sub) -> None:
     p.add_argument("--json", default=None, help="write the result here instead of printing it")
     p.add_argument("--png", default=None, help="render the composed groups to this PNG")
     p.add_argument("--html", default=None, help="write an interactive HTML view here")
+    p.add_argument("--jobs", type=at_least(1), default=None,
+                   help="worker processes for several parts (default: all cores; 1: one after another in this process)")
     p.set_defaults(func=cmd_pair)
 
 

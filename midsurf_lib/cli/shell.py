@@ -4,7 +4,7 @@
 
     midsurf midsurface PART.step --out PART.inp [--png P] [--html H] [--mesh-size S]
                        [--pairing best|best-rule|model|midsurfer|classical|woo] [--groups FILE]
-    midsurf midsurface parts/ --out shells/ --format bdf        (one mesh + JSON per part)
+    midsurf midsurface parts/ --out shells/ --format bdf [--jobs N]   (one mesh + JSON per part)
     midsurf modal PART.step [--modes K] [--shell-only] [--groups FILE] [--out DIR]
 
 The chain and its reports live in :mod:`midsurf_lib.shellcheck`; this module parses the
@@ -394,6 +394,8 @@ def register(sub) -> None:
     p.add_argument("--face-ids", action="store_true", help="label the faces with their ids in the PNG")
     p.add_argument("--modes-in-deck", type=at_least(0), default=12, help="modes asked for in the .inp/.bdf frequency step")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--jobs", type=at_least(1), default=None,
+                   help="worker processes for several parts (default: all cores; 1: one after another in this process)")
     _common(p)
     p.set_defaults(func=cmd_midsurface)
 

@@ -51,7 +51,9 @@ def test_midsurface_batch_survives_one_bad_part_of_each_kind(l_bracket, tmp_path
     monkeypatch.setattr(shell_views, "render_shell_png", render)
     monkeypatch.setattr(cli_shell, "_prepare", prepare)
     before = tree(out)
-    rc, text, err = run_cli(["midsurface", parts, "--groups", groups, "--out", out, "--png", tmp_path / "png", "--quiet"], capfd)
+    # --jobs 1: the faults are monkeypatched into this process, which worker processes would not see
+    rc, text, err = run_cli(["midsurface", parts, "--groups", groups, "--out", out, "--png", tmp_path / "png", "--quiet",
+                             "--jobs", "1"], capfd)  # fmt: skip
     assert rc == 1
     assert _error_lines(err) == [
         f"{parts / 'a_groups.step'}: error: {groups / 'a_groups.txt'}:2: expected two face ids, got '3 x'",

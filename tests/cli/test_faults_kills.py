@@ -148,7 +148,8 @@ def test_ctrl_c_after_gmsh_ran_says_interrupted(first, l_bracket, tmp_path):
     for name in ("a", "b"):
         shutil.copy(step, parts / f"{name}.step")
         shutil.copy(labels, groups / f"{name}.txt")
-    argv = ["midsurface", parts, "--groups", groups, "--out", tmp_path / "out", "--quiet"]
+    # --jobs 1: the parts run in this process, where gmsh ran and the slow second part is patched in
+    argv = ["midsurface", parts, "--groups", groups, "--out", tmp_path / "out", "--quiet", "--jobs", "1"]
     proc = subprocess.Popen([sys.executable, "-c", _SLOW_SECOND_PART, first, step, *map(str, argv)], cwd=REPO,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)  # fmt: skip
     try:
