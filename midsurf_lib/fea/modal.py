@@ -185,7 +185,7 @@ def modal_result(
     if k < N_RIGID * n_components + config.n_modes:
         most = max(max_modes(K.shape[0]) - N_RIGID * n_components, 0)
         raise MidSurfError(
-            f"{name}: a model of {K.shape[0]} dofs gives at most {most} elastic modes, {config.n_modes} were asked for "
+            f"{name}: a model of {K.shape[0]} dofs gives at most {most} elastic modes, fewer than asked for "
             f"(the eigensolver needs more than twice as many dofs as modes, {N_RIGID * n_components} rigid-body "
             "modes included); ask for fewer modes or use a finer mesh"
         )
