@@ -9,11 +9,13 @@ are byte-identical as written.
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -107,3 +109,30 @@ def test_one_pair_prints_the_wall_time_of_the_command(tmp_path):
     assert printed > 0.5 * wall
     here = pair_step(step, load_scorer()).to_json()  # the worker-loaded scorer scores as this process does
     assert _canonical(out) == dumps_json(_untimed(here), indent=1)
+
+
+@dataclass(frozen=True)
+class _Job:
+    step: Path
+
+
+def _crash_on_b(job, args):
+    from midsurf_lib.cli.batch import PartRecord
+
+    if job.step.stem == "b":
+        os._exit(11)  # a crash in native code, as far as the parent can tell
+    return PartRecord(name=job.step.stem, step=str(job.step), report={}, text=f"done {job.step.stem}")
+
+
+def test_a_part_whose_worker_dies_fails_alone(capsys):
+    import argparse
+
+    from midsurf_lib.cli.batch import run_batch
+
+    jobs = [_Job(Path(f"/parts/{n}.step")) for n in "abc"]
+    records = run_batch(_crash_on_b, jobs, argparse.Namespace(jobs=2), progress=False)
+    assert [r.name for r in records] == ["a", "b", "c"]
+    assert records[0].error is None and records[2].error is None
+    assert records[1].error == "WorkerDied: the worker process died on this item (exit status 11)"
+    cap = capsys.readouterr()
+    assert "/parts/b.step: error: WorkerDied" in cap.err and "done a" in cap.out and "done c" in cap.out
