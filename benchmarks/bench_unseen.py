@@ -92,6 +92,7 @@ def row(name: str, res: dict) -> dict:
     v = rep.get("verdict", {})
     sec = len(rep.get("thickness_classes", []))
     src = rep.get("pairing", {}).get("source", "")
+    src = "model" if src.startswith("MidSurfNet") else src
     return {"part": name, "error": res.get("error", ""), "source": src.split(" (best")[0].replace("rules:", ""),
             "built": len(rep.get("pairing", {}).get("built", [])), "status": v.get("status", ""),
             "solvable": v.get("solvable"), "warnings": v.get("warnings", []), "cracks": len(rep.get("cracks", [])),

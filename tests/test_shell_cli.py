@@ -359,7 +359,7 @@ def test_best_pairing_ranks_the_model_with_the_rules(l_bracket, tmp_path, capsys
     cands = {c["source"]: c for c in rep["pairing"]["candidates"]}
     label = "model" if good == "model" else f"rules:{good}"
     assert cands[label]["volume_ratio"] == pytest.approx(1.0, abs=0.03) and rep["pairing"]["built"] == [label]
-    assert all(c["volume_ratio_est"] < 0.7 for s, c in cands.items() if s != label)
+    assert all(c["volume_ratio_est"] < 0.7 for s, c in cands.items() if s != label and c["status"] != "not paired")
     assert "not built" in text and "chosen: " in text and cands["rules:woo"]["status"] == "not paired"
 
 
@@ -583,7 +583,8 @@ def test_one_verdict_for_midsurface_and_modal():
 
 
 def test_best_says_why_and_every_failure(l_bracket):
-    from midsurf_lib.shellcheck.best import _why, format_candidate
+    from midsurf_lib.shellcheck.best import _why
+    from midsurf_lib.shellcheck.report import format_candidate
 
     win = {"source": "rules:midsurfer", "status": "built", "key": (False, False, 0, False, 0, False, 0.001, 1),
            "volume_ratio": 0.999, "n_components": 1}

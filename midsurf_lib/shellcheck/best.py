@@ -18,8 +18,8 @@ from midsurf_lib.shellcheck.build import build_shell
 from midsurf_lib.shellcheck.report import shell_report
 from midsurf_lib.shellcheck.sources import groups_for
 
-__all__ = ["BEST_RULE_CANDIDATES", "BEST_CANDIDATES", "BEST_CHOICES", "CHEAP_MARGIN", "shell_quality_key", "cheap_key",
-           "format_candidate", "best_shell", "best_rule_shell"]
+__all__ = ["BEST_RULE_CANDIDATES", "BEST_CANDIDATES", "BEST_CHOICES", "CHEAP_MARGIN", "DEFERRED", "shell_quality_key",
+           "cheap_key", "best_shell", "best_rule_shell"]
 
 #: Rule pipelines ``--pairing best-rule`` tries; the shell that checks out best is kept.
 BEST_RULE_CANDIDATES = ("midsurfer", "classical", "woo")
@@ -79,25 +79,6 @@ def _good(rep: dict) -> bool:
     vr = rep.get("volume_ratio")
     return bool(rep["n_components"] == 1 and vr is not None and VOLUME_BAND[0] <= vr <= VOLUME_BAND[1]
                 and not rep.get("weak_groups") and not rep["open_junctions"])  # fmt: skip
-
-
-def format_candidate(c: dict) -> str:
-    """One candidate of ``best`` in the text report: built, ranked out, or failed with the reason."""
-    if c.get("status") == "failed":
-        return f"{c['source']}: failed ({c['error']})"
-    if c.get("status") == "same":
-        return f"{c['source']}: the same groups as {c['same_as']}"
-    if c.get("status") == "not paired":
-        return f"{c['source']}: not paired ({c['reason']})"
-    est = c.get("volume_ratio_est")
-    cheap = f"est. tA/V {'-' if est is None else format(est, '.3f')}, {c.get('n_wall_sets', '?')} wall set(s)"
-    if c.get("status") != "built":
-        return f"{c['source']}: not built ({cheap}; {c.get('reason', 'ranked below the built ones')})"
-    vr = c.get("volume_ratio")
-    conn = "one piece" if c["n_components"] == 1 else (
-        f"{c['n_components']} pieces" + ("" if c["connected_as_walls"] else " NOT per wall set"))  # fmt: skip
-    return (f"{c['source']}: built, {conn}, tA/V {'-' if vr is None else format(vr, '.3f')}, {c.get('weak_groups', 0)} weak, "
-            f"{c['open_junctions']} open, {c.get('cracks', 0)} crack(s)")
 
 
 def _why(win: dict, others: list) -> str:

@@ -25,7 +25,7 @@ import numpy as np
 
 from midsurf_lib.features.raycast import first_hits
 
-__all__ = ["VOLUME_BAND", "CRACK_MIN_LENGTH", "wall_cracks", "volume_warning", "shell_verdict", "cheap_checks"]
+__all__ = ["VOLUME_BAND", "CRACK_MIN_LENGTH", "wall_sets", "wall_cracks", "volume_warning", "shell_verdict", "cheap_checks"]
 
 #: ``t * A_shell / V_solid`` outside this band is warned about: below, walls are missing
 #: from the shell (the lateral material a shell never models, fillets and bosses, is a
@@ -206,6 +206,44 @@ def _group_estimates(model, groups) -> list:
     return out
 
 
+def wall_sets(n_groups: int, links) -> list:
+    """Connected sets of groups given the links between them (sorted lists)."""
+    parent = list(range(n_groups))
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for a, b in links:
+        ra, rb = find(int(a)), find(int(b))
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+    sets: dict = {}
+    for i in range(n_groups):
+        sets.setdefault(find(i), []).append(i)
+    return sorted(sets.values())
+
+
+def _group_links(model, groups) -> set:
+    """Pairs of groups whose faces are adjacent in the solid, directly or via one lateral face."""
+    owner = {f: k for k, (a, b) in enumerate(groups) for f in (*a, *b)}
+    nbr: dict = {}
+    for i, j in np.asarray(model.adj_edges).reshape(-1, 2):
+        nbr.setdefault(int(i), set()).add(int(j))
+        nbr.setdefault(int(j), set()).add(int(i))
+    links = set()
+    for f, k in owner.items():
+        for g in nbr.get(f, ()):
+            reach = [g] if g in owner else [g, *nbr.get(g, ())]
+            for h in reach:
+                kh = owner.get(h)
+                if kh is not None and kh != k:
+                    links.add((min(k, kh), max(k, kh)))
+    return links
+
+
 def cheap_checks(model, comp, rel_tol: float = 0.05) -> dict:
     """Label-free checks of a grouping that need no shell (``best`` ranks by them first).
 
@@ -219,8 +257,6 @@ def cheap_checks(model, comp, rel_tol: float = 0.05) -> dict:
         shell cannot be one piece); ``n_thickness_classes`` (group thicknesses merged
         within ``rel_tol``).
     """
-    from midsurf_lib.shellcheck.report import _group_links, wall_sets
-
     groups = list(comp.groups)
     if not groups:
         return {"n_groups": 0, "volume_ratio_est": 0.0, "n_wall_sets": 0, "n_thickness_classes": 0}

@@ -10,45 +10,9 @@ import math
 
 import numpy as np
 
-__all__ = ["wall_sets", "shell_report", "format_report"]
+from midsurf_lib.shellcheck.quality import _group_links, wall_sets
 
-
-def wall_sets(n_groups: int, links) -> list:
-    """Connected sets of groups given the links between them (sorted lists)."""
-    parent = list(range(n_groups))
-
-    def find(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for a, b in links:
-        ra, rb = find(int(a)), find(int(b))
-        if ra != rb:
-            parent[max(ra, rb)] = min(ra, rb)
-    sets: dict = {}
-    for i in range(n_groups):
-        sets.setdefault(find(i), []).append(i)
-    return sorted(sets.values())
-
-
-def _group_links(model, groups) -> set:
-    """Pairs of groups whose faces are adjacent in the solid, directly or via one lateral face."""
-    owner = {f: k for k, (a, b) in enumerate(groups) for f in (*a, *b)}
-    nbr: dict = {}
-    for i, j in np.asarray(model.adj_edges).reshape(-1, 2):
-        nbr.setdefault(int(i), set()).add(int(j))
-        nbr.setdefault(int(j), set()).add(int(i))
-    links = set()
-    for f, k in owner.items():
-        for g in nbr.get(f, ()):
-            reach = [g] if g in owner else [g, *nbr.get(g, ())]
-            for h in reach:
-                kh = owner.get(h)
-                if kh is not None and kh != k:
-                    links.add((min(k, kh), max(k, kh)))
-    return links
+__all__ = ["wall_sets", "shell_report", "format_report", "format_candidate"]
 
 
 def _boundary_nodes(tris: np.ndarray) -> np.ndarray:
@@ -195,6 +159,25 @@ def shell_report(model, shell, comp=None, pairing: dict | None = None) -> dict:
     return rep
 
 
+def format_candidate(c: dict) -> str:
+    """One candidate of ``best`` in the text report: built, ranked out, or failed with the reason."""
+    if c.get("status") == "failed":
+        return f"{c['source']}: failed ({c['error']})"
+    if c.get("status") == "same":
+        return f"{c['source']}: the same groups as {c['same_as']}"
+    if c.get("status") == "not paired":
+        return f"{c['source']}: not paired ({c['reason']})"
+    est = c.get("volume_ratio_est")
+    cheap = f"est. tA/V {'-' if est is None else format(est, '.3f')}, {c.get('n_wall_sets', '?')} wall set(s)"
+    if c.get("status") != "built":
+        return f"{c['source']}: not built ({cheap}; {c.get('reason', 'ranked below the built ones')})"
+    vr = c.get("volume_ratio")
+    conn = "one piece" if c["n_components"] == 1 else (
+        f"{c['n_components']} pieces" + ("" if c["connected_as_walls"] else " NOT per wall set"))  # fmt: skip
+    return (f"{c['source']}: built, {conn}, tA/V {'-' if vr is None else format(vr, '.3f')}, {c.get('weak_groups', 0)} weak, "
+            f"{c['open_junctions']} open, {c.get('cracks', 0)} crack(s)")
+
+
 def format_report(rep: dict, max_classes: int = 6, max_junctions: int = 12) -> str:
     """Human-readable form of :func:`shell_report`."""
     from midsurf_lib.shellcheck.quality import shell_verdict
@@ -209,8 +192,6 @@ def format_report(rep: dict, max_classes: int = 6, max_junctions: int = 12) -> s
     ]
     cands = rep.get("pairing", {}).get("candidates")
     if cands:
-        from midsurf_lib.shellcheck.best import format_candidate
-
         lines.append("  candidates: " + "; ".join(format_candidate(c) for c in cands))
         if rep["pairing"].get("why"):
             lines.append(f"  chosen: {rep['pairing']['why']}")

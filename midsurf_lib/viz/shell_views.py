@@ -105,10 +105,9 @@ def _add_shell(p, model, shell, report, bar: bool) -> None:
     if hi - lo < 1e-6 * max(hi, 1.0):
         lo, hi = lo * 0.95, hi * 1.05 + 1e-9
     # near-uniform thickness: two labels (five gave repeated ticks such as 1.99 1.99 2 2 2.01);
-    # the title sits above the bar with room for the tick labels under it
-    args = {"title": "wall thickness [mm]", "vertical": False, "position_x": 0.2, "position_y": 0.02,
-            "width": 0.6, "height": 0.1, "fmt": "%.3g", "color": "black", "title_font_size": 12,
-            "label_font_size": 10, "n_labels": 2 if hi - lo < 0.2 * hi else 5}  # fmt: skip
+    # no bar title (it overlapped the tick labels): the panel's caption names the colour
+    args = {"title": "", "vertical": False, "position_x": 0.2, "position_y": 0.02, "width": 0.6, "height": 0.08,
+            "fmt": "%.3g", "color": "black", "label_font_size": 10, "n_labels": 2 if hi - lo < 0.2 * hi else 5}  # fmt: skip
     p.add_mesh(mesh, scalars="thickness", cmap="plasma", clim=[lo, hi], show_edges=mesh.n_cells < 4000,
                edge_color="#4d4d4d", line_width=0.3, show_scalar_bar=bar, scalar_bar_args=args)  # fmt: skip
     pts = _open_points(shell, report)
@@ -151,7 +150,8 @@ def render_shell_png(model, comp, shell, path: str | os.PathLike, *, report=None
             continue
         p.subplot(1, c)
         _add_shell(p, model, shell, report, bar=c == 0)
-        p.add_text(f"mid-surface: {shell.n_triangles} triangles, {report['n_components']} component(s) - {name}"
+        p.add_text(f"mid-surface coloured by wall thickness [mm]: {shell.n_triangles} triangles, "
+                   f"{report['n_components']} component(s) - {name}"
                    if c == 0 else name, font_size=9, color="black", position="upper_left")  # fmt: skip
         getattr(p, view)()
         p.reset_camera()
