@@ -407,6 +407,7 @@ def test_modal_refuses_two_wall_sets_and_says_walls_are_missing(l_bracket, tmp_p
     def two_sets(*a, **k):  # as if the two flanges were linked only through an ungrouped wall
         rep = real(*a, **k)
         rep.update(n_components=2, n_wall_sets=2, wall_sets=[[0], [1]], connected_as_walls=True, open_junctions=[])
+        rep["verdict"] = sc.shell_verdict(rep)
         return rep
 
     monkeypatch.setattr(sc, "shell_report", two_sets)
