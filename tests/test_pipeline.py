@@ -70,8 +70,13 @@ def test_bad_checkpoint_and_bad_step(tmp_path, capsys):
     bad.write_bytes(b"not a checkpoint at all")
     with pytest.raises(MidSurfError, match="not a MidSurfNet checkpoint"):
         load_scorer(bad)
+    # a missing STEP file is named first (issue 32: every input is checked before any work) ...
     assert main(["pair", str(tmp_path / "missing.step"), "--checkpoint", str(bad)]) == 2
-    assert "not a MidSurfNet checkpoint" in capsys.readouterr().err
+    assert "missing.step: no such STEP file" in capsys.readouterr().err
+    # ... and a bad checkpoint is one line too (read in the scorer's worker process)
+    assert main(["pair", str(sorted(SAMPLES.glob("*.step"))[0]), "--checkpoint", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "bad.pt: not a MidSurfNet checkpoint" in err and len(err.strip().splitlines()) == 1
 
 
 def test_pair_model_with_any_scorer(cq):

@@ -33,8 +33,8 @@ def test_pairing_a_step_file_imports_torch_and_ocp_only():
     assert mods == {"torch", "OCP"}
 
 
-def test_the_pair_command_imports_torch_and_ocp_only(tmp_path):
+def test_the_pair_command_leaves_torch_to_its_scorer_process(tmp_path):
     out = tmp_path / "x.json"
     mods = _imported(f"from midsurf_lib.cli import main\nassert main(['pair', {str(SAMPLE)!r}, '--json', {str(out)!r}]) == 0")
     assert out.is_file()
-    assert mods == {"torch", "OCP"}
+    assert mods == {"OCP"}  # torch loaded in the ScorerProcess worker, at the same time
