@@ -14,7 +14,9 @@ How it works
     item becomes a :class:`Failure` record in that item's place (the other items go
     on); so does a worker that dies on an item (a crash in native code): the item gets a
     ``WorkerDied`` failure and a fresh worker takes the remaining items. ``jobs=1`` runs
-    everything in this process, with the same failure records.
+    everything in this process, with the same failure records. The pool is made of
+    :class:`Worker` processes; one on its own serves calls while this process does
+    other work (``midsurf pair`` loads its scorer in one while it reads the part).
 
 Stopping
     Workers ignore SIGINT (Ctrl-C reaches the whole process group; the parent cleans
