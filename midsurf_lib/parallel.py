@@ -104,6 +104,7 @@ def map_items(
     jobs: int | None = None,
     on_result: Callable[[int, Any], None] | None = None,
     initializer: Callable[[], None] | None = None,
+    cost: Callable[[Any], float] | None = None,
 ) -> list:
     """``[fn(item) for item in items]`` on ``jobs`` processes, failures as records.
 
@@ -122,6 +123,10 @@ def map_items(
         (in completion order), e.g. to print a row or move a progress bar.
     initializer : callable, optional
         Run once in each worker (and once here when ``jobs=1``) before its first item.
+    cost : callable, optional
+        ``cost(item)``, an estimate of an item's work: the pool hands out the costliest
+        items first, so a long one does not start last and finish alone (the results are
+        still in input order). Ignored with ``jobs=1``.
 
     Returns
     -------
@@ -146,7 +151,7 @@ def map_items(
     results: list = [None] * len(items)
     with _sigterm_exits():
         if jobs > 1:
-            _Pool(fn, initializer, jobs).run(items, results, on_result)
+            _Pool(fn, initializer, jobs).run(items, results, on_result, cost)
             return results
         if initializer is not None and items:
             initializer()
@@ -323,11 +328,14 @@ class _Pool:
         if self.on_result is not None:
             self.on_result(k, res)
 
-    def run(self, items: list, results: list, on_result) -> None:
+    def run(self, items: list, results: list, on_result, cost=None) -> None:
         from multiprocessing.connection import wait
 
         self.results, self.on_result, self.left = results, on_result, len(items)
-        todo = deque(enumerate(items))
+        order = list(enumerate(items))
+        if cost is not None:
+            order.sort(key=lambda kv: -cost(kv[1]))  # stable: equal costs keep input order
+        todo = deque(order)
         try:
             for _ in range(self.jobs):
                 self._feed(self._start(), todo)

@@ -208,3 +208,10 @@ def test_features_build_uses_every_core_and_fails_files_not_the_build(tmp_path, 
     res = build_cache([folder / "odd.step", *steps], tmp_path / "c2", FeatureConfig(rays_per_face=16), jobs=2, progress=False)
     assert [bool(r.error) for r in res] == [True, False, False]
     assert res[0].error.startswith("IsADirectoryError") and res[1].n_faces > 0
+
+
+def test_costliest_items_are_handed_out_first():
+    seen = []
+    out = map_items(_pid_and_threads, range(6), jobs=2, on_result=lambda k, r: seen.append(k), cost=lambda x: x)
+    assert len(out) == 6 and all(isinstance(r, tuple) for r in out)  # input order kept
+    assert seen[0] in (5, 4)  # only the two costliest were handed out before a first result came back

@@ -133,7 +133,8 @@ def run_batch(work, jobs, args, progress: bool = True) -> list[PartRecord]:
     With ``args.jobs`` above 1 (default: all cores, :func:`midsurf_lib.parallel.default_jobs`)
     the parts run on that many worker processes (:func:`midsurf_lib.parallel.map_items`;
     each writes its own files, which are the ones a serial run writes), else one after
-    another in this process. A part's text goes to stdout, a failure to stderr as
+    another in this process (larger STEP files handed out first, so the longest part does
+    not start last). A part's text goes to stdout, a failure to stderr as
     ``STEP: error: MESSAGE``, in the order the parts finish; with ``progress`` (and more
     than one job) a progress bar runs on stderr. A worker that dies on a part fails that
     part only.
@@ -165,11 +166,20 @@ def run_batch(work, jobs, args, progress: bool = True) -> list[PartRecord]:
             bar.update(1)
 
     try:
-        map_items(functools.partial(run_part, work, args=args), jobs, jobs=batch_jobs(args, len(jobs)), on_result=show)
+        map_items(functools.partial(run_part, work, args=args), jobs, jobs=batch_jobs(args, len(jobs)), on_result=show,
+                  cost=_step_bytes)  # fmt: skip
     finally:
         if bar is not None:
             bar.close()
     return records
+
+
+def _step_bytes(job) -> float:
+    """A part's expected work for the pool's order: the size of its STEP file."""
+    try:
+        return float(os.path.getsize(job.step))
+    except OSError:
+        return 0.0
 
 
 def batch_jobs(args, n_parts: int) -> int:
