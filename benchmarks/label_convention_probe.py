@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -35,21 +36,33 @@ def main(argv=None) -> int:
     ap.add_argument("--data", default="data/generated/synth2_test")
     ap.add_argument("--split", default="test")
     ap.add_argument("--n", type=int, default=40, help="first N models of the split")
+    ap.add_argument("--labeller-only", action="store_true",
+                    help="compare the labeller with the generator's labels only (no scorers, no feature bundles)")
+    ap.add_argument("--diffs", action="store_true", help="print every model where the two differ, with the pairs")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
-    items = load_items(a.data, a.split, DEFAULT_CACHE, limit=a.n)
     ds = Dataset(a.data)
-    scorers = {"paper (midsurfnet.pt)": load_scorer(DEFAULT_CHECKPOINT), "real variant (midsurfnet_real.pt)": load_scorer(REAL_CHECKPOINT)}
+    if a.labeller_only:
+        items = [SimpleNamespace(name=n, relations=ds.sample(n).relations, features=None) for n in ds.split()[a.split][: a.n]]
+        scorers = {}
+    else:
+        items = load_items(a.data, a.split, DEFAULT_CACHE, limit=a.n)
+        scorers = {"paper (midsurfnet.pt)": load_scorer(DEFAULT_CHECKPOINT), "real variant (midsurfnet_real.pt)": load_scorer(REAL_CHECKPOINT)}
     pairings = {k: [] for k in ["generator labels", "labeller", *scorers]}
     lateral = []  # faces the generator leaves out of every wall (its JSON's lateral_faces)
     for it in items:
         lat = ds.sample(it.name).meta.extra.get("lateral_faces")
         lateral.append(None if lat is None else set(map(int, lat)))
-        n = it.features.n_faces
-        iu = np.triu_indices(n, 1)
         pairings["generator labels"].append({tuple(sorted(map(int, r))) for r in it.relations})
         prop = propose_relations(ds.sample(it.name).load_model())
         pairings["labeller"].append({tuple(map(int, r)) for r in prop.relations})
+        if a.diffs and pairings["labeller"][-1] != pairings["generator labels"][-1]:
+            gen, lab = pairings["generator labels"][-1], pairings["labeller"][-1]
+            print(f"{it.name} ({ds.sample(it.name).meta.generator}): labeller only {sorted(lab - gen)}, generator only {sorted(gen - lab)}", flush=True)
+        if not scorers:
+            continue
+        n = it.features.n_faces
+        iu = np.triu_indices(n, 1)
         for name, sc in scorers.items():
             P = sc.score(it.features)
             keep = P[iu] >= sc.theta

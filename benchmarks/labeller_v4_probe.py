@@ -1,12 +1,13 @@
 """What do the three ``ray-gauge-4`` rules change on real parts, rule by rule?
 
-``ray-gauge-4`` (``docs/convention.md``) adds three rules to ``ray-gauge-3``:
+``ray-gauge-4`` (``docs/convention.md``) adds four rules to ``ray-gauge-3``:
 ``full_coverage`` (a covering face must be backed at the pair's thickness over half its
 area: edge rounds no longer pair with the skin opposite), ``wall_extent`` (the thinness
-test also measures the wall, not only its faces: a small face of a skin pairs) and
+test also measures the wall, not only its faces: a small face of a skin pairs),
 ``closing_faces`` (of two walls that close each other's edges the smaller is dropped:
-slats, ligaments). This probe runs the labeller on the same rays with no rule, with each
-rule alone and with all three, on every part of a MidSurf folder, and prints the
+slats, ligaments) and ``mutual_narrow`` (two faces facing each other all over count as
+wide only while they are not much narrower than the wall is thick: rib-top grids). This probe runs the labeller on the same rays with no rule, with each
+rule alone and with all four, on every part of a MidSurf folder, and prints the
 relations each rule adds and removes per split, the parts that change, and (``--pairs``)
 every changed pair with its face types, areas, thickness and coverages. ``--render DIR``
 draws each changed part (``ray-gauge-3`` on top, ``ray-gauge-4`` below). Nothing in
@@ -26,11 +27,11 @@ from pathlib import Path
 
 import numpy as np
 
-RULES = ("full_coverage", "wall_extent", "closing_faces")
+RULES = ("full_coverage", "wall_extent", "closing_faces", "mutual_narrow")
 
 
 def _off(cfg, rules=RULES):
-    return dataclasses.replace(cfg, **{r: (0.0 if r == "full_coverage" else False) for r in rules})
+    return dataclasses.replace(cfg, **{r: (0.0 if r in ("full_coverage", "mutual_narrow") else False) for r in rules})
 
 
 def _edges(rel) -> set:

@@ -90,8 +90,8 @@ def test_labeller_pairs_case_exactly(name, models):
 
 
 def test_labeller_v3_misses_what_v4_fixed(models):
-    """The three ``ray-gauge-4`` rules are what makes the rounds and slats exact."""
-    v3 = LabellerConfig(full_coverage=0.0, wall_extent=False, closing_faces=False)
+    """The ``ray-gauge-4`` rules are what makes the rounds and slats exact."""
+    v3 = LabellerConfig(full_coverage=0.0, wall_extent=False, closing_faces=False, mutual_narrow=0.0)
     for name in ("plate_rounded_top", "cutout_rounded", "vent_slats", "rib_filleted"):
         case = next(c for c in CASES if c.name == name)
         model = _model(models, name)

@@ -26,10 +26,10 @@ def test_union_coverage_sums_partners_of_one_thickness_only():
     assert u[(0, 3)] == pytest.approx((0.2, 1.0))  # the 6 mm partner is not summed with the 3 mm ones
 
 
-def test_union_coverage_is_on_since_ray_gauge_3():
+def test_union_coverage_is_on_since_ray_gauge_3_and_stays_on():
     from midsurf_lib.features.labeller import LABELLER_VERSION
 
-    assert LABELLER_VERSION == "ray-gauge-3"
+    assert LABELLER_VERSION == "ray-gauge-4"  # union coverage stays on in ray-gauge-4
     assert LabellerConfig().union_coverage is True
     assert LabellerConfig().to_json()["union_coverage"] is True
 

@@ -111,6 +111,9 @@ class LabellerConfig:
     #: same thickness, grown until no face is added; ``w = 2 A / P`` of each side's union,
     #: the smaller of the two (rule R1: a small face of a skin is as thin as its skin).
     wall_extent: bool = True
+    #: With mutual coverage the wider face's width decides only while ``d`` is at most this
+    #: many times the covering faces' width (``ray-gauge-4``; 0 turns the cap off).
+    mutual_narrow: float = 1.5
     #: Of two accepted walls that close each other's edges (each face of each meets both
     #: skins of the other: the sides of a slat between two slots against the plate's
     #: skins), the one of smaller area is dropped: its faces are lateral (rules R5, R6).
@@ -307,14 +310,20 @@ def _neighbours(model) -> tuple[dict, dict]:
 def _wall_widths(model, pairs: list, tol: float) -> dict:
     """``{(a, b): w}``: the width of the wall each candidate pair bounds (rule R1).
 
-    Each side starts as the pair's face; a face joins a side when it shares an edge with
-    that side and has a candidate of the pair's thickness (within ``tol``) with a face of
-    the other side. Grown until nothing joins; ``w`` is the smaller ``2 A / P`` of the two
-    sides' unions.
+    Each side starts as the pair's face. A face ``f`` with a candidate ``(f, g)`` of the
+    pair's thickness (within ``tol``) joins a side when ``g`` is on the other side (two
+    pieces of one skin facing the same face, even where ribs standing on the skin keep
+    them apart), or when ``f`` shares a smooth edge with the side and ``g`` one with the
+    other side (then ``g`` joins the other side: a bend joins its legs; the sides of a
+    block, meeting at sharp corners, do not join). Grown until nothing joins;
+    ``w`` is the smaller ``2 A / P`` of the two sides' unions (``P`` leaves out the edges
+    shared inside a side). A rib never joins the plate it stands on: its sides are of
+    another thickness.
     """
     from midsurf_lib.features.shape import face_perimeters
 
     nb, edge_len = _neighbours(model)
+    smooth = _smooth_neighbours(model)
     perim = face_perimeters(model)
     partners: dict = {}
     for a, b, _, _, d in pairs:
@@ -322,17 +331,22 @@ def _wall_widths(model, pairs: list, tol: float) -> dict:
         partners.setdefault(b, []).append((a, d))
     out = {}
     for a, b, _, _, d in pairs:
+        same = {f: [g for g, d2 in partners[f] if abs(d2 - d) <= tol * d] for f in partners}
         side_a, side_b = {a}, {b}
         grown = True
         while grown:
             grown = False
             for mine, other in ((side_a, side_b), (side_b, side_a)):
-                ring = set().union(*(nb.get(f, ()) for f in mine)) - side_a - side_b
-                for f in sorted(ring):
-                    if any(g in other and abs(d2 - d) <= tol * d for g, d2 in partners.get(f, ())):
-                        mine.add(f)
-                        grown = True
-        out[(a, b)] = min(_set_width(model, side_a, perim, edge_len), _set_width(model, side_b, perim, edge_len))
+                near_mine = set().union(*(smooth.get(f, ()) for f in mine))
+                near_other = set().union(*(smooth.get(f, ()) for f in other))
+                for f in sorted(set(same) - side_a - side_b):
+                    for g in same[f]:
+                        if g in other or (f in near_mine and g in near_other and g not in mine):
+                            mine.add(f)
+                            other.add(g)
+                            grown = True
+                            break
+        out[(a, b)] = min(_set_width(model, side, perim, edge_len) for side in (side_a, side_b))
     return out
 
 
@@ -436,8 +450,14 @@ def candidate_pairs(model, config: LabellerConfig = LabellerConfig(), hits: tupl
     cand = {}
     for a, b, fab, fba, d in pairs:
         covering = [f for f, c in ((a, fab), (b, fba)) if c >= config.min_coverage]
-        # the union sums include the pair's own coverages, so they are never smaller
+        # the union sums include the pair's own coverages, so they are never smaller.
         mutual = min(union[(a, b)] if config.union_coverage else (fab, fba)) >= config.mutual_coverage
+        if mutual and config.mutual_narrow > 0:
+            # ray-gauge-4: the wider face stands for the wall only while the covering faces
+            # are not much narrower than the wall is thick: a grid of rib tops that faces the
+            # plate's bottom all over is no wall (rule R5), the strips of a base between
+            # fins or the inner face of a tight bend still are
+            mutual = d <= config.mutual_narrow * min(face_w[f] for f in covering)
 
         def width(w):
             return max(w[a], w[b]) if mutual else min(w[f] for f in covering)
