@@ -67,7 +67,7 @@ def cli_once(step: Path, env, cwd, tmp: Path) -> tuple[float, float | None, int]
     """(wall seconds, the printed ``(N s)``, faces)."""
     js = tmp / f"{step.stem}.json"
     wall, out = _run([sys.executable, "-m", "midsurf_lib.cli", "pair", str(step), "--json", str(js)], env, cwd)
-    m = re.search(r"\(([\d.]+) s\)\s*$", out.strip())
+    m = re.search(r"\(([\d.]+) s\)$", out, re.M)  # the summary line (a note may follow it)
     return wall, float(m.group(1)) if m else None, json.loads(js.read_text())["n_faces"]
 
 

@@ -30,7 +30,8 @@ Stopping
 Threads
     Unless the caller's environment says otherwise, each worker gets
     ``OMP_NUM_THREADS`` (and MKL / OpenBLAS) ``= max(1, cores // jobs)``, so ``jobs``
-    workers do not oversubscribe the cores.
+    workers do not oversubscribe the cores, and ``OMP_WAIT_POLICY=PASSIVE`` (idle
+    OpenMP threads sleep instead of spinning).
 """
 
 from __future__ import annotations
@@ -210,6 +211,7 @@ class Worker:
         _ignore_sigpipe()
         n = str(max(1, threads or default_jobs()))
         env = {k: os.environ.get(k, n) for k in THREAD_VARS}
+        env["OMP_WAIT_POLICY"] = os.environ.get("OMP_WAIT_POLICY", "PASSIVE")  # idle threads sleep, see midsurf_lib
         blob = _blob if _blob is not None else pickle.dumps((fn, initializer))
         self.conn, child = ctx.Pipe()
         self.proc = ctx.Process(target=_worker_main, args=(child, blob, os.getpid(), env), daemon=True)

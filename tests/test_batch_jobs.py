@@ -102,7 +102,7 @@ def test_one_pair_prints_the_wall_time_of_the_command(tmp_path):
     done = subprocess.run([sys.executable, "-m", "midsurf_lib.cli", "pair", str(step), "--json", str(out)], cwd=REPO,
                           capture_output=True, text=True, check=True)  # fmt: skip
     wall = time.perf_counter() - t0
-    printed = float(re.search(r"\(([\d.]+) s\)$", done.stdout.strip()).group(1))
+    printed = float(re.search(r"\(([\d.]+) s\)$", done.stdout, re.M).group(1))  # the summary line
     stages = sum(json.loads(out.read_text())["timings_s"].values())
     # start-up and imports included: more than the stages, less than the wall seen from outside
     assert stages < printed <= wall + 0.02

@@ -38,3 +38,13 @@ def test_the_pair_command_leaves_torch_to_its_scorer_process(tmp_path):
     mods = _imported(f"from midsurf_lib.cli import main\nassert main(['pair', {str(SAMPLE)!r}, '--json', {str(out)!r}]) == 0")
     assert out.is_file()
     assert mods == {"OCP"}  # torch loaded in the ScorerProcess worker, at the same time
+
+
+def test_openmp_threads_wait_passively_unless_told_otherwise():
+    code = "import os, midsurf_lib, torch; print(os.environ['OMP_WAIT_POLICY'])"
+    env = {k: v for k, v in __import__("os").environ.items() if k != "OMP_WAIT_POLICY"}
+    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True, env=env)
+    assert out.stdout.strip() == "PASSIVE"
+    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True,
+                         env={**env, "OMP_WAIT_POLICY": "ACTIVE"})  # fmt: skip
+    assert out.stdout.strip() == "ACTIVE"
