@@ -118,6 +118,7 @@ def main(argv=None) -> int:
         steady = {p: [] for p in args.parts}
         first = {p: [] for p in args.parts}
         faces = {}
+        floor = {"import torch": [], "import OCP.OCP": []}
         for r in range(args.repeat):
             for name, step in zip(args.parts, steps):
                 w, shown, faces[name] = cli_once(step, env, cwd, tmp)
@@ -126,6 +127,8 @@ def main(argv=None) -> int:
                 s = steady_once(step, env, cwd, args.calls)
                 steady[name].append(statistics.median(s["steady"]))
                 first[name].append(s["first"])
+            for code in floor:  # what no pair call can go below: the two libraries' imports
+                floor[code].append(_run([sys.executable, "-c", code], env, cwd)[0])
             print(f"  round {r + 1}/{args.repeat} done, load {load()}", flush=True)
         imp = import_times(steps[min(1, len(steps) - 1)], env, cwd, tmp)
         load_after = load()
@@ -141,10 +144,15 @@ def main(argv=None) -> int:
         ok &= target is None or ratio <= target
         print(f"| {name} | {faces[name]} | {w:.2f} | {statistics.median(shown) if shown else float('nan'):.2f} | "
               f"{s:.3f} | {statistics.median(first[name]):.2f} | {ratio:.2f} | {verdict} |")  # fmt: skip
-    gaps = [abs(w - p) for n in args.parts for w, p in zip(walls[n], printed[n]) if p is not None]
+    gaps = [w - p for n in args.parts for w, p in zip(walls[n], printed[n]) if p is not None]
     if gaps:
-        print(f"\nprinted (N s) against the wall measured outside: largest difference {max(gaps):.3f} s "
-              f"over {len(gaps)} calls (interpreter start before the clock is read, and exit after the print)")  # fmt: skip
+        print(f"\nwall measured outside minus the printed (N s): median {statistics.median(gaps):.3f} s, range "
+              f"{min(gaps):.3f} to {max(gaps):.3f} s over {len(gaps)} calls (the interpreter's exit after the print, "
+              "and its start before the clock is read)")  # fmt: skip
+    t_torch, t_ocp = (statistics.median(v) for v in floor.values())
+    print(f"\nfresh interpreter, median wall: `import torch` {t_torch:.2f} s, `import OCP.OCP` {t_ocp:.2f} s; "
+          "the CLI / steady ratio cannot go below (both imports at once) / steady:")  # fmt: skip
+    print(" | ".join(f"{n} {max(t_torch, t_ocp) / statistics.median(steady[n]):.2f}" for n in args.parts))
     print(f"\n`python -X importtime` of one `pair` call ({args.parts[min(1, len(args.parts) - 1)]}), "
           "seconds of import per package (torch without torch._dynamo):")  # fmt: skip
     print(" | ".join(f"{k} {v:.2f}" for k, v in imp.items()))
